@@ -1,0 +1,90 @@
+/* ----------------------------------------------------------------------
+   lj/break: bonded-particle Lennard-Jones pair style with irreversible
+   bond breaking, as a LAMMPS plugin.  GPL-2.0, like LAMMPS.
+
+   Two ways in: lammpsplugin_init() for a LAMMPS with the PLUGIN package
+   (plugin load, LAMMPS_PLUGIN_PATH), and ljbreak_register() for one
+   without it (Debian's 2021 build), which the Python side calls.
+------------------------------------------------------------------------- */
+
+#include "lammpsplugin_abi.h"
+
+#include "compute_lj_break_atom.h"
+#include "fix_lj_break_bonds.h"
+#include "force.h"
+#include "lammps.h"
+#include "ljbreak_version.h"
+#include "modify.h"
+#include "pair_lj_break.h"
+
+using namespace LAMMPS_NS;
+
+static const char *AUTHOR = "ljbreak developers";
+#define LJBREAK_INFO(what) \
+  what " v" LJBREAK_VERSION " (git " LJBREAK_GIT_REVISION "), built for LAMMPS " \
+       LJBREAK_LAMMPS_VERSION_STRING
+
+static Pair *pair_creator(LAMMPS *lmp)
+{
+  return new PairLJBreak(lmp);
+}
+
+static Fix *fix_creator(LAMMPS *lmp, int narg, char **arg)
+{
+  return new FixLJBreakBonds(lmp, narg, arg);
+}
+
+static Compute *compute_creator(LAMMPS *lmp, int narg, char **arg)
+{
+  return new ComputeLJBreakAtom(lmp, narg, arg);
+}
+
+/* ---------------------------------------------------------------------- */
+
+extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
+{
+  auto register_plugin = (lammpsplugin_regfunc) regfunc;
+  lammpsplugin_t plugin;
+  plugin.version = LJBREAK_LAMMPS_VERSION_STRING;
+  plugin.author = AUTHOR;
+  plugin.handle = handle;
+
+  plugin.style = "pair";
+  plugin.name = "lj/break";
+  plugin.info = LJBREAK_INFO("lj/break pair style: Lennard-Jones bonds that break irreversibly at b");
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &pair_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "fix";
+  plugin.name = PairLJBreak::FIX_STYLE;
+  plugin.info = LJBREAK_INFO("internal fix of lj/break: the per-atom bond network");
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &fix_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "compute";
+  plugin.name = "lj/break/atom";
+  plugin.info = LJBREAK_INFO("lj/break/atom compute: per-atom intact and broken bonds, damage");
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &compute_creator;
+  (*register_plugin)(&plugin, lmp);
+}
+
+/* ----------------------------------------------------------------------
+   for a LAMMPS without PLUGIN: enter the creators in the style maps
+   directly; returns 0
+------------------------------------------------------------------------- */
+
+extern "C" int ljbreak_register(void *ptr)
+{
+  auto lmp = static_cast<LAMMPS *>(ptr);
+  (*lmp->force->pair_map)["lj/break"] = &pair_creator;
+  (*lmp->modify->fix_map)[PairLJBreak::FIX_STYLE] = &fix_creator;
+  (*lmp->modify->compute_map)["lj/break/atom"] = &compute_creator;
+  return 0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+extern "C" const char *ljbreak_info()
+{
+  return LJBREAK_INFO("lj/break");
+}

@@ -1,0 +1,643 @@
+/* ----------------------------------------------------------------------
+   lj/break: bonded-particle Lennard-Jones pair style with irreversible
+   bond breaking, as a LAMMPS plugin.  GPL-2.0, like LAMMPS.
+
+   The model follows the particle method for loose media (after Krivtsov):
+   Pi(r) = D [(a/r)^12 - 2 (a/r)^6], f(r) = -Pi'(r); b = a (13/7)^(1/6)
+   is the inflection point of Pi, where the attraction is largest.
+------------------------------------------------------------------------- */
+
+#include "pair_lj_break.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "fix_lj_break_bonds.h"
+#include "force.h"
+#include "ljbreak_version.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "update.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <unordered_map>
+
+using namespace LAMMPS_NS;
+
+// b/a where Pi''(b) = 0
+static const double B_OVER_A = std::pow(13.0 / 7.0, 1.0 / 6.0);
+static constexpr int DEFAULT_MAXBOND = 16;
+static constexpr int NEXTRA = 4;
+
+/* ---------------------------------------------------------------------- */
+
+PairLJBreak::PairLJBreak(LAMMPS *lmp) :
+    Pair(lmp), cut_global(0.0), maxbond(DEFAULT_MAXBOND), any_damping(false), D(nullptr),
+    a(nullptr), b(nullptr), gamma(nullptr), lj1(nullptr), lj2(nullptr), lj3(nullptr),
+    lj4(nullptr), asq(nullptr), bsq(nullptr), offset(nullptr), bonds(nullptr)
+{
+  restartinfo = 1;
+  writedata = 1;
+  single_enable = 1;
+
+  // global outputs summed over ranks by compute pair:
+  // intact bonds, broken bonds, energy released by breaking, bonds formed
+  nextra = NEXTRA;
+  pvector = new double[NEXTRA];
+  for (int k = 0; k < NEXTRA; k++) pvector[k] = 0.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+PairLJBreak::~PairLJBreak()
+{
+  if (copymode) return;
+  if (modify->find_fix(FIX_ID) >= 0) modify->delete_fix(FIX_ID);
+  delete[] pvector;
+
+  if (allocated) {
+    memory->destroy(setflag);
+    memory->destroy(cutsq);
+    memory->destroy(D);
+    memory->destroy(a);
+    memory->destroy(b);
+    memory->destroy(gamma);
+    memory->destroy(lj1);
+    memory->destroy(lj2);
+    memory->destroy(lj3);
+    memory->destroy(lj4);
+    memory->destroy(asq);
+    memory->destroy(bsq);
+    memory->destroy(offset);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   bonded pairs: full Pi up to b, break beyond; others: contact for r < a
+------------------------------------------------------------------------- */
+
+void PairLJBreak::compute(int eflag, int vflag)
+{
+  ev_init(eflag, vflag);
+  if (!bonds->formed)
+    form_network();
+  else if (neighbor->ago == 0)
+    bonds->sync();
+
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  const int *type = atom->type;
+  const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const double *special_lj = force->special_lj;
+  const int newton_pair = force->newton_pair;
+  int *npartner = bonds->npartner;
+  tagint **partner = bonds->partner;
+  double *released = bonds->released;
+
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const double xtmp = x[i][0];
+    const double ytmp = x[i][1];
+    const double ztmp = x[i][2];
+    const int itype = type[i];
+    const int *jlist = firstneigh[i];
+    const int jnum = numneigh[i];
+    const double *bsqi = bsq[itype];
+    const double *asqi = asq[itype];
+
+    for (int jj = 0; jj < jnum; jj++) {
+      int j = jlist[jj];
+      const double factor_lj = special_lj[sbmask(j)];
+      j &= NEIGHMASK;
+
+      const double delx = xtmp - x[j][0];
+      const double dely = ytmp - x[j][1];
+      const double delz = ztmp - x[j][2];
+      const double rsq = delx * delx + dely * dely + delz * delz;
+      const int jtype = type[j];
+
+      // bonds are few per atom: a linear search beats any index structure
+      int slot = -1;
+      const tagint jtag = tag[j];
+      const tagint *ipartner = partner[i];
+      for (int k = npartner[i] - 1; k >= 0; k--)
+        if (ipartner[k] == jtag) {
+          slot = k;
+          break;
+        }
+
+      if (rsq > bsqi[jtype]) {
+        if (slot < 0) continue;
+        // the bond breaks in this step; it carried Pi(r) - offset
+        const double r2inv = 1.0 / rsq;
+        const double r6inv = r2inv * r2inv * r2inv;
+        const double half = -0.5 * factor_lj *
+            (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - offset[itype][jtype]);
+        bonds->remove_slot(i, slot);
+        released[i] += half;
+        if (j < nlocal) {
+          const int jslot = bonds->find_partner(j, tag[i]);
+          if (jslot >= 0) bonds->remove_slot(j, jslot);
+          released[j] += half;
+        } else if (newton_pair) {
+          bonds->queue_break(jtag, tag[i], half);
+        }
+        // with newton off the owner of j computes this pair and breaks its side
+        continue;
+      }
+      if (slot < 0 && rsq >= asqi[jtype]) continue;
+
+      const double r2inv = 1.0 / rsq;
+      const double r6inv = r2inv * r2inv * r2inv;
+
+      const double forcelj = r6inv * (lj1[itype][jtype] * r6inv - lj2[itype][jtype]);
+      double fpair = factor_lj * forcelj * r2inv;
+      if (any_damping) {
+        const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
+            delz * (v[i][2] - v[j][2]);
+        fpair -= gamma[itype][jtype] * vr * r2inv;
+      }
+
+      f[i][0] += delx * fpair;
+      f[i][1] += dely * fpair;
+      f[i][2] += delz * fpair;
+      if (newton_pair || j < nlocal) {
+        f[j][0] -= delx * fpair;
+        f[j][1] -= dely * fpair;
+        f[j][2] -= delz * fpair;
+      }
+
+      double evdwl = 0.0;
+      if (eflag) {
+        // contacts are shifted by Pi(a) = -D so that they are continuous at a
+        const double shift = (slot >= 0) ? offset[itype][jtype] : -D[itype][jtype];
+        evdwl = factor_lj * (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - shift);
+      }
+      if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, delx, dely, delz);
+    }
+  }
+
+  if (eflag_global) tally_network();
+  if (vflag_fdotr) virial_fdotr_compute();
+}
+
+/* ----------------------------------------------------------------------
+   per-rank shares of the global network outputs; compute pair sums them.
+   Breaks queued for atoms owned elsewhere are moved to the broken side here.
+------------------------------------------------------------------------- */
+
+void PairLJBreak::tally_network()
+{
+  double intact2 = 0.0, initial2 = 0.0, energy = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    intact2 += bonds->npartner[i];
+    initial2 += bonds->nbond0[i];
+    energy += bonds->released[i];
+  }
+  intact2 -= bonds->pending_breaks();
+  pvector[0] = 0.5 * intact2;
+  pvector[1] = 0.5 * (initial2 - intact2);
+  pvector[2] = energy + bonds->pending_energy();
+  pvector[3] = 0.5 * initial2;
+}
+
+/* ----------------------------------------------------------------------
+   bond every pair closer than b; collective
+------------------------------------------------------------------------- */
+
+void PairLJBreak::form_network()
+{
+  bonds->clear_network();
+
+  double **x = atom->x;
+  const int *type = atom->type;
+  const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+
+  for (int ii = 0; ii < list->inum; ii++) {
+    const int i = list->ilist[ii];
+    const int *jlist = list->firstneigh[i];
+    for (int jj = 0; jj < list->numneigh[i]; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double delx = x[i][0] - x[j][0];
+      const double dely = x[i][1] - x[j][1];
+      const double delz = x[i][2] - x[j][2];
+      if (delx * delx + dely * dely + delz * delz >= bsq[type[i]][type[j]]) continue;
+      bonds->add_partner(i, tag[j]);
+      if (j < nlocal)
+        bonds->add_partner(j, tag[i]);
+      else
+        bonds->queue_add(tag[j], tag[i]);
+    }
+  }
+  bonds->sync();
+  bonds->formed = true;
+}
+
+/* ----------------------------------------------------------------------
+   drop bonds whose partner is not within b of the atom: its atom was
+   deleted, or it was moved away between runs.  They leave the network
+   without counting as broken.  Each owner checks its own side.
+------------------------------------------------------------------------- */
+
+void PairLJBreak::prune_network()
+{
+  double **x = atom->x;
+  const int *type = atom->type;
+  const tagint *tag = atom->tag;
+  const int nall = atom->nlocal + atom->nghost;
+
+  std::unordered_multimap<tagint, int> where;
+  where.reserve(nall);
+  for (int k = 0; k < nall; k++) where.emplace(tag[k], k);
+
+  bigint nforget = 0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    for (int slot = bonds->npartner[i] - 1; slot >= 0; slot--) {
+      bool near = false;
+      auto range = where.equal_range(bonds->partner[i][slot]);
+      for (auto it = range.first; it != range.second && !near; ++it) {
+        const int k = it->second;
+        const double delx = x[i][0] - x[k][0];
+        const double dely = x[i][1] - x[k][1];
+        const double delz = x[i][2] - x[k][2];
+        near = delx * delx + dely * dely + delz * delz <= bsq[type[i]][type[k]];
+      }
+      if (!near) {
+        bonds->forget_bond(i, slot);
+        nforget++;
+      }
+    }
+  }
+
+  bigint nall_forget = 0;
+  MPI_Allreduce(&nforget, &nall_forget, 1, MPI_LMP_BIGINT, MPI_SUM, world);
+  if (nall_forget && comm->me == 0)
+    error->warning(FLERR,
+                   "Pair style lj/break: {} bond ends whose partner was deleted or is beyond b "
+                   "were removed from the network (not counted as broken)",
+                   nall_forget);
+}
+
+/* ----------------------------------------------------------------------
+   tag-based bonds need each bond to have one image within b
+------------------------------------------------------------------------- */
+
+void PairLJBreak::check_box()
+{
+  double bmax = 0.0;
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) bmax = std::max(bmax, std::sqrt(bsq[i][j]));
+  const double *prd = domain->prd;
+  const char *names = "xyz";
+  for (int d = 0; d < domain->dimension; d++)
+    if (domain->periodicity[d] && prd[d] < 2.0 * bmax)
+      error->all(FLERR,
+                 "Pair style lj/break: periodic box length {} in {} is shorter than 2 b = {}",
+                 prd[d], names[d], 2.0 * bmax);
+}
+
+/* ----------------------------------------------------------------------
+   form the network at the first setup after pair_style; later setups only
+   drop bonds to atoms that are gone
+------------------------------------------------------------------------- */
+
+void PairLJBreak::setup()
+{
+  check_box();
+  if (!bonds->formed) {
+    form_network();
+  } else {
+    bonds->sync();
+    prune_network();
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::allocate()
+{
+  allocated = 1;
+  const int np1 = atom->ntypes + 1;
+
+  memory->create(setflag, np1, np1, "pair:setflag");
+  for (int i = 1; i < np1; i++)
+    for (int j = i; j < np1; j++) setflag[i][j] = 0;
+
+  memory->create(cutsq, np1, np1, "pair:cutsq");
+  memory->create(D, np1, np1, "pair:D");
+  memory->create(a, np1, np1, "pair:a");
+  memory->create(b, np1, np1, "pair:b");
+  memory->create(gamma, np1, np1, "pair:gamma");
+  memory->create(lj1, np1, np1, "pair:lj1");
+  memory->create(lj2, np1, np1, "pair:lj2");
+  memory->create(lj3, np1, np1, "pair:lj3");
+  memory->create(lj4, np1, np1, "pair:lj4");
+  memory->create(asq, np1, np1, "pair:asq");
+  memory->create(bsq, np1, np1, "pair:bsq");
+  memory->create(offset, np1, np1, "pair:offset");
+}
+
+/* ----------------------------------------------------------------------
+   pair_style lj/break [cutoff Rc] [maxbond N]
+   issuing pair_style lj/break again starts a fresh bond network
+------------------------------------------------------------------------- */
+
+void PairLJBreak::settings(int narg, char **arg)
+{
+  cut_global = 0.0;
+  maxbond = DEFAULT_MAXBOND;
+
+  for (int iarg = 0; iarg < narg; iarg += 2) {
+    const std::string key = arg[iarg];
+    if (key != "cutoff" && key != "maxbond")
+      error->all(FLERR, "Unknown pair_style lj/break keyword: {} (expected cutoff or maxbond)", key);
+    if (iarg + 1 >= narg) error->all(FLERR, "pair_style lj/break: keyword {} needs a value", key);
+    if (key == "cutoff") {
+      cut_global = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (cut_global <= 0.0)
+        error->all(FLERR, "pair_style lj/break: cutoff {} must be > 0", arg[iarg + 1]);
+    } else {
+      maxbond = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (maxbond < 1) error->all(FLERR, "pair_style lj/break: maxbond {} must be >= 1", arg[iarg + 1]);
+    }
+  }
+
+  if (modify->find_fix(FIX_ID) >= 0) modify->delete_fix(FIX_ID);
+  bonds = nullptr;
+}
+
+/* ----------------------------------------------------------------------
+   pair_coeff I J D a [b] [gamma G]
+------------------------------------------------------------------------- */
+
+void PairLJBreak::coeff(int narg, char **arg)
+{
+  if (narg < 4 || narg > 7)
+    error->all(FLERR, "pair_coeff lj/break: expected I J D a [b] [gamma G], got {} arguments", narg);
+  if (!allocated) allocate();
+
+  int ilo, ihi, jlo, jhi;
+  utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
+  utils::bounds(FLERR, arg[1], 1, atom->ntypes, jlo, jhi, error);
+
+  const double D_one = utils::numeric(FLERR, arg[2], false, lmp);
+  const double a_one = utils::numeric(FLERR, arg[3], false, lmp);
+  if (D_one <= 0.0) error->all(FLERR, "pair_coeff lj/break: D = {} must be > 0", arg[2]);
+  if (a_one <= 0.0) error->all(FLERR, "pair_coeff lj/break: a = {} must be > 0", arg[3]);
+
+  double b_one = B_OVER_A * a_one;
+  double gamma_one = 0.0;
+  int iarg = 4;
+  if (iarg < narg && strcmp(arg[iarg], "gamma") != 0) {
+    b_one = utils::numeric(FLERR, arg[iarg], false, lmp);
+    if (b_one <= a_one)
+      error->all(FLERR, "pair_coeff lj/break: b = {} must be > a = {}", arg[iarg], arg[3]);
+    iarg++;
+  }
+  if (iarg < narg) {
+    if (strcmp(arg[iarg], "gamma") != 0)
+      error->all(FLERR, "Unknown pair_coeff lj/break keyword: {} (expected gamma)", arg[iarg]);
+    if (iarg + 1 >= narg) error->all(FLERR, "pair_coeff lj/break: keyword gamma needs a value");
+    gamma_one = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    if (gamma_one < 0.0) error->all(FLERR, "pair_coeff lj/break: gamma = {} must be >= 0", arg[iarg + 1]);
+    iarg += 2;
+  }
+  if (iarg != narg)
+    error->all(FLERR, "pair_coeff lj/break: unexpected argument {} after gamma", arg[iarg]);
+
+  int count = 0;
+  for (int i = ilo; i <= ihi; i++) {
+    for (int j = std::max(jlo, i); j <= jhi; j++) {
+      D[i][j] = D_one;
+      a[i][j] = a_one;
+      b[i][j] = b_one;
+      gamma[i][j] = gamma_one;
+      setflag[i][j] = 1;
+      count++;
+    }
+  }
+  if (count == 0) error->all(FLERR, "pair_coeff lj/break: no type pair in {} {}", arg[0], arg[1]);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::init_style()
+{
+  if (!atom->tag_enable)
+    error->all(FLERR, "Pair style lj/break requires atom IDs (atom_modify id yes)");
+
+  any_damping = false;
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) {
+      const double g = setflag[i][j] ? gamma[i][j] : std::sqrt(gamma[i][i] * gamma[j][j]);
+      if (g > 0.0) any_damping = true;
+    }
+  if (any_damping && !comm->ghost_velocity)
+    error->all(FLERR, "Pair style lj/break: gamma > 0 needs ghost velocities (comm_modify vel yes)");
+
+#if LJBREAK_LAMMPS_VERSION_NUMBER >= 20220217
+  neighbor->add_request(this);
+#else
+  neighbor->request(this, instance_me);
+#endif
+
+  const int ifix = modify->find_fix(FIX_ID);
+  if (ifix >= 0)
+    bonds = dynamic_cast<FixLJBreakBonds *>(modify->fix[ifix]);
+  else
+    bonds = dynamic_cast<FixLJBreakBonds *>(
+        modify->add_fix(fmt::format("{} all {} {}", FIX_ID, FIX_STYLE, maxbond)));
+  if (!bonds) error->all(FLERR, "Pair style lj/break: fix {} is not of style {}", FIX_ID, FIX_STYLE);
+}
+
+/* ----------------------------------------------------------------------
+   mixing: D and gamma like energies, a and b like distances (pair_modify mix)
+------------------------------------------------------------------------- */
+
+double PairLJBreak::init_one(int i, int j)
+{
+  if (setflag[i][j] == 0) {
+    D[i][j] = mix_energy(D[i][i], D[j][j], a[i][i], a[j][j]);
+    a[i][j] = mix_distance(a[i][i], a[j][j]);
+    b[i][j] = mix_distance(b[i][i], b[j][j]);
+    gamma[i][j] = std::sqrt(gamma[i][i] * gamma[j][j]);
+  }
+  if (cut_global > 0.0 && cut_global < b[i][j])
+    error->all(FLERR, "pair_style lj/break: cutoff {} is shorter than b = {} of types {} {}",
+               cut_global, b[i][j], i, j);
+
+  const double a6 = std::pow(a[i][j], 6.0);
+  lj1[i][j] = 12.0 * D[i][j] * a6 * a6;
+  lj2[i][j] = 12.0 * D[i][j] * a6;
+  lj3[i][j] = D[i][j] * a6 * a6;
+  lj4[i][j] = 2.0 * D[i][j] * a6;
+  asq[i][j] = a[i][j] * a[i][j];
+  bsq[i][j] = b[i][j] * b[i][j];
+  if (offset_flag) {
+    const double ratio6 = a6 / std::pow(b[i][j], 6.0);
+    offset[i][j] = D[i][j] * ratio6 * (ratio6 - 2.0);
+  } else {
+    offset[i][j] = 0.0;
+  }
+
+  D[j][i] = D[i][j];
+  a[j][i] = a[i][j];
+  b[j][i] = b[i][j];
+  gamma[j][i] = gamma[i][j];
+  lj1[j][i] = lj1[i][j];
+  lj2[j][i] = lj2[i][j];
+  lj3[j][i] = lj3[i][j];
+  lj4[j][i] = lj4[i][j];
+  asq[j][i] = asq[i][j];
+  bsq[j][i] = bsq[i][j];
+  offset[j][i] = offset[i][j];
+
+  return (cut_global > 0.0) ? cut_global : b[i][j];
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::write_restart(FILE *fp)
+{
+  write_restart_settings(fp);
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) {
+      fwrite(&setflag[i][j], sizeof(int), 1, fp);
+      if (setflag[i][j]) {
+        fwrite(&D[i][j], sizeof(double), 1, fp);
+        fwrite(&a[i][j], sizeof(double), 1, fp);
+        fwrite(&b[i][j], sizeof(double), 1, fp);
+        fwrite(&gamma[i][j], sizeof(double), 1, fp);
+      }
+    }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::read_restart(FILE *fp)
+{
+  read_restart_settings(fp);
+  allocate();
+
+  const int me = comm->me;
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) {
+      if (me == 0) utils::sfread(FLERR, &setflag[i][j], sizeof(int), 1, fp, nullptr, error);
+      MPI_Bcast(&setflag[i][j], 1, MPI_INT, 0, world);
+      if (setflag[i][j]) {
+        if (me == 0) {
+          utils::sfread(FLERR, &D[i][j], sizeof(double), 1, fp, nullptr, error);
+          utils::sfread(FLERR, &a[i][j], sizeof(double), 1, fp, nullptr, error);
+          utils::sfread(FLERR, &b[i][j], sizeof(double), 1, fp, nullptr, error);
+          utils::sfread(FLERR, &gamma[i][j], sizeof(double), 1, fp, nullptr, error);
+        }
+        MPI_Bcast(&D[i][j], 1, MPI_DOUBLE, 0, world);
+        MPI_Bcast(&a[i][j], 1, MPI_DOUBLE, 0, world);
+        MPI_Bcast(&b[i][j], 1, MPI_DOUBLE, 0, world);
+        MPI_Bcast(&gamma[i][j], 1, MPI_DOUBLE, 0, world);
+      }
+    }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::write_restart_settings(FILE *fp)
+{
+  fwrite(&cut_global, sizeof(double), 1, fp);
+  fwrite(&maxbond, sizeof(int), 1, fp);
+  fwrite(&offset_flag, sizeof(int), 1, fp);
+  fwrite(&mix_flag, sizeof(int), 1, fp);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::read_restart_settings(FILE *fp)
+{
+  if (comm->me == 0) {
+    utils::sfread(FLERR, &cut_global, sizeof(double), 1, fp, nullptr, error);
+    utils::sfread(FLERR, &maxbond, sizeof(int), 1, fp, nullptr, error);
+    utils::sfread(FLERR, &offset_flag, sizeof(int), 1, fp, nullptr, error);
+    utils::sfread(FLERR, &mix_flag, sizeof(int), 1, fp, nullptr, error);
+  }
+  MPI_Bcast(&cut_global, 1, MPI_DOUBLE, 0, world);
+  MPI_Bcast(&maxbond, 1, MPI_INT, 0, world);
+  MPI_Bcast(&offset_flag, 1, MPI_INT, 0, world);
+  MPI_Bcast(&mix_flag, 1, MPI_INT, 0, world);
+}
+
+/* ----------------------------------------------------------------------
+   coefficients only: a data file does not keep the bond network
+------------------------------------------------------------------------- */
+
+void PairLJBreak::write_data(FILE *fp)
+{
+  for (int i = 1; i <= atom->ntypes; i++)
+    fprintf(fp, "%d %g %g %g gamma %g\n", i, D[i][i], a[i][i], b[i][i], gamma[i][i]);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::write_data_all(FILE *fp)
+{
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++)
+      fprintf(fp, "%d %d %g %g %g gamma %g\n", i, j, D[i][j], a[i][j], b[i][j], gamma[i][j]);
+}
+
+/* ----------------------------------------------------------------------
+   the conservative part of compute() for one pair (damping needs velocities)
+------------------------------------------------------------------------- */
+
+double PairLJBreak::single(int i, int j, int itype, int jtype, double rsq, double /*factor_coul*/,
+                           double factor_lj, double &fforce)
+{
+  const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  bool bonded = false;
+  if (bonds && i < nlocal)
+    bonded = bonds->find_partner(i, tag[j]) >= 0;
+  else if (bonds && j < nlocal)
+    bonded = bonds->find_partner(j, tag[i]) >= 0;
+
+  fforce = 0.0;
+  if (bonded ? rsq > bsq[itype][jtype] : rsq >= asq[itype][jtype]) return 0.0;
+
+  const double r2inv = 1.0 / rsq;
+  const double r6inv = r2inv * r2inv * r2inv;
+  fforce = factor_lj * r6inv * (lj1[itype][jtype] * r6inv - lj2[itype][jtype]) * r2inv;
+  const double shift = bonded ? offset[itype][jtype] : -D[itype][jtype];
+  return factor_lj * (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - shift);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void *PairLJBreak::extract(const char *str, int &dim)
+{
+  dim = 2;
+  if (strcmp(str, "D") == 0) return (void *) D;
+  if (strcmp(str, "a") == 0) return (void *) a;
+  if (strcmp(str, "b") == 0) return (void *) b;
+  if (strcmp(str, "gamma") == 0) return (void *) gamma;
+  return nullptr;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double PairLJBreak::memory_usage()
+{
+  const int n = atom->ntypes + 1;
+  return Pair::memory_usage() + 13.0 * n * n * sizeof(double);
+}

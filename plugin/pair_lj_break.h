@@ -1,0 +1,58 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   lj/break: bonded-particle Lennard-Jones pair style with irreversible
+   bond breaking, as a LAMMPS plugin.  GPL-2.0, like LAMMPS.
+------------------------------------------------------------------------- */
+
+#ifndef LMP_PAIR_LJ_BREAK_H
+#define LMP_PAIR_LJ_BREAK_H
+
+#include "pair.h"
+
+namespace LAMMPS_NS {
+
+// Pi(r) = D [(a/r)^12 - 2 (a/r)^6] on bonded pairs up to r = b, where a
+// bond breaks for good; other pairs only repel, with Pi(r) + D for r < a.
+// Optional viscous damping -gamma (v_ij.e_ij) e_ij on bonds and contacts.
+
+class PairLJBreak : public Pair {
+ public:
+  static constexpr const char *FIX_ID = "LJ_BREAK_BONDS";
+  static constexpr const char *FIX_STYLE = "LJ_BREAK_BONDS";
+
+  PairLJBreak(class LAMMPS *);
+  ~PairLJBreak() override;
+  void compute(int, int) override;
+  void settings(int, char **) override;
+  void coeff(int, char **) override;
+  void init_style() override;
+  double init_one(int, int) override;
+  void setup() override;
+  void write_restart(FILE *) override;
+  void read_restart(FILE *) override;
+  void write_restart_settings(FILE *) override;
+  void read_restart_settings(FILE *) override;
+  void write_data(FILE *) override;
+  void write_data_all(FILE *) override;
+  double single(int, int, int, int, double, double, double, double &) override;
+  void *extract(const char *, int &) override;
+  double memory_usage() override;
+
+ protected:
+  double cut_global;    // neighbour cutoff requested with the cutoff keyword, 0 = use b
+  int maxbond;          // capacity of each atom's bond list
+  bool any_damping;     // some gamma > 0: needs ghost velocities
+  double **D, **a, **b, **gamma;
+  double **lj1, **lj2, **lj3, **lj4;    // force and energy prefactors
+  double **asq, **bsq, **offset;        // contact range, bond range, bond energy shift
+  class FixLJBreakBonds *bonds;
+
+  virtual void allocate();
+  void form_network();
+  void prune_network();
+  void tally_network();
+  void check_box();
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
