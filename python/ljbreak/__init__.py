@@ -1,0 +1,13 @@
+"""Python helpers for the ``lj/break`` LAMMPS pair style plugin.
+
+The plugin library (``ljbreakplugin.so``) is built by ``scripts/setup.sh``
+for two LAMMPS builds: Debian 12's LAMMPS (29 Sep 2021) and the PyPI
+``lammps`` wheel (22 Jul 2025). :func:`load` registers it in a running
+LAMMPS instance of either.
+"""
+
+from .loader import load, plugin_path
+
+__version__ = "0.1.0"
+
+__all__ = ["load", "plugin_path", "__version__"]

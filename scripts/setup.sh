@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# Make a Debian 12 machine ready to build and test ljbreak against both LAMMPS
+# builds: Debian's LAMMPS 29 Sep 2021 and the PyPI lammps wheel (22 Jul 2025).
+# Idempotent: a second run only checks and rebuilds what changed.
+# Run as root (apt); everything else goes under build/ and .venv/.
+set -euo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$repo"
+start=$SECONDS
+say() { echo "[setup] $*"; }
+
+# --- a. Debian packages ------------------------------------------------------
+apt_packages=(lammps liblammps-dev python3-lammps openmpi-bin libopenmpi-dev
+              python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils)
+missing=()
+for p in "${apt_packages[@]}"; do
+    status=$(dpkg-query -W -f='${db:Status-Abbrev}' "$p" 2>/dev/null || true)
+    [[ $status == ii* ]] || missing+=("$p")
+done
+if ((${#missing[@]})); then
+    if ((EUID != 0)); then
+        echo "[setup] missing Debian packages: ${missing[*]}; run as root" >&2
+        exit 1
+    fi
+    say "apt: installing ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get -qq update
+    apt-get -qq install -y "${missing[@]}" >/dev/null
+else
+    say "apt: all packages present"
+fi
+
+# --- b. headers of Debian's LAMMPS source package ----------------------------
+debian_src=$repo/build/lammps-20210929-src
+say "headers: $debian_src"
+bash scripts/fetch-debian-headers.sh "$debian_src"
+
+# --- c. virtual environments -------------------------------------------------
+# Both from Debian's Python 3.11, whose dist-packages hold Debian's lammps module.
+py=/usr/bin/python3
+
+# make_venv NAME VENV_ARGS -- PIP_REQUIREMENTS...
+make_venv() {
+    local name=$1 venv=$repo/.venv/$1 stamp hash
+    shift
+    local venv_args=()
+    while [[ $1 != -- ]]; do venv_args+=("$1"); shift; done
+    shift
+    # The stamp records what was installed; pip runs again only when the
+    # requirements, pyproject.toml or the interpreter change.
+    hash=$( { printf '%s\n' "${venv_args[@]}" "$@"; cat pyproject.toml; "$py" -VV; } \
+            | sha256sum | cut -d' ' -f1)
+    stamp=$venv/.ljbreak-setup-stamp
+    if [[ -x $venv/bin/python && -f $stamp && $(<"$stamp") == "$hash" ]]; then
+        say "venv $name: up to date"
+        return
+    fi
+    say "venv $name: installing $*"
+    [[ -x $venv/bin/python ]] || "$py" -m venv "${venv_args[@]}" "$venv"
+    "$venv/bin/python" -m pip install -q --disable-pip-version-check "$@" -e "$repo"
+    echo "$hash" > "$stamp"
+}
+
+make_venv debian --system-site-packages -- pytest numpy
+make_venv current -- lammps==2025.7.22.4.0 mpich==5.0.2 pytest numpy
+
+# --- d. the plugin, once per LAMMPS build ------------------------------------
+if [[ -f CMakeLists.txt ]]; then
+    wheel_cmake=$(.venv/current/bin/python -c \
+        'import lammps, os; print(os.path.join(os.path.dirname(lammps.__file__), "cmake"))')
+    say "build debian: build/debian"
+    scripts/with-lammps debian cmake -S . -B build/debian -G Ninja \
+        -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=/usr/bin/mpicxx \
+        -DLJBREAK_LAMMPS=debian -DLJBREAK_DEBIAN_SRC="$debian_src" >/dev/null
+    scripts/with-lammps debian cmake --build build/debian
+    say "build current: build/current"
+    scripts/with-lammps current cmake -S . -B build/current -G Ninja \
+        -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$repo/.venv/current/bin/mpicxx" \
+        -DLJBREAK_LAMMPS=current -DCMAKE_PREFIX_PATH="$wheel_cmake" >/dev/null
+    scripts/with-lammps current cmake --build build/current
+else
+    say "no CMakeLists.txt yet: plugin not built"
+fi
+
+# --- e. summary ------------------------------------------------------------
+say "done in $((SECONDS - start)) s"
+say "  Debian LAMMPS:  /usr/bin/lmp, python .venv/debian/bin/python, plugin build/debian/ljbreakplugin.so"
+say "  PyPI LAMMPS:    .venv/current/bin/lmp, python .venv/current/bin/python, plugin build/current/ljbreakplugin.so"
+say "  source headers: build/lammps-20210929-src/src"
+say "  run a command:  scripts/with-lammps debian|current CMD...   tests: scripts/test.sh"

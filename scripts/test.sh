@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# The project's test command: set up (idempotent), then run the Python test
+# suite once against each LAMMPS build. Extra arguments go to pytest.
+# Fails if either run fails, collects no tests, or passes none.
+set -euo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$repo"
+
+bash scripts/setup.sh
+
+results=build/test-results
+mkdir -p "$results"
+failed=0 total_passed=0 total_failed=0 total_skipped=0
+summary=()
+for flavor in debian current; do
+    xml=$results/$flavor.xml
+    rm -f "$xml"
+    echo "[test] $flavor: python -m pytest tests -ra $*"
+    rc=0
+    scripts/with-lammps "$flavor" python -m pytest tests -ra --junitxml="$xml" "$@" || rc=$?
+    # Counts from the JUnit report; a missing report (pytest crashed) counts as nothing.
+    read -r passed nfailed skipped < <(.venv/"$flavor"/bin/python - "$xml" <<'PY'
+import sys
+import xml.etree.ElementTree as ET
+try:
+    root = ET.parse(sys.argv[1]).getroot()
+except (OSError, ET.ParseError):
+    print(0, 0, 0)
+    raise SystemExit
+suites = [root] if root.tag == "testsuite" else root.iter("testsuite")
+n = {k: 0 for k in ("tests", "failures", "errors", "skipped")}
+for suite in suites:
+    for k in n:
+        n[k] += int(suite.get(k, 0))
+print(n["tests"] - n["failures"] - n["errors"] - n["skipped"],
+      n["failures"] + n["errors"], n["skipped"])
+PY
+)
+    entry="$flavor $passed passed"
+    if ((nfailed)); then entry+=" ($nfailed failed)"; fi
+    summary+=("$entry")
+    total_passed=$((total_passed + passed))
+    total_failed=$((total_failed + nfailed))
+    total_skipped=$((total_skipped + skipped))
+    if ((rc == 5)); then
+        echo "[test] $flavor: pytest collected no tests" >&2
+        failed=1
+    elif ((rc != 0)); then
+        echo "[test] $flavor: pytest exited $rc" >&2
+        failed=1
+    elif ((passed == 0)); then
+        echo "[test] $flavor: no test passed" >&2
+        failed=1
+    fi
+done
+
+echo "ljbreak tests: ${summary[0]}, ${summary[1]}"
+echo "total: $total_passed passed, $total_failed failed, $total_skipped skipped"
+exit "$failed"

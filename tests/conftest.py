@@ -1,0 +1,87 @@
+"""Shared fixtures: LAMMPS instances with lj/break loaded, and deck runs.
+
+The suite runs once per LAMMPS build, inside ``scripts/with-lammps FLAVOR``,
+which puts that build's ``lmp``, ``mpirun`` and Python module first.
+"""
+
+import os
+import re
+import subprocess
+
+import pytest
+
+from ljbreak.deck import LOAD_LINE
+import ljbreak
+
+FLAVOR = os.environ.get("LJBREAK_FLAVOR", "unknown")
+QUIET = ["-log", "none", "-screen", "none", "-nocite"]
+
+
+def new_lammps(*cmdargs):
+    """A LAMMPS instance of the running build with lj/break registered."""
+    from lammps import lammps
+    lmp = lammps(cmdargs=[*QUIET, *cmdargs])
+    ljbreak.load(lmp)
+    return lmp
+
+
+@pytest.fixture
+def make_lmp():
+    """Factory of LAMMPS instances, closed at teardown."""
+    made = []
+
+    def factory(*cmdargs):
+        lmp = new_lammps(*cmdargs)
+        made.append(lmp)
+        return lmp
+
+    yield factory
+    for lmp in made:
+        lmp.close()
+
+
+def mpirun_prefix(nprocs):
+    """``mpirun`` arguments for ``nprocs`` ranks on a machine with fewer cores.
+
+    Open MPI (Debian) refuses more ranks than cores unless told; MPICH's
+    hydra (PyPI build) oversubscribes by default and rejects that flag.
+    """
+    if nprocs <= 1:
+        return []
+    extra = ["--oversubscribe"] if FLAVOR == "debian" else []
+    return ["mpirun", *extra, "-np", str(nprocs)]
+
+
+class LammpsRun:
+    """Result of one ``lmp`` process: return code, output and log."""
+
+    def __init__(self, proc, log_path):
+        self.returncode = proc.returncode
+        self.output = proc.stdout + proc.stderr
+        self.log = log_path.read_text() if log_path.exists() else ""
+
+    def thermo(self):
+        """Thermo rows of the log as a list of dicts (last run only)."""
+        rows, header = [], None
+        for line in self.log.splitlines():
+            words = line.split()
+            if words[:1] == ["Step"]:
+                header, rows = words, []
+            elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
+                rows.append(dict(zip(header, map(float, words))))
+            elif header and line.startswith("Loop time"):
+                header = None
+        return rows
+
+
+def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=600):
+    """Run ``body`` (with the load line prepended) as ``lmp -in`` in ``tmp_path``."""
+    deck = tmp_path / name
+    deck.write_text(LOAD_LINE + "\n" + body)
+    log = tmp_path / (name + ".log")
+    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", deck.name, "-log", log.name, "-nocite"]
+    for key, value in variables:
+        cmd += ["-var", key, str(value)]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
+                          timeout=timeout, stdin=subprocess.DEVNULL)
+    return LammpsRun(proc, log)
