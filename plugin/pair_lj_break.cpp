@@ -84,11 +84,49 @@ PairLJBreak::~PairLJBreak()
 void PairLJBreak::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
-  if (!bonds->formed)
+  if (!bonds->formed) {
     form_network();
-  else if (neighbor->ago == 0)
+    flag_bonds();
+  } else if (neighbor->ago == 0 || firstbonded.size() != (size_t) list->inum + 1) {
     bonds->sync();
+    flag_bonds();
+  }
 
+  if (evflag) {
+    if (eflag_either) {
+      if (force->newton_pair) dispatch<1, 1, 1>();
+      else dispatch<1, 1, 0>();
+    } else {
+      if (force->newton_pair) dispatch<1, 0, 1>();
+      else dispatch<1, 0, 0>();
+    }
+  } else {
+    if (force->newton_pair) dispatch<0, 0, 1>();
+    else dispatch<0, 0, 0>();
+  }
+
+  if (eflag_global) tally_network();
+  if (vflag_fdotr) virial_fdotr_compute();
+}
+
+/* ----------------------------------------------------------------------
+   the force loop, specialised at compile time like LAMMPS's OPT styles
+------------------------------------------------------------------------- */
+
+template <int EVFLAG, int EFLAG, int NEWTON_PAIR>
+void PairLJBreak::dispatch()
+{
+  if (any_damping)
+    eval<EVFLAG, EFLAG, NEWTON_PAIR, 1>();
+  else
+    eval<EVFLAG, EFLAG, NEWTON_PAIR, 0>();
+}
+
+/* ---------------------------------------------------------------------- */
+
+template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP>
+void PairLJBreak::eval()
+{
   double **x = atom->x;
   double **v = atom->v;
   double **f = atom->f;
@@ -96,9 +134,6 @@ void PairLJBreak::compute(int eflag, int vflag)
   const tagint *tag = atom->tag;
   const int nlocal = atom->nlocal;
   const double *special_lj = force->special_lj;
-  const int newton_pair = force->newton_pair;
-  int *npartner = bonds->npartner;
-  tagint **partner = bonds->partner;
   double *released = bonds->released;
 
   const int inum = list->inum;
@@ -116,6 +151,12 @@ void PairLJBreak::compute(int eflag, int vflag)
     const int jnum = numneigh[i];
     const double *bsqi = bsq[itype];
     const double *asqi = asq[itype];
+    const double *lj1i = lj1[itype];
+    const double *lj2i = lj2[itype];
+    const double *gammai = gamma[itype];
+    unsigned char *ibonded = &bonded[firstbonded[ii]];
+    // accumulate on i in registers: f[j] stores would force reloads of f[i]
+    double fxtmp = 0.0, fytmp = 0.0, fztmp = 0.0;
 
     for (int jj = 0; jj < jnum; jj++) {
       int j = jlist[jj];
@@ -128,69 +169,87 @@ void PairLJBreak::compute(int eflag, int vflag)
       const double rsq = delx * delx + dely * dely + delz * delz;
       const int jtype = type[j];
 
-      // bonds are few per atom: a linear search beats any index structure
-      int slot = -1;
-      const tagint jtag = tag[j];
-      const tagint *ipartner = partner[i];
-      for (int k = npartner[i] - 1; k >= 0; k--)
-        if (ipartner[k] == jtag) {
-          slot = k;
-          break;
-        }
-
+      const bool is_bond = ibonded[jj];
       if (rsq > bsqi[jtype]) {
-        if (slot < 0) continue;
+        if (!is_bond) continue;
         // the bond breaks in this step; it carried Pi(r) - offset
         const double r2inv = 1.0 / rsq;
         const double r6inv = r2inv * r2inv * r2inv;
         const double half = -0.5 * factor_lj *
             (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - offset[itype][jtype]);
-        bonds->remove_slot(i, slot);
+        ibonded[jj] = 0;
+        bonds->remove_slot(i, bonds->find_partner(i, tag[j]));
         released[i] += half;
         if (j < nlocal) {
           const int jslot = bonds->find_partner(j, tag[i]);
           if (jslot >= 0) bonds->remove_slot(j, jslot);
           released[j] += half;
-        } else if (newton_pair) {
-          bonds->queue_break(jtag, tag[i], half);
+        } else if (NEWTON_PAIR) {
+          bonds->queue_break(tag[j], tag[i], half);
         }
         // with newton off the owner of j computes this pair and breaks its side
         continue;
       }
-      if (slot < 0 && rsq >= asqi[jtype]) continue;
+      if (!is_bond && rsq >= asqi[jtype]) continue;
 
       const double r2inv = 1.0 / rsq;
       const double r6inv = r2inv * r2inv * r2inv;
 
-      const double forcelj = r6inv * (lj1[itype][jtype] * r6inv - lj2[itype][jtype]);
+      const double forcelj = r6inv * (lj1i[jtype] * r6inv - lj2i[jtype]);
       double fpair = factor_lj * forcelj * r2inv;
-      if (any_damping) {
+      if (DAMP) {
         const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
             delz * (v[i][2] - v[j][2]);
-        fpair -= gamma[itype][jtype] * vr * r2inv;
+        fpair -= gammai[jtype] * vr * r2inv;
       }
 
-      f[i][0] += delx * fpair;
-      f[i][1] += dely * fpair;
-      f[i][2] += delz * fpair;
-      if (newton_pair || j < nlocal) {
+      fxtmp += delx * fpair;
+      fytmp += dely * fpair;
+      fztmp += delz * fpair;
+      if (NEWTON_PAIR || j < nlocal) {
         f[j][0] -= delx * fpair;
         f[j][1] -= dely * fpair;
         f[j][2] -= delz * fpair;
       }
 
       double evdwl = 0.0;
-      if (eflag) {
+      if (EFLAG) {
         // contacts are shifted by Pi(a) = -D so that they are continuous at a
-        const double shift = (slot >= 0) ? offset[itype][jtype] : -D[itype][jtype];
+        const double shift = is_bond ? offset[itype][jtype] : -D[itype][jtype];
         evdwl = factor_lj * (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - shift);
       }
-      if (evflag) ev_tally(i, j, nlocal, newton_pair, evdwl, 0.0, fpair, delx, dely, delz);
+      if (EVFLAG) ev_tally(i, j, nlocal, NEWTON_PAIR, evdwl, 0.0, fpair, delx, dely, delz);
     }
+    f[i][0] += fxtmp;
+    f[i][1] += fytmp;
+    f[i][2] += fztmp;
   }
 
-  if (eflag_global) tally_network();
-  if (vflag_fdotr) virial_fdotr_compute();
+}
+
+
+/* ----------------------------------------------------------------------
+   mark the bonded entries of the neighbour list, once per rebuild, so that
+   the force loop reads one byte per pair instead of searching bond lists
+------------------------------------------------------------------------- */
+
+void PairLJBreak::flag_bonds()
+{
+  const tagint *tag = atom->tag;
+  const int inum = list->inum;
+  firstbonded.resize(inum + 1);
+  firstbonded[0] = 0;
+  for (int ii = 0; ii < inum; ii++)
+    firstbonded[ii + 1] = firstbonded[ii] + list->numneigh[list->ilist[ii]];
+  bonded.resize(firstbonded[inum]);
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = list->ilist[ii];
+    const int *jlist = list->firstneigh[i];
+    unsigned char *ibonded = &bonded[firstbonded[ii]];
+    for (int jj = 0; jj < list->numneigh[i]; jj++)
+      ibonded[jj] = bonds->find_partner(i, tag[jlist[jj] & NEIGHMASK]) >= 0;
+  }
 }
 
 /* ----------------------------------------------------------------------

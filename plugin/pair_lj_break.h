@@ -8,6 +8,8 @@
 
 #include "pair.h"
 
+#include <vector>
+
 namespace LAMMPS_NS {
 
 // Pi(r) = D [(a/r)^12 - 2 (a/r)^6] on bonded pairs up to r = b, where a
@@ -45,9 +47,14 @@ class PairLJBreak : public Pair {
   double **lj1, **lj2, **lj3, **lj4;    // force and energy prefactors
   double **asq, **bsq, **offset;        // contact range, bond range, bond energy shift
   class FixLJBreakBonds *bonds;
+  std::vector<unsigned char> bonded;    // 1 for each neighbour-list entry that is a bond
+  std::vector<bigint> firstbonded;      // offset of each list row in bonded
 
   virtual void allocate();
+  template <int EVFLAG, int EFLAG, int NEWTON_PAIR> void dispatch();
+  template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP> void eval();
   void form_network();
+  void flag_bonds();
   void prune_network();
   void tally_network();
   void check_box();
