@@ -178,7 +178,8 @@ void PairLJBreak::eval()
         const double half = -0.5 * factor_lj *
             (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - offset[itype][jtype]);
         ibonded[jj] = 0;
-        bonds->remove_slot(i, bonds->find_partner(i, tag[j]));
+        const int islot = bonds->find_partner(i, tag[j]);
+        if (islot >= 0) bonds->remove_slot(i, islot);
         released[i] += half;
         if (j < nlocal) {
           const int jslot = bonds->find_partner(j, tag[i]);
@@ -306,9 +307,11 @@ void PairLJBreak::form_network()
 }
 
 /* ----------------------------------------------------------------------
-   drop bonds whose partner is not within b of the atom: its atom was
-   deleted, or it was moved away between runs.  They leave the network
-   without counting as broken.  Each owner checks its own side.
+   drop bonds whose partner is not in the atom's neighbourhood (within the
+   neighbour cutoff): its atom was deleted, or moved far away between runs.
+   They leave the network without counting as broken.  A partner that is
+   near but beyond b breaks as usual in the setup's force computation.
+   Each owner checks its own side.
 ------------------------------------------------------------------------- */
 
 void PairLJBreak::prune_network()
@@ -332,7 +335,7 @@ void PairLJBreak::prune_network()
         const double delx = x[i][0] - x[k][0];
         const double dely = x[i][1] - x[k][1];
         const double delz = x[i][2] - x[k][2];
-        near = delx * delx + dely * dely + delz * delz <= bsq[type[i]][type[k]];
+        near = delx * delx + dely * dely + delz * delz <= neighbor->cutneighsq[type[i]][type[k]];
       }
       if (!near) {
         bonds->forget_bond(i, slot);
@@ -345,8 +348,8 @@ void PairLJBreak::prune_network()
   MPI_Allreduce(&nforget, &nall_forget, 1, MPI_LMP_BIGINT, MPI_SUM, world);
   if (nall_forget && comm->me == 0)
     error->warning(FLERR,
-                   "Pair style lj/break: {} bond ends whose partner was deleted or is beyond b "
-                   "were removed from the network (not counted as broken)",
+                   "Pair style lj/break: {} bond ends whose partner was deleted or moved beyond "
+                   "the neighbour cutoff were removed from the network (not counted as broken)",
                    nall_forget);
 }
 
