@@ -8,6 +8,7 @@
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "ljbreak_version.h"
 #include "memory.h"
 
 #include <cstring>
@@ -24,7 +25,8 @@ static constexpr int RECORD_SIZE = 4;
 
 FixLJBreakBonds::FixLJBreakBonds(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), formed(false), maxbond(0), npartner(nullptr), nbond0(nullptr),
-    released(nullptr), partner(nullptr), npending_breaks(0), pending_released(0.0)
+    released(nullptr), partner(nullptr), selftag(nullptr), npending_breaks(0),
+    nbroken_local(0.0), released_local(0.0), nbroken_total(0.0), released_total(0.0)
 {
   if (narg != 4) error->all(FLERR, "Illegal fix {} command: expected 4 arguments, got {}", style, narg);
   maxbond = utils::inumeric(FLERR, arg[3], false, lmp);
@@ -33,6 +35,7 @@ FixLJBreakBonds::FixLJBreakBonds(LAMMPS *lmp, int narg, char **arg) :
   restart_global = 1;
   restart_peratom = 1;
   create_attribute = 1;
+  comm_forward = 1;
 
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
@@ -50,6 +53,7 @@ FixLJBreakBonds::~FixLJBreakBonds()
   memory->destroy(nbond0);
   memory->destroy(released);
   memory->destroy(partner);
+  memory->destroy(selftag);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -69,6 +73,15 @@ void FixLJBreakBonds::init()
 }
 
 /* ----------------------------------------------------------------------
+   between runs atoms may be deleted or renumbered: leave no record behind
+------------------------------------------------------------------------- */
+
+void FixLJBreakBonds::post_run()
+{
+  sync();
+}
+
+/* ----------------------------------------------------------------------
    start again with no bonds; the pair style forms the network at its next setup
 ------------------------------------------------------------------------- */
 
@@ -77,7 +90,7 @@ void FixLJBreakBonds::clear_network()
   formed = false;
   records.clear();
   npending_breaks = 0;
-  pending_released = 0.0;
+  nbroken_local = released_local = nbroken_total = released_total = 0.0;
   for (int i = 0; i < atom->nlocal; i++) set_arrays(i);
 }
 
@@ -130,7 +143,30 @@ void FixLJBreakBonds::queue_break(tagint target, tagint t, double energy)
 {
   records.push_back({target, t, energy, BREAK});
   npending_breaks++;
-  pending_released += energy;
+}
+
+/* ----------------------------------------------------------------------
+   each break is counted once, by one rank
+------------------------------------------------------------------------- */
+
+void FixLJBreakBonds::count_break(double energy)
+{
+  nbroken_local += 1.0;
+  released_local += energy;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixLJBreakBonds::broken_share() const
+{
+  return nbroken_local + (comm->me == 0 ? nbroken_total : 0.0);
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixLJBreakBonds::released_share() const
+{
+  return released_local + (comm->me == 0 ? released_total : 0.0);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -154,9 +190,14 @@ void FixLJBreakBonds::apply(const Record &rec, int i)
 
 void FixLJBreakBonds::sync()
 {
-  int nmine = static_cast<int>(records.size());
-  int ntotal = 0;
-  MPI_Allreduce(&nmine, &ntotal, 1, MPI_INT, MPI_SUM, world);
+  const int nmine = static_cast<int>(records.size());
+  double mine[3] = {static_cast<double>(nmine), nbroken_local, released_local};
+  double all[3];
+  MPI_Allreduce(mine, all, 3, MPI_DOUBLE, MPI_SUM, world);
+  nbroken_total += all[1];
+  released_total += all[2];
+  nbroken_local = released_local = 0.0;
+  const int ntotal = static_cast<int>(all[0]);
   if (ntotal == 0) return;
 
   std::vector<double> sendbuf(RECORD_SIZE * nmine);
@@ -190,26 +231,80 @@ void FixLJBreakBonds::sync()
 
   records.clear();
   npending_breaks = 0;
-  pending_released = 0.0;
+}
+
+/* ----------------------------------------------------------------------
+   collective: did a command (delete_atoms compress yes, reset_atom_ids)
+   give atoms new IDs since their partners were recorded?
+------------------------------------------------------------------------- */
+
+bool FixLJBreakBonds::renumbered()
+{
+  int mine = 0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (selftag[i] != atom->tag[i]) mine = 1;
+  int any = 0;
+  MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, world);
+  return any;
+}
+
+/* ----------------------------------------------------------------------
+   ghosts get the old IDs of their atoms, to translate partner lists
+------------------------------------------------------------------------- */
+
+void FixLJBreakBonds::share_selftags()
+{
+#if LJBREAK_LAMMPS_VERSION_NUMBER >= 20220217
+  comm->forward_comm(this);
+#else
+  comm->forward_comm_fix(this);
+#endif
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixLJBreakBonds::adopt_tags()
+{
+  for (int i = 0; i < atom->nlocal; i++) selftag[i] = atom->tag[i];
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixLJBreakBonds::pack_forward_comm(int n, int *list, double *buf, int /*pbc_flag*/,
+                                       int * /*pbc*/)
+{
+  for (int k = 0; k < n; k++) buf[k] = ubuf(selftag[list[k]]).d;
+  return n;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixLJBreakBonds::unpack_forward_comm(int n, int first, double *buf)
+{
+  for (int k = 0; k < n; k++) selftag[first + k] = (tagint) ubuf(buf[k]).i;
 }
 
 /* ---------------------------------------------------------------------- */
 
 void FixLJBreakBonds::write_restart(FILE *fp)
 {
-  double list[2] = {formed ? 1.0 : 0.0, static_cast<double>(maxbond)};
+  // init() has synced: the totals are complete
+  double list[4] = {formed ? 1.0 : 0.0, static_cast<double>(maxbond), nbroken_total,
+                    released_total};
   int size = sizeof(list);
   fwrite(&size, sizeof(int), 1, fp);
-  fwrite(list, sizeof(double), 2, fp);
+  fwrite(list, sizeof(double), 4, fp);
 }
 
 /* ---------------------------------------------------------------------- */
 
 void FixLJBreakBonds::restart(char *buf)
 {
-  double list[2];
+  double list[4];
   memcpy(list, buf, sizeof(list));
   formed = list[0] > 0.5;
+  nbroken_total = list[2];
+  released_total = list[3];
   const int stored = static_cast<int>(list[1]);
   if (stored != maxbond)
     error->all(FLERR, "Pair style lj/break: restart file has maxbond {}, this run has {}", stored,
@@ -220,7 +315,7 @@ void FixLJBreakBonds::restart(char *buf)
 
 double FixLJBreakBonds::memory_usage()
 {
-  return (double) atom->nmax * (2 * sizeof(int) + sizeof(double) + maxbond * sizeof(tagint));
+  return (double) atom->nmax * (2 * sizeof(int) + sizeof(double) + (maxbond + 1) * sizeof(tagint));
 }
 
 /* ---------------------------------------------------------------------- */
@@ -231,6 +326,7 @@ void FixLJBreakBonds::grow_arrays(int nmax)
   memory->grow(nbond0, nmax, "lj/break:nbond0");
   memory->grow(released, nmax, "lj/break:released");
   memory->grow(partner, nmax, maxbond, "lj/break:partner");
+  memory->grow(selftag, nmax, "lj/break:selftag");
 }
 
 /* ---------------------------------------------------------------------- */
@@ -240,6 +336,7 @@ void FixLJBreakBonds::copy_arrays(int i, int j, int /*delflag*/)
   npartner[j] = npartner[i];
   nbond0[j] = nbond0[i];
   released[j] = released[i];
+  selftag[j] = selftag[i];
   memcpy(partner[j], partner[i], npartner[i] * sizeof(tagint));
 }
 
@@ -250,6 +347,7 @@ void FixLJBreakBonds::set_arrays(int i)
   npartner[i] = 0;
   nbond0[i] = 0;
   released[i] = 0.0;
+  selftag[i] = atom->tag[i];
 }
 
 /* ---------------------------------------------------------------------- */
@@ -260,6 +358,7 @@ int FixLJBreakBonds::pack_exchange(int i, double *buf)
   buf[m++] = npartner[i];
   buf[m++] = nbond0[i];
   buf[m++] = released[i];
+  buf[m++] = ubuf(selftag[i]).d;
   for (int k = 0; k < npartner[i]; k++) buf[m++] = ubuf(partner[i][k]).d;
   return m;
 }
@@ -272,6 +371,7 @@ int FixLJBreakBonds::unpack_exchange(int nlocal, double *buf)
   npartner[nlocal] = static_cast<int>(buf[m++]);
   nbond0[nlocal] = static_cast<int>(buf[m++]);
   released[nlocal] = buf[m++];
+  selftag[nlocal] = (tagint) ubuf(buf[m++]).i;
   for (int k = 0; k < npartner[nlocal]; k++) partner[nlocal][k] = (tagint) ubuf(buf[m++]).i;
   return m;
 }
@@ -301,12 +401,12 @@ void FixLJBreakBonds::unpack_restart(int nlocal, int nth)
 
 int FixLJBreakBonds::size_restart(int i)
 {
-  return 4 + npartner[i];
+  return 5 + npartner[i];
 }
 
 /* ---------------------------------------------------------------------- */
 
 int FixLJBreakBonds::maxsize_restart()
 {
-  return 4 + maxbond;
+  return 5 + maxbond;
 }

@@ -25,6 +25,7 @@ class FixLJBreakBonds : public Fix {
   ~FixLJBreakBonds() override;
   int setmask() override;
   void init() override;
+  void post_run() override;
   void write_restart(FILE *) override;
   void restart(char *) override;
 
@@ -38,6 +39,8 @@ class FixLJBreakBonds : public Fix {
   void unpack_restart(int, int) override;
   int size_restart(int) override;
   int maxsize_restart() override;
+  int pack_forward_comm(int, int *, double *, int, int *) override;
+  void unpack_forward_comm(int, int, double *) override;
 
   // slot of partner ID t in atom i's list, or -1
   int find_partner(int i, tagint t) const
@@ -54,11 +57,17 @@ class FixLJBreakBonds : public Fix {
   void remove_slot(int i, int slot);
   void queue_add(tagint target, tagint t);
   void queue_break(tagint target, tagint t, double energy);
+  void count_break(double energy);
   void sync();
   void forget_bond(int i, int slot);
+  bool renumbered();
+  void share_selftags();
+  void adopt_tags();
 
   int pending_breaks() const { return npending_breaks; }
-  double pending_energy() const { return pending_released; }
+  // this rank's share of the global totals (rank 0 carries the synced part)
+  double broken_share() const;
+  double released_share() const;
 
   bool formed;       // true once the network of this pair style definition exists
   int maxbond;       // capacity of partner lists
@@ -66,6 +75,7 @@ class FixLJBreakBonds : public Fix {
   int *nbond0;       // bonds of each atom in the network (damage denominator)
   double *released;  // energy released by each atom's broken bonds (half per bond)
   tagint **partner;  // IDs of intact bond partners
+  tagint *selftag;   // the atom's ID when its partners were recorded (renumbering check)
 
  private:
   enum { ADD = 0, BREAK = 1 };
@@ -76,7 +86,9 @@ class FixLJBreakBonds : public Fix {
   };
   std::vector<Record> records;  // changes for atoms that other ranks may own
   int npending_breaks;
-  double pending_released;
+  // breaks counted on this rank since the last sync, and the global totals
+  // up to it (identical on all ranks); atoms may be deleted, counts may not
+  double nbroken_local, released_local, nbroken_total, released_total;
 
   void apply(const Record &, int i);
 };

@@ -105,6 +105,9 @@ void PairLJBreak::compute(int eflag, int vflag)
     else dispatch<0, 0, 0>();
   }
 
+  // a restart may be written after this step's forces (restart steps are
+  // reneighbouring steps): leave no break of this step in flight
+  if (neighbor->ago == 0) bonds->sync();
   if (eflag_global) tally_network();
   if (vflag_fdotr) virial_fdotr_compute();
 }
@@ -185,10 +188,15 @@ void PairLJBreak::eval()
           const int jslot = bonds->find_partner(j, tag[i]);
           if (jslot >= 0) bonds->remove_slot(j, jslot);
           released[j] += half;
+          bonds->count_break(2.0 * half);
         } else if (NEWTON_PAIR) {
           bonds->queue_break(tag[j], tag[i], half);
+          bonds->count_break(2.0 * half);
+        } else if (tag[i] < tag[j]) {
+          // with newton off the owner of j computes this pair too and breaks
+          // its side; one of the two ranks counts the break
+          bonds->count_break(2.0 * half);
         }
-        // with newton off the owner of j computes this pair and breaks its side
         continue;
       }
       if (!is_bond && rsq >= asqi[jtype]) continue;
@@ -255,22 +263,17 @@ void PairLJBreak::flag_bonds()
 
 /* ----------------------------------------------------------------------
    per-rank shares of the global network outputs; compute pair sums them.
-   Breaks queued for atoms owned elsewhere are moved to the broken side here.
+   Bonds whose break is queued for the partner's owner are not intact.
 ------------------------------------------------------------------------- */
 
 void PairLJBreak::tally_network()
 {
-  double intact2 = 0.0, initial2 = 0.0, energy = 0.0;
-  for (int i = 0; i < atom->nlocal; i++) {
-    intact2 += bonds->npartner[i];
-    initial2 += bonds->nbond0[i];
-    energy += bonds->released[i];
-  }
-  intact2 -= bonds->pending_breaks();
+  double intact2 = -bonds->pending_breaks();
+  for (int i = 0; i < atom->nlocal; i++) intact2 += bonds->npartner[i];
   pvector[0] = 0.5 * intact2;
-  pvector[1] = 0.5 * (initial2 - intact2);
-  pvector[2] = energy + bonds->pending_energy();
-  pvector[3] = 0.5 * initial2;
+  pvector[1] = bonds->broken_share();
+  pvector[2] = bonds->released_share();
+  pvector[3] = pvector[0] + pvector[1];
 }
 
 /* ----------------------------------------------------------------------
@@ -321,28 +324,38 @@ void PairLJBreak::prune_network()
   const tagint *tag = atom->tag;
   const int nall = atom->nlocal + atom->nghost;
 
+  // partner lists hold the IDs atoms had when they were recorded; after a
+  // renumbering, find partners by their old IDs and store the new ones
+  const bool renumbered = bonds->renumbered();
+  if (renumbered) bonds->share_selftags();
+  const tagint *recorded = renumbered ? bonds->selftag : tag;
+
   std::unordered_multimap<tagint, int> where;
   where.reserve(nall);
-  for (int k = 0; k < nall; k++) where.emplace(tag[k], k);
+  for (int k = 0; k < nall; k++) where.emplace(recorded[k], k);
 
   bigint nforget = 0;
   for (int i = 0; i < atom->nlocal; i++) {
     for (int slot = bonds->npartner[i] - 1; slot >= 0; slot--) {
-      bool near = false;
+      int near = -1;
       auto range = where.equal_range(bonds->partner[i][slot]);
-      for (auto it = range.first; it != range.second && !near; ++it) {
+      for (auto it = range.first; it != range.second && near < 0; ++it) {
         const int k = it->second;
         const double delx = x[i][0] - x[k][0];
         const double dely = x[i][1] - x[k][1];
         const double delz = x[i][2] - x[k][2];
-        near = delx * delx + dely * dely + delz * delz <= neighbor->cutneighsq[type[i]][type[k]];
+        if (delx * delx + dely * dely + delz * delz <= neighbor->cutneighsq[type[i]][type[k]])
+          near = k;
       }
-      if (!near) {
+      if (near < 0) {
         bonds->forget_bond(i, slot);
         nforget++;
+      } else {
+        bonds->partner[i][slot] = tag[near];
       }
     }
   }
+  if (renumbered) bonds->adopt_tags();
 
   bigint nall_forget = 0;
   MPI_Allreduce(&nforget, &nall_forget, 1, MPI_LMP_BIGINT, MPI_SUM, world);
@@ -427,13 +440,13 @@ void PairLJBreak::settings(int narg, char **arg)
     if (key != "cutoff" && key != "maxbond")
       error->all(FLERR, "Unknown pair_style lj/break keyword: {} (expected cutoff or maxbond)", key);
     if (iarg + 1 >= narg) error->all(FLERR, "pair_style lj/break: keyword {} needs a value", key);
+    const char *value = arg[iarg + 1];
     if (key == "cutoff") {
-      cut_global = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
-      if (cut_global <= 0.0)
-        error->all(FLERR, "pair_style lj/break: cutoff {} must be > 0", arg[iarg + 1]);
+      if (!utils::is_double(value) || (cut_global = utils::numeric(FLERR, value, false, lmp)) <= 0.0)
+        error->all(FLERR, "pair_style lj/break: cutoff {} must be a number > 0", value);
     } else {
-      maxbond = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
-      if (maxbond < 1) error->all(FLERR, "pair_style lj/break: maxbond {} must be >= 1", arg[iarg + 1]);
+      if (!utils::is_integer(value) || (maxbond = utils::inumeric(FLERR, value, false, lmp)) < 1)
+        error->all(FLERR, "pair_style lj/break: maxbond {} must be an integer >= 1", value);
     }
   }
 
@@ -455,16 +468,22 @@ void PairLJBreak::coeff(int narg, char **arg)
   utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
   utils::bounds(FLERR, arg[1], 1, atom->ntypes, jlo, jhi, error);
 
-  const double D_one = utils::numeric(FLERR, arg[2], false, lmp);
-  const double a_one = utils::numeric(FLERR, arg[3], false, lmp);
+  // parse numbers here so that a bad one is reported with its name
+  auto number = [&](const char *name, const char *text) {
+    if (!utils::is_double(text))
+      error->all(FLERR, "pair_coeff lj/break: {} = '{}' is not a number", name, text);
+    return utils::numeric(FLERR, text, false, lmp);
+  };
+  const double D_one = number("D", arg[2]);
+  const double a_one = number("a", arg[3]);
   if (D_one <= 0.0) error->all(FLERR, "pair_coeff lj/break: D = {} must be > 0", arg[2]);
   if (a_one <= 0.0) error->all(FLERR, "pair_coeff lj/break: a = {} must be > 0", arg[3]);
 
   double b_one = B_OVER_A * a_one;
   double gamma_one = 0.0;
   int iarg = 4;
-  if (iarg < narg && strcmp(arg[iarg], "gamma") != 0) {
-    b_one = utils::numeric(FLERR, arg[iarg], false, lmp);
+  if (iarg < narg && utils::is_double(arg[iarg])) {
+    b_one = number("b", arg[iarg]);
     if (b_one <= a_one)
       error->all(FLERR, "pair_coeff lj/break: b = {} must be > a = {}", arg[iarg], arg[3]);
     iarg++;
@@ -473,7 +492,7 @@ void PairLJBreak::coeff(int narg, char **arg)
     if (strcmp(arg[iarg], "gamma") != 0)
       error->all(FLERR, "Unknown pair_coeff lj/break keyword: {} (expected gamma)", arg[iarg]);
     if (iarg + 1 >= narg) error->all(FLERR, "pair_coeff lj/break: keyword gamma needs a value");
-    gamma_one = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    gamma_one = number("gamma", arg[iarg + 1]);
     if (gamma_one < 0.0) error->all(FLERR, "pair_coeff lj/break: gamma = {} must be >= 0", arg[iarg + 1]);
     iarg += 2;
   }
@@ -501,14 +520,7 @@ void PairLJBreak::init_style()
   if (!atom->tag_enable)
     error->all(FLERR, "Pair style lj/break requires atom IDs (atom_modify id yes)");
 
-  any_damping = false;
-  for (int i = 1; i <= atom->ntypes; i++)
-    for (int j = i; j <= atom->ntypes; j++) {
-      const double g = setflag[i][j] ? gamma[i][j] : std::sqrt(gamma[i][i] * gamma[j][j]);
-      if (g > 0.0) any_damping = true;
-    }
-  if (any_damping && !comm->ghost_velocity)
-    error->all(FLERR, "Pair style lj/break: gamma > 0 needs ghost velocities (comm_modify vel yes)");
+  check_damping();
 
 #if LJBREAK_LAMMPS_VERSION_NUMBER >= 20220217
   neighbor->add_request(this);
@@ -523,6 +535,30 @@ void PairLJBreak::init_style()
     bonds = dynamic_cast<FixLJBreakBonds *>(
         modify->add_fix(fmt::format("{} all {} {}", FIX_ID, FIX_STYLE, maxbond)));
   if (!bonds) error->all(FLERR, "Pair style lj/break: fix {} is not of style {}", FIX_ID, FIX_STYLE);
+}
+
+/* ----------------------------------------------------------------------
+   fix adapt may switch damping on or off
+------------------------------------------------------------------------- */
+
+void PairLJBreak::reinit()
+{
+  Pair::reinit();
+  check_damping();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairLJBreak::check_damping()
+{
+  any_damping = false;
+  for (int i = 1; i <= atom->ntypes; i++)
+    for (int j = i; j <= atom->ntypes; j++) {
+      const double g = setflag[i][j] ? gamma[i][j] : std::sqrt(gamma[i][i] * gamma[j][j]);
+      if (g > 0.0) any_damping = true;
+    }
+  if (any_damping && !comm->ghost_velocity)
+    error->all(FLERR, "Pair style lj/break: gamma > 0 needs ghost velocities (comm_modify vel yes)");
 }
 
 /* ----------------------------------------------------------------------

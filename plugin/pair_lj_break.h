@@ -28,6 +28,7 @@ class PairLJBreak : public Pair {
   void coeff(int, char **) override;
   void init_style() override;
   double init_one(int, int) override;
+  void reinit() override;
   void setup() override;
   void write_restart(FILE *) override;
   void read_restart(FILE *) override;
@@ -58,6 +59,7 @@ class PairLJBreak : public Pair {
   void prune_network();
   void tally_network();
   void check_box();
+  void check_damping();
 };
 
 }    // namespace LAMMPS_NS

@@ -82,6 +82,9 @@ def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=600
     cmd = [*mpirun_prefix(nprocs), "lmp", "-in", deck.name, "-log", log.name, "-nocite"]
     for key, value in variables:
         cmd += ["-var", key, str(value)]
+    # os.environ is the environment this process started with: an in-process
+    # LAMMPS (MPI singleton) adds OMPI_*/PMIX_* variables to the C environment,
+    # which would make a child mpirun believe it runs inside a job
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
-                          timeout=timeout, stdin=subprocess.DEVNULL)
+                          timeout=timeout, stdin=subprocess.DEVNULL, env=dict(os.environ))
     return LammpsRun(proc, log)
