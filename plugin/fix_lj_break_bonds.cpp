@@ -288,7 +288,9 @@ void FixLJBreakBonds::unpack_forward_comm(int n, int first, double *buf)
 
 void FixLJBreakBonds::write_restart(FILE *fp)
 {
-  // init() has synced: the totals are complete
+  // the totals are complete: init() or the reneighbouring step has synced;
+  // every rank is called, only rank 0 has the file
+  if (comm->me != 0) return;
   double list[4] = {formed ? 1.0 : 0.0, static_cast<double>(maxbond), nbroken_total,
                     released_total};
   int size = sizeof(list);

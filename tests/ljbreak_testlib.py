@@ -1,0 +1,337 @@
+"""Helpers shared by the lj/break physics tests.
+
+Model formulas (written from docs/pair_lj_break.md, not from the plugin),
+lattice builders, data/dump file I/O and small LAMMPS accessors. Expected
+values in the tests are derived from these, never from LAMMPS output.
+"""
+
+import re
+
+import numpy as np
+
+import conftest
+
+#: Default critical distance over equilibrium distance: the inflection point of Pi.
+B_OVER_A = (13.0 / 7.0) ** (1.0 / 6.0)
+
+#: Thermo settings every deck uses: LJ units normalise extensive outputs
+#: (compute pair counts included) by the atom count unless told not to.
+THERMO_EXACT = "thermo_modify norm no format float %.17g"
+
+
+def bond_energy(r, D=1.0, a=1.0):
+    """Bond energy ``Pi(r) = D [(a/r)^12 - 2 (a/r)^6]``.
+
+    Parameters
+    ----------
+    r : float or numpy.ndarray
+        Pair distance.
+    D, a : float
+        Bond energy and equilibrium distance.
+
+    Returns
+    -------
+    float or numpy.ndarray
+    """
+    s6 = (a / r) ** 6
+    return D * (s6 * s6 - 2.0 * s6)
+
+
+def bond_force(r, D=1.0, a=1.0):
+    """Pair force ``f(r) = -Pi'(r) = (12 D/a) [(a/r)^13 - (a/r)^7]``.
+
+    Positive means repulsion (pushes the atoms apart).
+    """
+    s = a / r
+    return 12.0 * D / a * (s ** 13 - s ** 7)
+
+
+def contact_energy(r, D=1.0, a=1.0):
+    """Energy of an unbonded pair: ``Pi(r) + D`` for ``r < a``, else 0."""
+    r = np.asarray(r, dtype=float)
+    return np.where(r < a, bond_energy(r, D, a) + D, 0.0)
+
+
+def contact_force(r, D=1.0, a=1.0):
+    """Force of an unbonded pair: ``f(r)`` for ``r < a``, else 0 (never attractive)."""
+    r = np.asarray(r, dtype=float)
+    return np.where(r < a, bond_force(r, D, a), 0.0)
+
+
+def hex_lattice(nx, ny, spacing=1.0):
+    """Triangular lattice: ``ny`` rows of ``nx`` atoms, rows along x.
+
+    Row ``j`` sits at ``y = j h`` (``h = spacing sqrt(3)/2``), shifted by half
+    a spacing on odd rows, so ``ny`` even tiles a periodic box of
+    ``nx spacing`` by ``ny h``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(nx ny, 3)`` positions (z = 0), row by row.
+    """
+    h = spacing * np.sqrt(3.0) / 2.0
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="xy")
+    x = (i + 0.5 * (j % 2)) * spacing
+    return np.column_stack([x.ravel(), (j * h).ravel(), np.zeros(i.size)])
+
+
+def fcc_lattice(nx, ny, nz, spacing=1.0):
+    """Face-centred cubic block of ``nx ny nz`` conventional cells.
+
+    ``spacing`` is the nearest-neighbour distance; the cube edge is
+    ``spacing sqrt(2)``, so (001) layers are ``spacing/sqrt(2)`` apart.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(4 nx ny nz, 3)`` positions.
+    """
+    c = spacing * np.sqrt(2.0)
+    basis = np.array([[0, 0, 0], [0.5, 0.5, 0], [0.5, 0, 0.5], [0, 0.5, 0.5]])
+    cells = np.array([[i, j, k] for k in range(nz) for j in range(ny) for i in range(nx)])
+    return ((cells[:, None, :] + basis[None, :, :]).reshape(-1, 3)) * c
+
+
+def minimum_image(d, lengths, periodic):
+    """Wrap separation vectors ``d`` (``(..., 3)``) into the nearest image."""
+    d = np.array(d, dtype=float)
+    for k in range(3):
+        if periodic[k]:
+            d[..., k] -= lengths[k] * np.round(d[..., k] / lengths[k])
+    return d
+
+
+def pairs_within(x, cutoff, lengths=(1, 1, 1), periodic=(False, False, False)):
+    """Index pairs ``(i, j)``, ``i < j``, closer than ``cutoff`` (minimum image).
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        ``(n, 3)`` positions.
+    cutoff : float
+    lengths : sequence of float
+        Box lengths (used in periodic directions only).
+    periodic : sequence of bool
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m, 2)`` integer array.
+    """
+    d = minimum_image(x[:, None, :] - x[None, :, :], lengths, periodic)
+    r2 = np.einsum("ijk,ijk->ij", d, d)
+    i, j = np.nonzero(np.triu(r2 < cutoff * cutoff, k=1))
+    return np.column_stack([i, j])
+
+
+def fmt(*values):
+    """Numbers as exact text for a deck: ``repr`` of each as a Python float."""
+    return " ".join(repr(float(v)) for v in values)
+
+
+def write_data(path, x, lo, hi, types=None, ntypes=1, velocities=None):
+    """Write an atomic LAMMPS data file with IDs 1..n in the order of ``x``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+    x : numpy.ndarray
+        ``(n, 3)`` positions.
+    lo, hi : sequence of float
+        Box bounds.
+    types : sequence of int, optional
+        Atom types (default all 1).
+    ntypes : int
+    velocities : numpy.ndarray, optional
+        ``(n, 3)`` velocities.
+    """
+    n = len(x)
+    types = np.ones(n, dtype=int) if types is None else np.asarray(types)
+    lines = ["lj/break test data", "", f"{n} atoms", f"{ntypes} atom types", ""]
+    for k, name in enumerate("xyz"):
+        lines.append(f"{fmt(lo[k], hi[k])} {name}lo {name}hi")
+    lines += ["", "Masses", ""] + [f"{t} 1.0" for t in range(1, ntypes + 1)]
+    lines += ["", "Atoms # atomic", ""]
+    lines += [f"{i + 1} {types[i]} {fmt(*x[i])}" for i in range(n)]
+    if velocities is not None:
+        lines += ["", "Velocities", ""]
+        lines += [f"{i + 1} {fmt(*v)}" for i, v in enumerate(velocities)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def read_dump(path):
+    """Last snapshot of a ``dump custom`` text file as a dict of columns sorted by id.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One entry per column named in the ``ITEM: ATOMS`` line.
+    """
+    lines = path.read_text().splitlines()
+    start = max(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
+    names = lines[start].split()[2:]
+    n = int(lines[start - 5])  # "ITEM: NUMBER OF ATOMS" value comes 5 lines before
+    rows = np.array([line.split() for line in lines[start + 1:start + 1 + n]], dtype=float)
+    rows = rows[np.argsort(rows[:, names.index("id")])]
+    return {name: rows[:, k] for k, name in enumerate(names)}
+
+
+def all_thermo_rows(log):
+    """Thermo rows of every run in a log text, as dicts of floats.
+
+    ``LammpsRun.thermo()`` keeps only the last run; decks with several runs
+    need them all. A step that ends one run and starts the next appears twice.
+    """
+    rows, header = [], None
+    for line in log.splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            header = words
+        elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
+            rows.append(dict(zip(header, map(float, words))))
+        elif line.startswith("Loop time"):
+            header = None
+    return rows
+
+
+def global_vector(lmp, cid):
+    """Copy of the global vector of compute ``cid`` (e.g. ``compute pair lj/break``)."""
+    from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
+    return np.array(lmp.numpy.extract_compute(cid, LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR), dtype=float)
+
+
+def by_id(lmp, name):
+    """Per-atom property ``name`` (e.g. ``"x"``, ``"f"``) of a one-rank run, ordered by atom ID."""
+    nlocal = lmp.extract_global("nlocal")
+    ids = np.array(lmp.numpy.extract_atom("id")[:nlocal])
+    values = np.array(lmp.numpy.extract_atom(name)[:nlocal], dtype=float)
+    return values[np.argsort(ids)]
+
+
+def box_commands(dim, periodic, lo, hi, ntypes=1):
+    """Deck lines that set up an empty one-type atomic box.
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3; in 2D the z direction is periodic and thin, as LAMMPS requires.
+    periodic : bool
+        Periodic in x and y (and z in 3D); otherwise fixed boundaries.
+    lo, hi : sequence of float
+        Box bounds (z ignored in 2D).
+    ntypes : int
+        Number of atom types, all of mass 1.
+    """
+    flag = "p" if periodic else "f"
+    boundary = f"{flag} {flag} p" if dim == 2 else f"{flag} {flag} {flag}"
+    zlo, zhi = (-0.5, 0.5) if dim == 2 else (lo[2], hi[2])
+    return "\n".join([
+        "units lj",
+        f"dimension {dim}",
+        f"boundary {boundary}",
+        "atom_style atomic",
+        f"region box block {lo[0]} {hi[0]} {lo[1]} {hi[1]} {zlo} {zhi} units box",
+        f"create_box {ntypes} box",
+        "mass * 1.0",
+    ])
+
+
+#: Seconds a deck may run. Every deck here takes under 10 s (4 ranks on a
+#: loaded machine: ~20 s); when one rank crashes, MPICH's mpiexec has been
+#: seen to leave the other rank waiting for good, and conftest's 600 s
+#: default would hold the suite that long.
+DECK_TIMEOUT = 120
+
+
+def run_deck(tmp_path, body, nprocs=1, **kwargs):
+    """``conftest.run_deck`` with the timeout :data:`DECK_TIMEOUT` by default.
+
+    MPICH is told to yield rather than busy-poll by ``scripts/with-lammps``
+    (4 ranks share 2 cores here). Same arguments and result as
+    ``conftest.run_deck``.
+    """
+    kwargs.setdefault("timeout", DECK_TIMEOUT)
+    return conftest.run_deck(tmp_path, body, nprocs=nprocs, **kwargs)
+
+
+def tension_specimen(case):
+    """A specimen for tension runs, between a top and a bottom grip.
+
+    Parameters
+    ----------
+    case : {"2d-strip", "3d-bar"}
+        ``2d-strip``: a 30 x 24 triangular-lattice strip, open boundaries,
+        with an edge notch (the two middle rows lose 5 atoms), pulled along y.
+        ``3d-bar``: an fcc bar of 3 x 3 x 8 cubes, periodic across (x, y),
+        with a void of 9 atoms at its centre, pulled along z.
+
+    Returns
+    -------
+    dict
+        ``x`` positions, ``types`` (1 free, 2 top grip, 3 bottom grip: two
+        rows or layers each), ``lo``/``hi`` box bounds, ``boundary`` (the
+        deck's flags), ``dim``, ``axis`` (pull direction: 1 or 2).
+    """
+    if case == "2d-strip":
+        nx, ny, h = 30, 24, np.sqrt(3.0) / 2.0
+        x = hex_lattice(nx, ny)
+        x[:, 1] -= 0.5 * (ny - 1) * h  # the two middle rows at y = +-h/2
+        x = x[~((x[:, 0] < 4.8) & (np.abs(x[:, 1]) < h))]
+        spec = dict(lo=[-5, -15, -0.5], hi=[nx + 5, 15, 0.5], boundary="f f p", dim=2, axis=1)
+        layer = h
+    elif case == "3d-bar":
+        n, nz, layer = 3, 8, 1.0 / np.sqrt(2.0)
+        x = fcc_lattice(n, n, nz)
+        x[:, 2] -= 0.5 * (2 * nz - 1) * layer  # the two middle layers at z = +-layer/2
+        centre = 0.5 * n * np.sqrt(2.0)
+        x = x[~((np.abs(x[:, 2]) < layer) & (np.hypot(x[:, 0] - centre, x[:, 1] - centre) < 1.2))]
+        side = n * np.sqrt(2.0)
+        spec = dict(lo=[0, 0, -12], hi=[side, side, 12], boundary="p p f", dim=3, axis=2)
+    else:
+        raise ValueError(case)
+    axis = spec["axis"]
+    edge = x[:, axis].max() - 1.5 * layer
+    types = np.ones(len(x), dtype=int)
+    types[x[:, axis] > edge] = 2
+    types[x[:, axis] < -edge] = 3
+    return dict(spec, x=x, types=types)
+
+
+def tension_commands(spec, pull, gamma, ramp=True):
+    """Deck lines after the pair style: grips moved apart, the rest NVE.
+
+    Parameters
+    ----------
+    spec : dict
+        From :func:`tension_specimen`.
+    pull : float
+        Speed of each grip.
+    gamma : float
+        Damping coefficient; only for the ``comm_modify vel`` decision.
+    ramp : bool
+        Give the free atoms the velocity profile of uniform stretching first
+        (no shock from the grips). Not after ``read_restart``, which keeps
+        the velocities.
+    """
+    axis = spec["axis"]
+    move = ["0", "0", "0"]
+    grips = []
+    for group, sign in (("top", 1), ("bottom", -1)):
+        move[axis] = fmt(sign * pull)
+        grips.append(f"fix {group} {group} move linear {' '.join(move)}")
+    name = "xyz"[axis]
+    ends = spec["x"][:, axis].min(), spec["x"][:, axis].max()
+    return "\n".join([
+        "comm_modify vel yes" if gamma > 0 else "",
+        "neighbor 0.3 bin",
+        "neigh_modify every 1 delay 0 check yes",
+        "group top type 2",
+        "group bottom type 3",
+        "group free type 1",
+        *grips,
+        (f"velocity free ramp v{name} {fmt(-pull, pull)} {name} {fmt(*ends)} units box"
+         if ramp else ""),
+        "fix nve free nve",
+        "fix 2d free enforce2d" if spec["dim"] == 2 else "",
+    ])
