@@ -7,9 +7,7 @@ comes from the substituted value. ``must`` lists the strings that the
 ``ERROR`` line itself has to contain (not LAMMPS's "Last command" echo).
 """
 
-import os
 import re
-import subprocess
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -104,24 +102,6 @@ CASES = [
 ]
 
 
-@pytest.fixture
-def python_env_subprocess(monkeypatch):
-    """Give ``run_deck``'s children ``os.environ``, not the C environment.
-
-    Harness workaround: after a ``lammps`` instance has lived in this process
-    (another test file), Debian's Open MPI (singleton init) leaves
-    ``OMPI_*``/``PMIX_*`` variables in the C environment, and an ``mpirun``
-    that inherits them exits 1 without output.
-    """
-    real = subprocess.run
-
-    def run(*args, **kwargs):
-        kwargs.setdefault("env", dict(os.environ))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(subprocess, "run", run)
-
-
 def deck(**changes):
     """The control deck with ``changes`` substituted."""
     values = {**CONTROL, **changes}
@@ -184,7 +164,7 @@ def test_bad_input_is_an_error(error_runs, case):
 
 
 @pytest.mark.parametrize("nprocs", [1, 2])
-def test_maxbond_exceeded_on_lattice(tmp_path, python_env_subprocess, nprocs):
+def test_maxbond_exceeded_on_lattice(tmp_path, nprocs):
     """Capacity 2 on a lattice of 6 bonds per atom: stops with an atom ID."""
     run = run_deck(tmp_path, deck(style="lj/break maxbond 2"), nprocs=nprocs, timeout=120)
     line = assert_error(run, ["maxbond"])

@@ -13,8 +13,6 @@ instance (in-process), or in its own ``lmp`` process on two MPI ranks.
 """
 
 import math
-import os
-import subprocess
 
 import numpy as np
 import pytest
@@ -203,23 +201,6 @@ def test_agrees_with_lj_cut(make_lmp, case):
         assert np.max(np.abs(got["x"] - conf["x"])) > 1e-4
 
 
-@pytest.fixture
-def python_env_subprocess(monkeypatch):
-    """Give ``run_deck``'s children ``os.environ``, not the C environment.
-
-    Harness workaround: after a ``lammps`` instance has lived in this process,
-    Debian's Open MPI (singleton init) leaves ``OMPI_*``/``PMIX_*`` variables
-    in the C environment, and an ``mpirun`` that inherits them exits 1.
-    """
-    real = subprocess.run
-
-    def run(*args, **kwargs):
-        kwargs.setdefault("env", dict(os.environ))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(subprocess, "run", run)
-
-
 def read_forces(path):
     """Forces of a ``write_dump ... id fx fy fz`` file, by atom ID."""
     lines = path.read_text().splitlines()
@@ -230,7 +211,7 @@ def read_forces(path):
 
 
 @pytest.mark.parametrize("newton", ["on", "off"])
-def test_agrees_with_lj_cut_two_ranks(tmp_path, python_env_subprocess, newton):
+def test_agrees_with_lj_cut_two_ranks(tmp_path, newton):
     """The same on two MPI ranks: pairs across the subdomain boundary too."""
     case = dict(dim=3, newton=newton, shift=True, mix="geometric", steps=25)
     conf = configuration(3, "geometric", seed=8)

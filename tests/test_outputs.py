@@ -12,9 +12,7 @@ atoms, and to atoms moved away between runs.
 """
 
 import math
-import os
 import re
-import subprocess
 
 import numpy as np
 import pytest
@@ -255,25 +253,8 @@ def test_single_agrees_with_compute(hot):
     assert contact.sum() > 0
 
 
-@pytest.fixture
-def python_env_subprocess(monkeypatch):
-    """Give ``run_deck``'s children ``os.environ``, not the C environment.
-
-    Harness workaround: after a ``lammps`` instance has lived in this process,
-    Debian's Open MPI (singleton init) leaves ``OMPI_*``/``PMIX_*`` variables
-    in the C environment, and an ``mpirun`` that inherits them exits 1.
-    """
-    real = subprocess.run
-
-    def run(*args, **kwargs):
-        kwargs.setdefault("env", dict(os.environ))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(subprocess, "run", run)
-
-
 @pytest.mark.parametrize("newton", ["on", "off"])
-def test_outputs_consistent_on_two_ranks(tmp_path, python_env_subprocess, newton):
+def test_outputs_consistent_on_two_ranks(tmp_path, newton):
     """On two ranks, breaks across the subdomain boundary are counted once."""
     body = "\n".join([f"newton {newton}"] + deck()) + "\n"
     run = run_deck(tmp_path, body, nprocs=2, timeout=120)
