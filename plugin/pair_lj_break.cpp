@@ -119,15 +119,20 @@ void PairLJBreak::compute(int eflag, int vflag)
 template <int EVFLAG, int EFLAG, int NEWTON_PAIR>
 void PairLJBreak::dispatch()
 {
-  if (any_damping)
-    eval<EVFLAG, EFLAG, NEWTON_PAIR, 1>();
-  else
-    eval<EVFLAG, EFLAG, NEWTON_PAIR, 0>();
+  // in 2D all z are equal and z has no images: z differences vanish
+  const bool two_d = domain->dimension == 2;
+  if (any_damping) {
+    if (two_d) eval<EVFLAG, EFLAG, NEWTON_PAIR, 1, 1>();
+    else eval<EVFLAG, EFLAG, NEWTON_PAIR, 1, 0>();
+  } else {
+    if (two_d) eval<EVFLAG, EFLAG, NEWTON_PAIR, 0, 1>();
+    else eval<EVFLAG, EFLAG, NEWTON_PAIR, 0, 0>();
+  }
 }
 
 /* ---------------------------------------------------------------------- */
 
-template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP>
+template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP, int TWO_D>
 void PairLJBreak::eval()
 {
   double **x = atom->x;
@@ -168,7 +173,7 @@ void PairLJBreak::eval()
 
       const double delx = xtmp - x[j][0];
       const double dely = ytmp - x[j][1];
-      const double delz = ztmp - x[j][2];
+      const double delz = TWO_D ? 0.0 : ztmp - x[j][2];
       const double rsq = delx * delx + dely * dely + delz * delz;
       const int jtype = type[j];
 
@@ -208,17 +213,17 @@ void PairLJBreak::eval()
       double fpair = factor_lj * forcelj * r2inv;
       if (DAMP) {
         const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
-            delz * (v[i][2] - v[j][2]);
+            (TWO_D ? 0.0 : delz * (v[i][2] - v[j][2]));
         fpair -= gammai[jtype] * vr * r2inv;
       }
 
       fxtmp += delx * fpair;
       fytmp += dely * fpair;
-      fztmp += delz * fpair;
+      if (!TWO_D) fztmp += delz * fpair;
       if (NEWTON_PAIR || j < nlocal) {
         f[j][0] -= delx * fpair;
         f[j][1] -= dely * fpair;
-        f[j][2] -= delz * fpair;
+        if (!TWO_D) f[j][2] -= delz * fpair;
       }
 
       double evdwl = 0.0;
@@ -231,7 +236,7 @@ void PairLJBreak::eval()
     }
     f[i][0] += fxtmp;
     f[i][1] += fytmp;
-    f[i][2] += fztmp;
+    if (!TWO_D) f[i][2] += fztmp;
   }
 
 }

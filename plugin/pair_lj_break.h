@@ -53,7 +53,7 @@ class PairLJBreak : public Pair {
 
   virtual void allocate();
   template <int EVFLAG, int EFLAG, int NEWTON_PAIR> void dispatch();
-  template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP> void eval();
+  template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP, int TWO_D> void eval();
   void form_network();
   void flag_bonds();
   void prune_network();
