@@ -742,5 +742,6 @@ void *PairLJBreak::extract(const char *str, int &dim)
 double PairLJBreak::memory_usage()
 {
   const int n = atom->ntypes + 1;
-  return Pair::memory_usage() + 13.0 * n * n * sizeof(double);
+  return Pair::memory_usage() + 13.0 * n * n * sizeof(double) + bonded.capacity() +
+      firstbonded.capacity() * sizeof(bigint);
 }

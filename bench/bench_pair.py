@@ -1,0 +1,799 @@
+#!/usr/bin/env python3
+"""Speed benchmark of pair_style lj/break against lj/cut and a bond emulation.
+
+Run inside the environment of one LAMMPS build:
+
+    scripts/with-lammps debian  python bench/bench_pair.py [--quick] [--repeats N] [--out DIR]
+    scripts/with-lammps current python bench/bench_pair.py [--quick] [--repeats N] [--out DIR]
+
+(``bench/run.sh`` runs both and combines them.) Every measurement is one
+serial ``lmp`` subprocess (one MPI rank, one OpenMP thread, ``-screen none
+-log FILE``) of the build on PATH; speed, the Pair share of the MPI task
+timing breakdown and the memory per rank are read from its log. The
+variants of one scene are run side by side, interleaved, in a rotating order
+(ABCD, BCDA, ...), so that a slow spell of a shared machine hits all of them
+alike; the report gives the median over the repeats and the min-max spread,
+and the ratios are also formed repeat by repeat (paired).
+
+Scenes (2D triangular lattice, a = 1, NVE + enforce2d, dt 0.005, skin 0.3):
+  intact      periodic, T = 0.01; nothing breaks.
+  fracturing  non-periodic in x (boundary s p p), pre-stretched along x by
+              --prestrain and pulled apart at a uniform strain rate --rate
+              (linear velocity profile; the two edge columns are held at
+              their velocities with fix setforce 0 0 0): the lattice fractures
+              during the timed run (thousands of broken bonds).
+Variants (critical distance b = a (13/7)^(1/6) everywhere):
+  ljbreak     pair_style lj/break, pair_coeff 1 1 1.0 1.0
+  ljcut       pair_style lj/cut b, epsilon 1, sigma 2^(-1/6) (no breaking):
+              the speed reference
+  emulation   atom_style bond, create_bonds many (pairs < b), bond_style
+              table (LJ bond), fix bond/break every step at b, WCA lj/cut
+              contacts for non-bonded pairs (special_bonds lj/coul 0 1 1)
+  bpm         BPM package (LAMMPS >= 4May2022): bond_style + pair_style
+              bpm/spring, k = Pi''(a) = 72 D/a^2, critical strain (b-a)/a
+"""
+
+import argparse
+import datetime
+import hashlib
+import json
+import os
+import platform
+import re
+import shutil
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+try:
+    from ljbreak.deck import LOAD_LINE
+except ImportError:  # outside scripts/with-lammps: only --combine works
+    LOAD_LINE = None
+
+REPO = Path(__file__).resolve().parent.parent
+
+# Model constants (a = D = 1, LJ units).
+A = 1.0
+B = A * (13.0 / 7.0) ** (1.0 / 6.0)          # 1.1086834...: inflection, critical distance
+B_STR = "1.1086834"                          # the value written into the decks
+SIGMA = 2.0 ** (-1.0 / 6.0)                  # LJ sigma with its minimum at a
+SIGMA_STR = "0.8908987181403393"
+LATTICE_RHO = "1.1547005383792515"           # hex lattice density 2/sqrt(3): spacing a = 1
+K_BOND = 72.0                                # Pi''(a) = 72 D / a^2
+STRAIN_C = (float(B_STR) - A) / A            # 0.1086834
+SKIN = 0.3
+DT = 0.005
+TEMP = 0.01
+assert abs(float(B_STR) - B) < 1e-7 and abs(float(SIGMA_STR) - SIGMA) < 1e-15
+
+SIZES = {
+    # name: lattice cells nx, ny (2 atoms per cell), warm-up and timed steps, thermo interval
+    "full": dict(nx=200, ny=100, warmup=100, steps=2000, thermo=1000),
+    "quick": dict(nx=100, ny=50, warmup=50, steps=500, thermo=250),
+}
+SCENES = ("intact", "fracturing")
+VARIANTS = ("ljbreak", "ljcut", "emulation", "bpm")
+LABELS = {
+    "ljbreak": "lj/break",
+    "ljcut": "lj/cut (reference, no breaking)",
+    "emulation": "emulation: bond table + fix bond/break + WCA",
+    "bpm": "BPM bpm/spring",
+}
+
+SHORT = {"ljbreak": "lj/break", "ljcut": "lj/cut", "emulation": "emulation", "bpm": "BPM"}
+
+
+# ---------------------------------------------------------------------------
+# Decks
+
+def lattice_block(c, atom_style, periodic_x, create_box_extra=""):
+    """Lattice, box and atoms: 2 nx ny atoms (non-periodic x: the lattice plane at
+    x = nx, which create_atoms would add to a non-periodic box, is left out)."""
+    xhi = c['nx'] if periodic_x else c['nx'] - 0.25
+    return f"""\
+units lj
+dimension 2
+atom_style {atom_style}
+lattice hex {LATTICE_RHO}
+region box block 0 {c['nx']} 0 {c['ny']} -0.5 0.5
+region atoms block 0 {xhi} 0 {c['ny']} -0.5 0.5
+create_box 1 box{create_box_extra}
+create_atoms 1 region atoms
+mass 1 1.0
+"""
+
+
+def interaction_block(variant, c):
+    """Pair/bond styles; returns (text, thermo columns, names of those columns)."""
+    if variant == "ljbreak":
+        text = f"""\
+pair_style lj/break
+pair_coeff 1 1 1.0 1.0
+compute pb all pair lj/break
+"""
+        return text, "c_pb[1] c_pb[2] c_pb[4]", ["intact", "broken", "formed"]
+    if variant == "ljcut":
+        text = f"""\
+pair_style lj/cut {B_STR}
+pair_coeff 1 1 1.0 {SIGMA_STR} {B_STR}
+"""
+        return text, "", []
+    if variant == "emulation":
+        text = f"""\
+bond_style table linear {c['table_n']}
+bond_coeff 1 {c['table_file']} LJBOND
+pair_style lj/cut 1.0
+pair_coeff 1 1 1.0 {SIGMA_STR} 1.0
+pair_modify shift yes
+create_bonds many all all 1 0.0 {B_STR}
+fix bb all bond/break 1 1 {B_STR}
+"""
+        return text, "bonds f_bb[2]", ["intact", "broken"]
+    if variant == "bpm":
+        text = f"""\
+comm_modify vel yes
+pair_style bpm/spring
+pair_coeff 1 1 {K_BOND} 1.0 0.0
+# as in examples/bpm: bonds first (create_bonds wants 1-2 weights 0), then the
+# weights of breakable BPM bonds without pair overlay (1-2 pairs stay in the
+# neighbor list, excluded by the special list), then the bond style
+create_bonds many all all 1 0.0 {B_STR}
+special_bonds lj 0.0 1.0 1.0 coul 1.0 1.0 1.0
+bond_style bpm/spring smooth no
+bond_coeff 1 {K_BOND} {c['bpm_strain']:.7f} 0.0
+compute nb all nbond/atom
+compute nbsum all reduce sum c_nb
+variable bpm_intact equal c_nbsum/2
+"""
+        return text, "v_bpm_intact", ["intact"]
+    raise ValueError(variant)
+
+
+def make_deck(scene, variant, c):
+    """The input deck of one run."""
+    bonded = variant in ("emulation", "bpm")
+    out = [LOAD_LINE, f"# lj/break benchmark: scene {scene}, variant {variant}"]
+    if bonded:
+        # 6 bonds per atom in the triangular lattice; with newton bond off (BPM)
+        # every bond is stored on both atoms.
+        out.append("newton on off" if variant == "bpm" else "newton on on")
+        extra = " bond/types 1 extra/bond/per/atom 6 extra/special/per/atom 8"
+    else:
+        extra = ""
+    out.append(f"boundary {'p' if scene == 'intact' else 's'} p p")
+    out.append(lattice_block(c, "bond" if bonded else "atomic", scene == "intact", extra))
+    if bonded:
+        # create_bonds needs 1-2 weights 0 (fix bond/break needs 0,1,1 for lj and coul)
+        out.append("special_bonds lj/coul 0.0 1.0 1.0")
+    out.append(f"neighbor {SKIN} bin")
+    out.append(f"timestep {DT}")
+    inter, cols, _ = interaction_block(variant, c)
+    out.append(inter)
+    out.append(f"thermo_style custom step temp pe etotal atoms {cols}".rstrip())
+    out.append("thermo_modify norm no lost error")
+    out.append(f"thermo {c['thermo']}")
+    if scene == "intact":
+        out.append(f"velocity all create {TEMP} {c['seed']} loop geom")
+    else:
+        # Set up the network (lj/break, BPM reference lengths) on the unstretched
+        # lattice, then pre-stretch it homogeneously and impose a uniform strain
+        # rate; the edge columns keep their velocity (setforce 0).
+        out.append(f"""\
+run 0 post no
+variable xc equal 0.5*(xlo+xhi)
+variable xc0 equal $(v_xc)
+change_box all x scale {c['prestrain']} remap
+variable xlo0 equal $(xlo)
+variable xhi0 equal $(xhi)
+region lreg block INF $(v_xlo0+0.75) INF INF INF INF units box
+region rreg block $(v_xhi0-0.75) INF INF INF INF INF units box
+group left region lreg
+group right region rreg
+group edges union left right
+velocity all create {TEMP} {c['seed']} loop geom
+variable vprof atom {c['rate']}*(x-v_xc0)
+velocity all set v_vprof NULL NULL sum yes units box
+velocity left set $(-{c['rate']}*(v_xc0-v_xlo0)) 0 0 units box
+velocity right set $({c['rate']}*(v_xhi0-v_xc0)) 0 0 units box
+fix hold edges setforce 0.0 0.0 0.0""")
+    out.append("fix integrate all nve")
+    out.append("fix twod all enforce2d")
+    out.append(f"run {c['warmup']}")
+    out.append("print BENCH_TIMED_RUN")
+    out.append(f"run {c['steps']}")
+    return "\n".join(out) + "\n"
+
+
+def write_bond_table(path, n, rlo, rhi):
+    """LJ bond Pi(r) = D[(a/r)^12 - 2(a/r)^6] and f = -dPi/dr, for bond_style table."""
+    lines = [
+        "# LJ bond for the lj/break benchmark: Pi(r) = D[(a/r)^12 - 2(a/r)^6], D = a = 1",
+        f"# r from {rlo} to {rhi} (beyond b = {B_STR} only for the steps until fix bond/break",
+        "# has broken the bond: it breaks at most one bond per atom and step)",
+        "",
+        "LJBOND",
+        f"N {n} EQ {A}",
+        "",
+    ]
+    for i in range(n):
+        r = rlo + (rhi - rlo) * i / (n - 1)
+        s6 = (A / r) ** 6
+        e = s6 * s6 - 2.0 * s6
+        f = 12.0 / A * ((A / r) ** 13 - (A / r) ** 7)
+        lines.append(f"{i + 1} {r:.10f} {e:.12e} {f:.12e}")
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+# ---------------------------------------------------------------------------
+# Running and parsing
+
+def lmp_info(lmp):
+    """Version string and whether the BPM styles exist, from `lmp -h`."""
+    try:
+        text = subprocess.run([lmp, "-h"], capture_output=True, text=True, timeout=120,
+                              env=run_env()).stdout
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        sys.exit(f"cannot run {lmp} -h: {exc}")
+    m = re.search(r"Large-scale Atomic/Molecular Massively Parallel Simulator - (.+)", text)
+    version = m.group(1).strip() if m else "unknown"
+    bond_styles = re.search(r"\* Bond styles:(.*?)\n\n\* ", text, re.S)
+    pair_styles = re.search(r"\* Pair styles:(.*?)\n\n\* ", text, re.S)
+    has_bpm = bool(bond_styles and pair_styles
+                   and re.search(r"\bbpm/spring\b", bond_styles.group(1))
+                   and re.search(r"\bbpm/spring\b", pair_styles.group(1)))
+    return version, has_bpm
+
+
+def tagint_size():
+    """sizeof(tagint) of the running build, from its Python module (4 = smallbig)."""
+    try:
+        from lammps import lammps
+        lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        size = lmp.extract_setting("tagint")
+        lmp.close()
+        return int(size)
+    except Exception:  # noqa: BLE001 - informative only
+        return None
+
+
+def plugin_file():
+    """The ljbreakplugin.so that this environment loads (LJBREAK_PLUGIN or LAMMPS_PLUGIN_PATH)."""
+    override = os.environ.get("LJBREAK_PLUGIN")
+    if override:
+        return Path(override)
+    for d in os.environ.get("LAMMPS_PLUGIN_PATH", "").split(":"):
+        if d and (Path(d) / "ljbreakplugin.so").is_file():
+            return Path(d) / "ljbreakplugin.so"
+    return None
+
+
+def file_state(path):
+    """sha256 (first 16 hex digits) and modification time of a file, or None."""
+    if path is None or not Path(path).is_file():
+        return None
+    h = hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    mtime = datetime.datetime.fromtimestamp(Path(path).stat().st_mtime).astimezone()
+    return {"path": str(path), "sha256": h, "mtime": mtime.isoformat(timespec="seconds")}
+
+
+def git_state():
+    try:
+        head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, timeout=30).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--",
+                                "plugin", "CMakeLists.txt"],
+                               capture_output=True, text=True, timeout=30).stdout.strip()
+        return head + ("+modified plugin sources" if dirty else "")
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+
+
+PLUGIN_SNAPSHOT = None   # copy of the plugin library that every run of this call loads
+
+
+def run_env():
+    env = dict(os.environ)
+    env["OMP_NUM_THREADS"] = "1"
+    if PLUGIN_SNAPSHOT is not None:
+        # current LAMMPS auto-loads from LAMMPS_PLUGIN_PATH; ljbreak.load (Debian) honours
+        # LJBREAK_PLUGIN
+        env["LAMMPS_PLUGIN_PATH"] = str(PLUGIN_SNAPSHOT.parent)
+        env["LJBREAK_PLUGIN"] = str(PLUGIN_SNAPSHOT)
+    return env
+
+
+def parse_log(text):
+    """Numbers of the timed run (the last run in the log)."""
+    idx = text.rfind("BENCH_TIMED_RUN")
+    if idx < 0:
+        raise RuntimeError("the timed run did not start")
+    t = text[idx:]
+    res = {}
+    m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", t)
+    if not m:
+        raise RuntimeError("no 'Loop time' line in the timed run")
+    res["loop_s"] = float(m.group(1))
+    res["steps"] = int(m.group(3))
+    res["atoms"] = int(m.group(4))
+    m = re.search(r"Performance: .*?([0-9.]+) timesteps/s", t)
+    if not m:
+        raise RuntimeError("no 'Performance:' line in the timed run")
+    res["steps_per_s"] = float(m.group(1))
+    m = re.search(r"([0-9.]+)% CPU use", t)
+    res["cpu_percent"] = float(m.group(1)) if m else None
+    # steps per second of CPU time: less sensitive to a busy machine than wall time
+    res["steps_per_cpu_s"] = (res["steps_per_s"] * 100.0 / res["cpu_percent"]
+                              if res["cpu_percent"] else None)
+    m = re.search(r"Per MPI rank memory allocation \(min/avg/max\) = ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) Mbytes", t)
+    res["mem_mb"] = float(m.group(3)) if m else None
+    sections = {}
+    for mm in re.finditer(r"^(Pair|Bond|Neigh|Comm|Output|Modify|Other)\s*\|(.*)$", t, re.M):
+        fields = [f.strip() for f in mm.group(2).split("|")]
+        try:
+            sections[mm.group(1)] = {"time_s": float(fields[1] if fields[1] else fields[0]),
+                                     "percent": float(fields[-1])}
+        except (ValueError, IndexError):
+            pass
+    res["sections"] = sections
+    res["pair_percent"] = sections.get("Pair", {}).get("percent")
+    m = re.search(r"Neighbor list builds = (\d+)", t)
+    res["neigh_builds"] = int(m.group(1)) if m else None
+    # thermo rows of the timed run: "Step ..." header then numbers until "Loop time"
+    m = re.search(r"^\s*Step\s+(.*?)\n(.*?)^Loop time", t, re.M | re.S)
+    rows = []
+    if m:
+        header = m.group(1).split()
+        for line in m.group(2).splitlines():
+            parts = line.split()
+            if len(parts) == len(header) + 1:
+                try:
+                    rows.append([float(x) for x in parts])
+                except ValueError:
+                    pass
+        res["thermo_header"] = ["Step"] + header
+    res["thermo_rows"] = rows
+    return res
+
+
+def bond_counts(variant, parsed, text):
+    """Bond numbers at the start and end of the timed run (None where n/a)."""
+    rows = parsed["thermo_rows"]
+    if not rows or variant == "ljcut":
+        return {}
+    first, last = rows[0], rows[-1]
+    h = parsed["thermo_header"]
+    out = {}
+    if variant == "ljbreak":
+        i1, i2, i4 = h.index("c_pb[1]"), h.index("c_pb[2]"), h.index("c_pb[4]")
+        out = {"formed": int(last[i4]), "intact_start": int(first[i1]),
+               "intact_end": int(last[i1]), "broken_before": int(first[i2]),
+               "broken_end": int(last[i2])}
+    elif variant == "emulation":
+        ib, ik = h.index("Bonds"), h.index("f_bb[2]")
+        m = re.search(r"(?:Created|Added) (\d+) bonds", text)
+        out = {"formed": int(m.group(1)) if m else None, "intact_start": int(first[ib]),
+               "intact_end": int(last[ib]), "broken_before": int(first[ik]),
+               "broken_end": int(last[ik])}
+    elif variant == "bpm":
+        ii = h.index("v_bpm_intact")
+        m = re.search(r"(?:Created|Added) (\d+) bonds", text)
+        formed = int(m.group(1)) if m else None
+        out = {"formed": formed, "intact_start": int(round(first[ii])),
+               "intact_end": int(round(last[ii]))}
+        if formed is not None:
+            out["broken_before"] = formed - out["intact_start"]
+            out["broken_end"] = formed - out["intact_end"]
+    if "broken_end" in out and "broken_before" in out:
+        out["broken_timed"] = out["broken_end"] - out["broken_before"]
+    return out
+
+
+def run_one(lmp, deck_path, log_path, cpu, timeout):
+    cmd = [lmp, "-nocite", "-in", str(deck_path), "-screen", "none", "-log", str(log_path)]
+    preexec = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
+    t0 = time.monotonic()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=run_env(),
+                          preexec_fn=preexec, timeout=timeout)
+    wall = time.monotonic() - t0
+    text = log_path.read_text(errors="replace") if log_path.exists() else ""
+    if proc.returncode != 0:
+        err = [l for l in (text + proc.stdout + proc.stderr).splitlines() if "ERROR" in l]
+        raise RuntimeError(f"lmp exited with {proc.returncode}: "
+                           + (err[-1] if err else (proc.stderr or proc.stdout)[-500:]))
+    return text, wall
+
+
+# ---------------------------------------------------------------------------
+# Statistics and report
+
+def med(xs):
+    xs = [x for x in xs if x is not None]
+    return statistics.median(xs) if xs else None
+
+
+def summarize(runs):
+    """Per (scene, variant) summary of its repeats."""
+    sps = [r["steps_per_s"] for r in runs]
+    atoms = runs[0]["atoms"]
+    spc = [r["steps_per_cpu_s"] for r in runs if r.get("steps_per_cpu_s")]
+    s = {
+        "repeats": len(runs),
+        "atoms": atoms,
+        "steps": runs[0]["steps"],
+        "steps_per_s": {"median": med(sps), "min": min(sps), "max": max(sps), "all": sps},
+        "steps_per_cpu_s": ({"median": med(spc), "min": min(spc), "max": max(spc), "all": spc}
+                            if spc else None),
+        "cpu_percent": {"median": med([r.get("cpu_percent") for r in runs]),
+                        "min": min((r.get("cpu_percent") or 0) for r in runs)},
+        "pair_percent": med([r["pair_percent"] for r in runs]),
+        "bond_percent": med([r["sections"].get("Bond", {}).get("percent") for r in runs]),
+        "neigh_percent": med([r["sections"].get("Neigh", {}).get("percent") for r in runs]),
+        "modify_percent": med([r["sections"].get("Modify", {}).get("percent") for r in runs]),
+        "neigh_builds": med([r["neigh_builds"] for r in runs]),
+        "mem_mb": med([r["mem_mb"] for r in runs]),
+    }
+    m = s["steps_per_s"]["median"]
+    s["matom_steps_per_s"] = m * atoms / 1e6
+    s["ns_per_atom_step"] = 1e9 / (m * atoms)
+    s["mem_bytes_per_atom"] = s["mem_mb"] * 1024 * 1024 / atoms if s["mem_mb"] else None
+    b = [r.get("bonds", {}) for r in runs]
+    if b and b[0]:
+        keys = b[0].keys()
+        s["bonds"] = {k: [x.get(k) for x in b] for k in keys}
+    return s
+
+
+def paired_ratio(runs_a, runs_b, key="steps_per_s"):
+    """Ratio of `key` A/B repeat by repeat (both lists in repeat order)."""
+    byrep_b = {r["repeat"]: r.get(key) for r in runs_b}
+    rs = [r[key] / byrep_b[r["repeat"]] for r in runs_a
+          if r.get(key) and byrep_b.get(r["repeat"])]
+    if not rs:
+        return None
+    return {"median": statistics.median(rs), "min": min(rs), "max": max(rs), "all": rs}
+
+
+RATIOS = [
+    # key, numerator, denominator, goal
+    ("ljbreak_over_ljcut", "ljbreak", "ljcut", 0.9),
+    ("ljbreak_over_emulation", "ljbreak", "emulation", 2.0),
+    ("ljbreak_over_bpm", "ljbreak", "bpm", None),
+]
+
+
+def fmt(x, spec):
+    return "n/a" if x is None else format(x, spec)
+
+
+def broken_str(s):
+    b = s.get("bonds")
+    if not b or "broken_timed" not in b:
+        return "n/a"
+    vals = [v for v in b["broken_timed"] if v is not None]
+    if not vals:
+        return "n/a"
+    lo, hi = min(vals), max(vals)
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
+
+
+def markdown_build(res):
+    """Markdown tables of one build's results."""
+    meta = res["meta"]
+    out = [f"### {meta['flavor']}: LAMMPS {meta['lammps_version']}", ""]
+    out.append(f"{meta['date']}, host {meta['host']}, {meta['size']} size, "
+               f"{meta['repeats']} interleaved repeats, one serial lmp process per run"
+               + (f" pinned to CPU {meta['cpu']}" if meta.get("cpu") is not None else "")
+               + f"; load average at start {meta['loadavg_start']}, at end {meta['loadavg_end']}.")
+    pl = meta.get("plugin_used") or meta.get("plugin_start")
+    if pl:
+        out.append(f"Repository {meta.get('git', '?')}; plugin {pl.get('copied_from', pl['path'])} "
+                   f"(sha256 {pl['sha256']}..., built {pl['mtime']}), a copy of which every run loaded.")
+    for n in meta.get("notes", []):
+        out.append(f"Note: {n}.")
+    out.append("")
+    for scene in SCENES:
+        sc = res["scenes"].get(scene)
+        if not sc:
+            continue
+        first = next(iter(sc["summary"].values()), None)
+        natoms = first["atoms"] if first else "?"
+        steps = first["steps"] if first else "?"
+        out.append(f"**{scene}** ({natoms} atoms, {steps} timed steps)")
+        out.append("")
+        out.append("| variant | steps/s median (min-max) | Matom-step/s | ns/atom-step "
+                   "| CPU % median (min) | steps per CPU-s median (min-max) | Pair % "
+                   "| Bond % | Neigh % | neigh builds | MB/rank | bytes/atom | bonds broken in timed run |")
+        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for v in VARIANTS:
+            s = sc["summary"].get(v)
+            if s is None:
+                why = sc.get("skipped", {}).get(v)
+                if why:
+                    out.append(f"| {LABELS[v]} | skipped: {why} | | | | | | | | | | | |")
+                continue
+            st = s["steps_per_s"]
+            sc_ = s.get("steps_per_cpu_s")
+            cpu = s.get("cpu_percent") or {}
+            cpus = (f"{fmt(cpu.get('median'), '.0f')} ({fmt(cpu.get('min'), '.0f')})")
+            spcs = (f"{sc_['median']:.0f} ({sc_['min']:.0f}-{sc_['max']:.0f})" if sc_ else "n/a")
+            out.append(
+                f"| {LABELS[v]} | {st['median']:.0f} ({st['min']:.0f}-{st['max']:.0f}) "
+                f"| {s['matom_steps_per_s']:.2f} | {s['ns_per_atom_step']:.1f} | {cpus} | {spcs} "
+                f"| {fmt(s['pair_percent'], '.1f')} | {fmt(s['bond_percent'], '.1f')} "
+                f"| {fmt(s['neigh_percent'], '.1f')} | {fmt(s['neigh_builds'], '.0f')} "
+                f"| {fmt(s['mem_mb'], '.2f')} | {fmt(s['mem_bytes_per_atom'], '.0f')} "
+                f"| {broken_str(s)} |")
+        out.append("")
+        rr = [(k, r) for k, r in sc["ratios"].items() if r]
+        if rr:
+            out.append("| ratio of steps/s | of medians | paired per repeat: median (min-max) "
+                       "| per CPU-s: of medians | per CPU-s: paired median (min-max) | goal |")
+            out.append("|---|---|---|---|---|---|")
+            for k, num, den, goal in RATIOS:
+                r = sc["ratios"].get(k)
+                if not r:
+                    continue
+                p = r["paired"]
+                pc = r.get("per_cpu_s")
+                ok = "" if goal is None else (" met" if r["of_medians"] >= goal else " NOT met")
+                cpus = [((sc["summary"][x].get("cpu_percent") or {}).get("median") or 100)
+                        for x in (num, den)]
+                if goal is not None and min(cpus) < 90:
+                    ok += " (CPU use < 90 %: contended, see per CPU-s)"
+                pcs = (f"| {pc['of_medians']:.3f} | {pc['paired']['median']:.2f} "
+                       f"({pc['paired']['min']:.2f}-{pc['paired']['max']:.2f}) "
+                       if pc and pc.get("paired") else "| n/a | n/a ")
+                out.append(f"| {SHORT[num]} / {SHORT[den]} "
+                           f"| {r['of_medians']:.3f} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) "
+                           + pcs + f"| {'-' if goal is None else '>= ' + str(goal)}{ok} |")
+            out.append("")
+        mem = {v: sc["summary"][v].get("mem_bytes_per_atom") for v in sc["summary"]}
+        if mem.get("ljcut") and any(mem.get(v) for v in ("ljbreak", "emulation", "bpm")):
+            parts = [f"{SHORT[v]} {mem[v] - mem['ljcut']:+.0f}" for v in ("ljbreak", "emulation", "bpm")
+                     if mem.get(v)]
+            out.append("Memory per atom over lj/cut (bytes, from the log's MB per rank / atoms): "
+                       + ", ".join(parts) + ".")
+            out.append("")
+    if meta.get("tagint_bytes"):
+        out.append(f"tagint is {meta['tagint_bytes']} bytes in this build. The log's memory counts "
+                   "what the styles report (lj/break: its bond-list fix, atom->nmax slots); see "
+                   "docs/benchmarks.md for the plugin's per-atom storage.")
+        out.append("")
+    if res.get("failures"):
+        out.append("Failures:")
+        for f in res["failures"]:
+            out.append(f"- {f}")
+        out.append("")
+    return "\n".join(out)
+
+
+def print_table(res):
+    print()
+    print(markdown_build(res))
+
+
+# ---------------------------------------------------------------------------
+
+def check_run(scene, variant, rec, c):
+    """Sanity checks of one run: atoms, bond network, breaking. Returns problems."""
+    probs = []
+    natoms = 2 * c["nx"] * c["ny"]
+    if rec["atoms"] != natoms:
+        probs.append(f"{rec['atoms']} atoms, expected {natoms}")
+    b = rec.get("bonds", {})
+    expected_formed = 3 * natoms if scene == "intact" else 3 * natoms - 4 * c["ny"]
+    if variant in ("ljbreak", "emulation", "bpm"):
+        if b.get("formed") != expected_formed:
+            probs.append(f"{b.get('formed')} bonds formed, expected {expected_formed}")
+        if scene == "intact" and b.get("broken_end") not in (0, None):
+            probs.append(f"{b.get('broken_end')} bonds broke in the intact lattice")
+        if (scene == "fracturing" and variant != "bpm"
+                and (b.get("broken_timed") or 0) < 0.01 * expected_formed):
+            probs.append(f"only {b.get('broken_timed')} bonds broke during the timed run "
+                         "(expected a fracture)")
+    return probs
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke test: 10,000 atoms, 50 + 500 steps")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved repeats (default 5)")
+    ap.add_argument("--out", default=str(REPO / "build" / "bench"),
+                    help="output folder (default build/bench/)")
+    ap.add_argument("--scenes", default=",".join(SCENES), help="comma-separated subset")
+    ap.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated subset")
+    ap.add_argument("--lmp", default=shutil.which("lmp") or "lmp", help="LAMMPS executable")
+    ap.add_argument("--cpu", type=int, default=None, help="pin every lmp run to this CPU")
+    ap.add_argument("--seed", type=int, default=4928459)
+    ap.add_argument("--prestrain", type=float, default=None,
+                    help="fracturing: x stretch before the run (default 1.05; 1.06 with --quick)")
+    ap.add_argument("--rate", type=float, default=0.004,
+                    help="fracturing: strain rate in 1/tau (default 0.004)")
+    ap.add_argument("--bpm-strain", type=float, default=STRAIN_C,
+                    help="BPM critical bond strain (default (b-a)/a = %.5f)" % STRAIN_C)
+    ap.add_argument("--timeout", type=float, default=900, help="per run, seconds")
+    ap.add_argument("--combine", nargs="+", metavar="JSON",
+                    help="only combine results-*.json files into --out/results.{md,json}")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    if args.combine:
+        return combine(args.combine, out)
+    if LOAD_LINE is None:
+        sys.exit("ljbreak is not importable: run inside scripts/with-lammps FLAVOR")
+
+    flavor = os.environ.get("LJBREAK_FLAVOR", "unknown")
+    size = "quick" if args.quick else "full"
+    c = dict(SIZES[size])
+    c["seed"] = args.seed
+    c["prestrain"] = args.prestrain or (1.06 if args.quick else 1.05)
+    c["rate"] = args.rate
+    c["table_n"] = 4000
+    c["bpm_strain"] = args.bpm_strain
+    scenes = [s for s in args.scenes.split(",") if s]
+    variants = [v for v in args.variants.split(",") if v]
+    for s in scenes:
+        if s not in SCENES:
+            sys.exit(f"unknown scene {s}")
+    for v in variants:
+        if v not in VARIANTS:
+            sys.exit(f"unknown variant {v}")
+
+    version, has_bpm = lmp_info(args.lmp)
+    skipped = {}
+    if "bpm" in variants and not has_bpm:
+        variants.remove("bpm")
+        skipped["bpm"] = f"no BPM package (bond/pair bpm/spring) in LAMMPS {version}"
+
+    work = out / f"work-{flavor}"
+    work.mkdir(parents=True, exist_ok=True)
+    c["table_file"] = str((work / "ljbond.table").resolve())
+    write_bond_table(c["table_file"], 2001, 0.75, 1.5)
+    decks = {}
+    for s in scenes:
+        for v in variants:
+            p = work / f"{s}-{v}.in"
+            p.write_text(make_deck(s, v, c))
+            decks[s, v] = p
+
+    tsize = tagint_size()
+    maxbond = 16
+    meta = {
+        "flavor": flavor, "lammps_version": version, "lmp": args.lmp,
+        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "host": socket.gethostname(), "cpus": os.cpu_count(), "platform": platform.platform(),
+        "size": size, "repeats": args.repeats, "cpu": args.cpu, "config": c,
+        "loadavg_start": " ".join(f"{x:.2f}" for x in os.getloadavg()),
+        "tagint_bytes": tsize, "maxbond": maxbond,
+        "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
+        "git": git_state(),
+        "plugin_start": file_state(plugin_file()),
+    }
+    # Snapshot the plugin library: a rebuild during the call (by someone else) cannot then
+    # mix two builds in one comparison.
+    global PLUGIN_SNAPSHOT
+    src = plugin_file()
+    if src is not None:
+        snapdir = work / "plugin"
+        snapdir.mkdir(exist_ok=True)
+        PLUGIN_SNAPSHOT = (snapdir / "ljbreakplugin.so").resolve()
+        shutil.copy2(src, PLUGIN_SNAPSHOT)
+        meta["plugin_used"] = file_state(PLUGIN_SNAPSHOT)
+        meta["plugin_used"]["copied_from"] = str(src)
+    print(f"[bench] {flavor}: LAMMPS {version}, {size}, {args.repeats} repeats, "
+          f"scenes {scenes}, variants {variants}" + (f"; skipped {skipped}" if skipped else ""),
+          flush=True)
+
+    runs = {(s, v): [] for s in scenes for v in variants}
+    failures = []
+    failed = set()
+    n_total = args.repeats * len(scenes) * len(variants)
+    n_done = 0
+    for rep in range(args.repeats):
+        for si, s in enumerate(scenes):
+            k = (rep + si) % len(variants)
+            order = variants[k:] + variants[:k]          # rotate: ABCD, BCDA, ...
+            for v in order:
+                n_done += 1
+                if (s, v) in failed:
+                    continue
+                log = work / f"{s}-{v}-r{rep}.log"
+                try:
+                    text, wall = run_one(args.lmp, decks[s, v], log, args.cpu, args.timeout)
+                    rec = parse_log(text)
+                except (RuntimeError, subprocess.TimeoutExpired, OSError) as exc:
+                    msg = f"{s}/{v} repeat {rep}: {exc}"
+                    print(f"[bench] FAILED {msg}", flush=True)
+                    failures.append(msg)
+                    failed.add((s, v))       # do not retry a variant that fails
+                    continue
+                rec["repeat"] = rep
+                rec["wall_s"] = wall
+                rec["bonds"] = bond_counts(v, rec, text)
+                rec["log"] = str(log)
+                probs = check_run(s, v, rec, c)
+                for p in probs:
+                    msg = f"{s}/{v} repeat {rep}: {p}"
+                    if msg not in failures:
+                        failures.append(msg)
+                rec.pop("thermo_rows", None)
+                runs[s, v].append(rec)
+                bb = rec["bonds"]
+                extra = (f", broken in timed run {bb.get('broken_timed')}"
+                         if "broken_timed" in bb else "")
+                print(f"[bench] {n_done}/{n_total} {s:10s} {v:9s} r{rep}: "
+                      f"{rec['steps_per_s']:8.1f} steps/s, CPU {fmt(rec['cpu_percent'], '.0f')} %, "
+                      f"Pair {fmt(rec['pair_percent'], '.1f')} %, "
+                      f"{fmt(rec['mem_mb'], '.2f')} MB{extra}"
+                      + (f"  CHECK: {'; '.join(probs)}" if probs else ""), flush=True)
+
+    meta["loadavg_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    meta["plugin_end"] = file_state(plugin_file())
+    if meta["plugin_start"] != meta["plugin_end"]:
+        meta["notes"] = meta.get("notes", []) + [
+            f"{meta['plugin_start']['path'] if meta['plugin_start'] else 'the plugin'} was rebuilt "
+            "during this call; every run used the snapshot taken at the start "
+            f"(sha256 {(meta.get('plugin_used') or {}).get('sha256')})"]
+    res = {"meta": meta, "scenes": {}, "failures": failures, "runs": {}}
+    for s in scenes:
+        summ = {v: summarize(runs[s, v]) for v in variants if runs[s, v]}
+        ratios = {}
+        for key, num, den, goal in RATIOS:
+            if num in summ and den in summ:
+                ratios[key] = {
+                    "of_medians": summ[num]["steps_per_s"]["median"]
+                    / summ[den]["steps_per_s"]["median"],
+                    "paired": paired_ratio(runs[s, num], runs[s, den]),
+                    "goal": goal,
+                }
+                if summ[num]["steps_per_cpu_s"] and summ[den]["steps_per_cpu_s"]:
+                    ratios[key]["per_cpu_s"] = {
+                        "of_medians": summ[num]["steps_per_cpu_s"]["median"]
+                        / summ[den]["steps_per_cpu_s"]["median"],
+                        "paired": paired_ratio(runs[s, num], runs[s, den], "steps_per_cpu_s"),
+                    }
+        sk = dict(skipped)
+        for v in variants:
+            if (s, v) in failed and not runs[s, v]:
+                sk[v] = "failed (see Failures)"
+        res["scenes"][s] = {"summary": summ, "ratios": ratios, "skipped": sk}
+        res["runs"][s] = {v: runs[s, v] for v in variants}
+    (out / f"results-{flavor}.json").write_text(json.dumps(res, indent=1))
+    md = f"# lj/break benchmark: {flavor}\n\n" + markdown_build(res) + "\n"
+    (out / f"results-{flavor}.md").write_text(md)
+    print_table(res)
+    print(f"[bench] wrote {out / f'results-{flavor}.json'} and {out / f'results-{flavor}.md'}")
+    return 1 if failures else 0
+
+
+def combine(paths, out):
+    results = []
+    for p in paths:
+        try:
+            results.append(json.loads(Path(p).read_text()))
+        except (OSError, json.JSONDecodeError) as exc:
+            print(f"[bench] cannot read {p}: {exc}", file=sys.stderr)
+    if not results:
+        return 1
+    md = ["# lj/break benchmark results", ""]
+    md.append("Produced by `bench/run.sh` (see docs/benchmarks.md). Each build's variants were "
+              "measured side by side, interleaved; steps/s are medians over the repeats, "
+              "(min-max) their spread; paired ratios are formed repeat by repeat.")
+    md.append("")
+    for r in results:
+        md.append(markdown_build(r))
+    (out / "results.md").write_text("\n".join(md) + "\n")
+    (out / "results.json").write_text(json.dumps(
+        {r["meta"]["flavor"]: r for r in results}, indent=1))
+    print("\n".join(md))
+    print(f"[bench] wrote {out / 'results.md'} and {out / 'results.json'}")
+    return 1 if any(r.get("failures") for r in results) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
