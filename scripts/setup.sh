@@ -62,8 +62,11 @@ make_venv() {
     echo "$hash" > "$stamp"
 }
 
-make_venv debian --system-site-packages -- pytest numpy
-make_venv current -- lammps==2025.7.22.4.0 mpich==5.0.2 pytest numpy
+# Post-processing (python/ljbreak: sweeps, MDAnalysis analyses, figures), versions
+# verified to install on Debian 12's Python 3.11; Pillow comes with matplotlib.
+post=(mdanalysis==2.11.0 matplotlib==3.11.2 tqdm==4.70.1 pyyaml==6.0.3)
+make_venv debian --system-site-packages -- pytest numpy "${post[@]}"
+make_venv current -- lammps==2025.7.22.4.0 mpich==5.0.2 pytest numpy "${post[@]}"
 
 # --- d. the plugin, once per LAMMPS build ------------------------------------
 if [[ -f CMakeLists.txt ]]; then

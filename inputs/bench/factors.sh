@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Measure the factors quoted in inputs/soil_layer.in's header ("skip what the scene
+# doesn't need"), side by side in one go, on the default-size packing.
+#   scripts/with-lammps debian inputs/bench/factors.sh [REPEATS]
+# Each variant runs REPEATS times (default 3); the table gives the fastest loop time.
+# Needs a few minutes; writes only under a temporary folder.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+repeats=${1:-3}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+echo "# stage 1 of the default size (cached in $tmp)" >&2
+lmp -in "$here/../soil_layer.in" -log none -screen none -nocite -var stage 1 \
+    -var outdir "$tmp/s1" -var cache "$tmp/cache" >/dev/null
+s1=$(ls "$tmp"/cache/stage1-*.restart)
+
+once() {  # loop time of one run of the bench deck with "$@"
+    lmp -in "$here/bench_soil_layer.in" -log "$tmp/log" -screen none -nocite \
+        -var s1 "$s1" -var dumpdir "$tmp" "$@" >/dev/null
+    awk '/^Loop time of/ {t = $4} END {print t}' "$tmp/log"
+}
+min() { awk -v a="$1" -v b="$2" 'BEGIN {print (b == "" || a + 0 < b + 0) ? a : b}'; }
+row() {  # name, variant A args (";"-separated), variant B args: A and B alternate
+    local name=$1 a="" b=""
+    IFS=';' read -r -a A <<<"$2"; IFS=';' read -r -a B <<<"$3"
+    for ((k = 0; k < repeats; k++)); do
+        a=$(min "$(once "${A[@]}")" "$a"); b=$(min "$(once "${B[@]}")" "$b")
+    done
+    printf '| %s | %.3f | %.3f | %.2f |\n' "$name" "$a" "$b" "$(awk -v a="$a" -v b="$b" 'BEGIN {print b / a}')"
+}
+echo "flavor: ${LJBREAK_FLAVOR:-?}, $(nproc) cores, best of $repeats alternating runs, default-size packing, $(grep '^soil_layer: parameters' "$tmp/s1/log.lammps" | grep -o ' N=[0-9]*') soil particles"
+echo "| choice | chosen: loop s | alternative: loop s | factor |"
+echo "|---|---|---|---|"
+row "stage 1 pair style at rest, 4000 steps: lj/cut vs lj/break" \
+    "-var;pair;ljcut;-var;remove;no" "-var;pair;ljbreak;-var;remove;no"
+row "exclude type 2 2 vs none (stage 2, 4000 steps)" "-var;exclude;yes" "-var;exclude;no"
+row "skin 0.3 every 1 check yes vs skin 0.1" "-var;skin;0.3" "-var;skin;0.1"
+row "skin 0.3 every 1 check yes vs skin 0.6" "-var;skin;0.3" "-var;skin;0.6"
+row "skin 0.3 every 1 check yes vs every 20 check no" "-var;skin;0.3" "-var;every;20;-var;check;no"
+row "thermo every 100 vs every step" "-var;thermo_n;100" "-var;thermo_n;1"
+row "dump every 600 (40 frames) vs every step" "-var;dump_n;600" "-var;dump_n;1"
+# the accelerated variants of lj/cut that stage 1 can use unchanged (Debian: OPT; PyPI: OMP)
+if [[ ${LJBREAK_FLAVOR:-} == debian ]]; then
+    row "stage 1 at rest: lj/cut vs lj/cut/opt (-sf opt)" "-var;pair;ljcut;-var;remove;no" \
+        "-sf;opt;-var;pair;ljcut;-var;remove;no"
+else
+    row "stage 1 at rest: lj/cut vs lj/cut/omp, 1 thread (-sf omp)" "-var;pair;ljcut;-var;remove;no" \
+        "-sf;omp;-var;pair;ljcut;-var;remove;no"
+fi
+# processors * 1 1: LAMMPS's default grid is the same slab grid up to about 2 W/height
+# ranks (9 at the default size, where the box is sized by the loose stage-1 column); at
+# 16 it cuts the box horizontally too. Atoms per rank (not timed: 16 ranks on 2 cores);
+# max/avg is the load imbalance, i.e. the slowdown the fullest rank imposes.
+np16=(mpirun -np 16)
+[[ ${LJBREAK_FLAVOR:-} == debian ]] && np16=(mpirun --oversubscribe -np 16)
+for grid in slab auto; do
+    "${np16[@]}" lmp -in "$here/bench_soil_layer.in" -log "$tmp/log" -screen none -nocite \
+        -var s1 "$s1" -var grid "$grid" -var nsteps 0 >/dev/null
+    awk -v g="$grid" '/MPI processor grid/ {pg = $1 " " $2 " " $3 " " $4 " " $5}
+        /^Nlocal:/ {printf "16 ranks, grid %s (%s): atoms per rank avg %s max %s min %s, max/avg %.2f\n", g, pg, $2, $4, $6, $4 / $2}' "$tmp/log"
+done

@@ -1,0 +1,229 @@
+"""The ``ljbreak`` command: sweeps, post-processing, figures and reports.
+
+::
+
+    ljbreak sweep OUT [--file sweep.toml] [--grid D=0.1,0.3] [--run "name=weak preset=weak"]
+                      [--set size=small] [-j JOBS] [--np RANKS] [--deck DECK]
+    ljbreak presets OUT [--size default]    the shipped parameter sets (weak, medium, strong)
+    ljbreak report OUT [--times 20,40,60]   figures and report.md/.html of a sweep folder
+    ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
+    ljbreak check FILE...                   check LAMMPS dumps and logs
+    ljbreak variables [--deck DECK]         the deck's overridable variables
+
+Exit status: 0 all runs ok; 1 some runs failed (recorded in results.csv);
+2 bad input (message on stderr, nothing finished touched); 130 interrupted
+(rerun the same command to resume).
+"""
+
+import argparse
+import json
+import os
+import signal
+import sys
+from pathlib import Path
+
+from . import scenario
+from .errors import LJBreakInputError
+
+
+def _default_jobs(nprocs):
+    return max(1, (os.cpu_count() or 1) // max(1, nprocs))
+
+
+def _times(text):
+    if not text:
+        return None
+    try:
+        return [float(t) for t in text.split(",")]
+    except ValueError:
+        raise LJBreakInputError(f"--times {text!r}: expected numbers separated by commas") from None
+
+
+def _runs_from_args(args):
+    from .sweep import build_runs, load_spec_file, parse_assignment
+
+    spec = load_spec_file(args.file) if args.file else {}
+    fixed = dict(spec.get("set", {}))
+    for item in args.set:
+        name, (value,) = parse_assignment(item, multi=False)
+        fixed[name] = value
+    grid = dict(spec.get("grid", {}))
+    for item in args.grid:
+        name, values = parse_assignment(item)
+        grid[name] = values
+    runs = list(spec.get("runs", []))
+    for item in args.run:
+        entry = {}
+        for word in item.split():
+            name, (value,) = parse_assignment(word, multi=False)
+            entry[name] = value
+        runs.append(entry)
+    deck = args.deck or spec.get("deck") or scenario.DECK
+    jobs = args.jobs or spec.get("jobs")
+    nprocs = args.np or spec.get("np") or 1
+    return build_runs(grid, runs, fixed), deck, jobs, int(nprocs)
+
+
+def _run_sweep(folder, runs, deck, jobs, nprocs, args):
+    from .sweep import Sweep
+
+    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs)
+    jobs = int(jobs or _default_jobs(nprocs))
+    state = "resuming" if sweep.resuming else "starting"
+    print(f"[ljbreak] {state} sweep of {len(runs)} run(s) in {sweep.folder} "
+          f"({jobs} at a time, {nprocs} rank(s) each)", file=sys.stderr)
+    def stop(signum, frame):  # SIGTERM (timeout, a batch system) stops like Ctrl-C
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        summaries = sweep.run(jobs=jobs, progress=not args.no_progress,
+                              retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        done = sum(1 for r in sweep.runs if sweep.summary(r))
+        print(f"\n[ljbreak] interrupted: {done} of {len(sweep.runs)} runs finished; run the same "
+              f"command again to resume", file=sys.stderr)
+        return 130
+    failed = [s for s in summaries if s and s.get("status") != "ok"]
+    table = sweep.folder / "results.csv"
+    if not args.no_report:
+        from .report import make_figures, write_report
+        figs = make_figures(sweep.folder, times=_times(args.times), movie=not args.no_movie,
+                            log=lambda line: print(line, file=sys.stderr))
+        md, html = write_report(sweep.folder, figs)
+        for note in figs["notes"]:
+            print(f"[ljbreak] note: {note}", file=sys.stderr)
+        print(f"[ljbreak] report: {html} ({md.name}), figures in {sweep.folder / 'figures'}")
+    print(f"[ljbreak] results: {table}")
+    for s in failed:
+        print(f"[ljbreak] failed: {s.get('run_id')}: {s.get('reason')}", file=sys.stderr)
+    print(f"[ljbreak] output folder: {sweep.folder}")
+    return 1 if failed else 0
+
+
+def cmd_sweep(args):
+    runs, deck, jobs, nprocs = _runs_from_args(args)
+    return _run_sweep(args.folder, runs, deck, jobs, nprocs, args)
+
+
+def cmd_presets(args):
+    from .sweep import build_runs
+
+    runs = build_runs(runs=[{"name": p, "preset": p} for p in scenario.PRESETS],
+                      fixed={"size": args.size} if args.size else None)
+    return _run_sweep(args.folder, runs, args.deck or scenario.DECK, args.jobs, args.np or 1, args)
+
+
+def cmd_report(args):
+    from .report import make_figures, write_report
+
+    folder = Path(args.folder)
+    figs = make_figures(folder, times=_times(args.times), movie=not args.no_movie,
+                        log=lambda line: print(line, file=sys.stderr))
+    md, html = write_report(folder, figs)
+    print(f"[ljbreak] report: {html} ({md.name})")
+    return 0
+
+
+def cmd_analyse(args):
+    from .postprocess import summarize_run
+
+    summary = summarize_run(args.run_dir)
+    print(json.dumps(summary, indent=2, sort_keys=True))
+    return 0
+
+
+def cmd_check(args):
+    from .dumpio import read_bond_dump, scan_dump
+    from .logio import read_log
+
+    for name in args.files:
+        path = Path(name)
+        head = path.read_bytes()[:4096] if path.is_file() else b""
+        if b"ITEM: ENTRIES" in head:
+            frames = read_bond_dump(path)
+            print(f"{path}: local dump, {len(frames)} frames")
+        elif head.startswith(b"ITEM:") or path.suffix in (".lammpstrj", ".dump"):
+            index = scan_dump(path, required=("id", "x", "y", *args.require), constant_count=False)
+            print(f"{path}: dump, {index.n_frames} frames, steps {index.steps[0]}..{index.steps[-1]}, "
+                  f"{index.n_atoms} atoms in the first, columns {' '.join(index.columns)}")
+        else:
+            log = read_log(path)
+            rows = sum(len(b.data) for b in log.blocks)
+            print(f"{path}: log, LAMMPS {log.version}, {len(log.blocks)} runs, {rows} thermo rows"
+                  + (f", last error: {log.errors[-1]}" if log.errors else ""))
+    return 0
+
+
+def cmd_variables(args):
+    from .deckvars import deck_variables
+
+    deck = args.deck or scenario.DECK
+    for v in deck_variables(deck).values():
+        print(f"{v.name:14s} {v.default:24s} {v.description}")
+    return 0
+
+
+def _sweep_options(p):
+    p.add_argument("-j", "--jobs", type=int, help="runs at the same time (default: cores / ranks)")
+    p.add_argument("--np", type=int, help="MPI ranks per run: each run under mpirun -np N "
+                                          "(LJBREAK_MPIRUN overrides the launcher)")
+    p.add_argument("--deck", help=f"input deck (default {scenario.DECK})")
+    p.add_argument("--no-progress", action="store_true", help="one line per run, no progress bar")
+    p.add_argument("--retry-failed", action="store_true", help="redo runs recorded as failed")
+    p.add_argument("--no-report", action="store_true", help="no figures and report")
+    p.add_argument("--no-movie", action="store_true", help="no GIF")
+    p.add_argument("--times", help="snapshot times, comma-separated (default: t_remove to the end)")
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="ljbreak", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog=__doc__.split("\n\n", 1)[1])
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("sweep", help="run a sweep over deck variables")
+    s.add_argument("folder", help="sweep folder (new, empty, or this sweep's own to resume)")
+    s.add_argument("--file", help="sweep file (.toml, .yaml)")
+    s.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
+                   help="vary NAME over the values (all combinations with other --grid)")
+    s.add_argument("--run", action="append", default=[], metavar="'NAME=V ...'",
+                   help="one run with these variables (name=LABEL labels it)")
+    s.add_argument("--set", action="append", default=[], metavar="NAME=V", help="for every run")
+    _sweep_options(s)
+    s.set_defaults(func=cmd_sweep)
+    s = sub.add_parser("presets", help="the shipped parameter sets weak, medium, strong")
+    s.add_argument("folder")
+    s.add_argument("--size", default=None, help="the deck's size (small, default, large)")
+    _sweep_options(s)
+    s.set_defaults(func=cmd_presets)
+    s = sub.add_parser("report", help="figures and report of a sweep folder")
+    s.add_argument("folder")
+    s.add_argument("--times")
+    s.add_argument("--no-movie", action="store_true")
+    s.set_defaults(func=cmd_report)
+    s = sub.add_parser("analyse", help="post-process one run folder")
+    s.add_argument("run_dir")
+    s.set_defaults(func=cmd_analyse)
+    s = sub.add_parser("check", help="check LAMMPS dump and log files")
+    s.add_argument("files", nargs="+")
+    s.add_argument("--require", action="append", default=[], metavar="COLUMN",
+                   help="a column a dump must have (e.g. damage)")
+    s.set_defaults(func=cmd_check)
+    s = sub.add_parser("variables", help="list the deck's overridable variables")
+    s.add_argument("--deck")
+    s.set_defaults(func=cmd_variables)
+    return p
+
+
+def main(argv=None):
+    """Entry point of the ``ljbreak`` console script."""
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except LJBreakInputError as err:
+        print(f"ljbreak: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

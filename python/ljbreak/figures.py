@@ -1,0 +1,371 @@
+"""Figures of soil-layer runs: snapshot panels, curves, damage maps, movies.
+
+All figures use matplotlib's Agg backend (no display), are PNG files, draw
+particles as discs of diameter ``a`` in data coordinates with equal aspect,
+and label their axes in the paper's dimensionless units (LJ units: lengths
+of the bond length scale, time dimensionless, t = 0 at the start of stage 2).
+
+The snapshots follow the paper's Figs. 2 and 3: the layer at several times,
+one row per time, coloured by damage (``compute lj/break/atom``) or by
+displacement since t = 0; the remaining obstacle is drawn in grey.
+"""
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+
+from . import scenario  # noqa: E402
+from .dumpio import scan_dump  # noqa: E402
+
+X_LABEL = "x (length, LJ units)"
+Y_LABEL = "y (length, LJ units)"
+T_LABEL = "t (dimensionless time)"
+DPI = 110
+
+
+class RunFrames:
+    """Positions, damage and displacement of a run's dumped frames.
+
+    Parameters
+    ----------
+    run_dir : str or os.PathLike
+        A run folder (``out/frames.lammpstrj``, ``runner.json``).
+
+    Attributes
+    ----------
+    times : numpy.ndarray
+        Time of each frame.
+    a : float
+    width : float
+        Box width (periodic in x).
+    label : str
+    """
+
+    def __init__(self, run_dir):
+        run_dir = Path(run_dir)
+        self.run_dir = run_dir
+        runner = json.loads((run_dir / "runner.json").read_text())
+        var = runner.get("variables", {})
+        self.dt = float(var["dt"])
+        self.a = float(var.get("a", 1.0))
+        self.t_remove = float(var.get("t_remove", np.nan))
+        params = json.loads((run_dir / "params.json").read_text()) if (run_dir / "params.json").is_file() else {}
+        self.label = params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items()) or run_dir.name
+        self.index = scan_dump(run_dir / "out" / scenario.FRAMES,
+                               required=("id", "type", "x", "y", "damage"), constant_count=False)
+        self.width = float(self.index.bounds[0, 0, 1] - self.index.bounds[0, 0, 0])
+        self.times = self.index.steps * self.dt
+        self._dmg = self.index.column("damage")
+        self._cols = {c: i for i, c in enumerate(self.index.columns)}
+        self._ref = None
+
+    def frame(self, k):
+        """``(soil, obstacle)`` of frame ``k``: dicts of ``id``, ``x``, ``y``, ``damage``."""
+        with open(self.index.path, "rb") as f:
+            f.seek(self.index.offsets[k])
+            for _ in range(9):
+                f.readline()
+            block = np.loadtxt(f, max_rows=int(self.index.counts[k]), ndmin=2)
+        c = self._cols
+        parts = []
+        for t in (scenario.SOIL_TYPE, scenario.OBSTACLE_TYPE):
+            b = block[block[:, c["type"]] == t]
+            b = b[np.argsort(b[:, c["id"]])]
+            parts.append({"id": b[:, c["id"]].astype(int), "x": b[:, c["x"]], "y": b[:, c["y"]],
+                          "damage": b[:, c[self._dmg]]})
+        return parts
+
+    def displacement(self, soil):
+        """|r - r(t=0)| of each soil particle, with x unwrapped across the periodic box."""
+        if self._ref is None:
+            self._ref = self.frame(0)[0]
+        dx = soil["x"] - self._ref["x"]
+        dx -= self.width * np.round(dx / self.width)
+        dy = soil["y"] - self._ref["y"]
+        return np.hypot(dx, dy)
+
+    def nearest_frames(self, times):
+        """Frame indices nearest to the given times."""
+        return [int(np.argmin(np.abs(self.times - t))) for t in times]
+
+
+def default_times(frames, n=4):
+    """``n`` snapshot times: just before the removal, then evenly to the end."""
+    before = frames.times[frames.times <= frames.t_remove + 1e-9] if np.isfinite(frames.t_remove) else []
+    t0 = before[-1] if len(before) else frames.times[0]
+    return [t0, *np.linspace(t0, frames.times[-1], n)[1:]]
+
+
+def _discs(ax, x, y, d, values, cmap, vmin, vmax):
+    coll = EllipseCollection(np.full(len(x), d), np.full(len(x), d), np.zeros(len(x)), units="xy",
+                             offsets=np.column_stack([x, y]), offset_transform=ax.transData,
+                             cmap=cmap, linewidths=0)
+    if values is None:
+        coll.set_facecolor("0.6")
+    else:
+        coll.set_array(np.asarray(values))
+        coll.set_clim(vmin, vmax)
+    ax.add_collection(coll)
+    return coll
+
+
+def _panel(ax, frames, k, color, ylim, vmax):
+    soil, obstacle = frames.frame(k)
+    _discs(ax, obstacle["x"], obstacle["y"], frames.a, None, None, 0, 1)
+    if color == "damage":
+        values, cmap, vmax = soil["damage"], "inferno_r", 1.0
+    else:
+        values, cmap = frames.displacement(soil), "viridis"
+    coll = _discs(ax, soil["x"], soil["y"], frames.a, values, cmap, 0.0, vmax)
+    ax.set_xlim(0, frames.width)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal")
+    ax.set_title(f"t = {frames.times[k]:.1f}", fontsize=9, loc="left")
+    return coll
+
+
+def _ylim(frames, ks):
+    lo, hi = np.inf, -np.inf
+    for k in ks:
+        for part in frames.frame(k):
+            if len(part["y"]):
+                lo, hi = min(lo, part["y"].min()), max(hi, part["y"].max())
+    pad = frames.a
+    return lo - pad, hi + pad
+
+
+def _vmax_displacement(frames, ks):
+    return max(float(frames.displacement(frames.frame(k)[0]).max()) for k in ks) or 1.0
+
+
+def snapshot_panels(run_dir, path, times=None, color="damage"):
+    """The layer at several times, one panel per time (the paper's Figs. 2-3).
+
+    Parameters
+    ----------
+    run_dir : str or os.PathLike
+    path : str or os.PathLike
+        PNG to write.
+    times : sequence of float, optional
+        Default :func:`default_times`.
+    color : {"damage", "displacement"}
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    frames = RunFrames(run_dir)
+    times = default_times(frames) if times is None else times
+    ks = frames.nearest_frames(times)
+    ylim = _ylim(frames, ks)
+    vmax = _vmax_displacement(frames, ks) if color == "displacement" else 1.0
+    aspect = (ylim[1] - ylim[0]) / frames.width
+    fig, axes = plt.subplots(len(ks), 1, figsize=(8, 0.7 + len(ks) * (6.3 * aspect + 0.5)),
+                             squeeze=False, sharex=True, layout="constrained")
+    for ax, k in zip(axes[:, 0], ks):
+        coll = _panel(ax, frames, k, color, ylim, vmax)
+        ax.set_ylabel(Y_LABEL, fontsize=8)
+    axes[-1, 0].set_xlabel(X_LABEL)
+    fig.suptitle(f"{frames.label}: coloured by {color}", fontsize=10)
+    fig.colorbar(coll, ax=axes[:, 0].tolist(), shrink=0.9, aspect=30,
+                 label="damage (broken / initial bonds)" if color == "damage"
+                 else "displacement since t = 0 (length)")
+    return _save(fig, path)
+
+
+def sweep_panels(run_dirs, path, times=None, color="damage"):
+    """Side-by-side snapshots across a sweep: one row per run, one column per time.
+
+    Parameters
+    ----------
+    run_dirs : sequence of path
+        Finished run folders.
+    path : str or os.PathLike
+    times : sequence of float, optional
+        Default: those of :func:`default_times` for the first run.
+    color : {"damage", "displacement"}
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    all_frames = [RunFrames(d) for d in run_dirs]
+    times = default_times(all_frames[0]) if times is None else times
+    lims = [_ylim(f, f.nearest_frames(times)) for f in all_frames]
+    ylim = (min(l[0] for l in lims), max(l[1] for l in lims))
+    width = max(f.width for f in all_frames)
+    aspect = (ylim[1] - ylim[0]) / width
+    ncol, nrow = len(times), len(all_frames)
+    vmax = 1.0
+    if color == "displacement":
+        vmax = max(_vmax_displacement(f, f.nearest_frames(times)) for f in all_frames)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol + 1.2, nrow * (3.0 * aspect + 0.6) + 0.6),
+                             squeeze=False, layout="constrained")
+    for i, frames in enumerate(all_frames):
+        for j, k in enumerate(frames.nearest_frames(times)):
+            ax = axes[i, j]
+            coll = _panel(ax, frames, k, color, ylim, vmax)
+            ax.set_xlim(0, width)
+            ax.tick_params(labelsize=7)
+            if j == 0:
+                ax.set_ylabel(f"{frames.label}\n{Y_LABEL}", fontsize=8)
+            if i == nrow - 1:
+                ax.set_xlabel(X_LABEL, fontsize=8)
+    fig.colorbar(coll, ax=axes.ravel().tolist(), shrink=0.7,
+                 label="damage" if color == "damage" else "displacement (length)")
+    fig.suptitle(f"the layer across the sweep (rows: runs; columns: the dumped frames nearest "
+                 f"to t = {', '.join(f'{t:.0f}' for t in times)}), coloured by {color}", fontsize=10)
+    return _save(fig, path)
+
+
+def _series(run_dir):
+    return dict(np.load(Path(run_dir) / "series.npz"))
+
+
+def _label(run_dir):
+    p = Path(run_dir) / "params.json"
+    if p.is_file():
+        params = json.loads(p.read_text())
+        return params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items())
+    return Path(run_dir).name
+
+
+def curves(run_dirs, path, t_remove=None):
+    """Midspan sag and broken bonds against time, one line per run.
+
+    Parameters
+    ----------
+    run_dirs : sequence of path
+        Run folders with ``series.npz``.
+    path : str or os.PathLike
+    t_remove : float, optional
+        Drawn as a dashed line.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for d in run_dirs:
+        s = _series(d)
+        label = _label(d)
+        ax1.plot(s["thermo_time"], s["thermo_sag"], label=label)
+        ax2.plot(s["thermo_time"], s["thermo_broken"], label=label)
+    for ax in (ax1, ax2):
+        if t_remove is not None:
+            ax.axvline(t_remove, color="0.5", ls="--", lw=0.8)
+        ax.grid(alpha=0.3)
+    ax1.set_ylabel("midspan sag (length)")
+    ax2.set_ylabel("broken bonds")
+    ax2.set_xlabel(T_LABEL)
+    ax1.legend(fontsize=8)
+    ax1.set_title("sag and broken bonds (dashed: t_remove, the obstacle's centre goes)", fontsize=9)
+    return _save(fig, path)
+
+
+def energy_plot(run_dir, path):
+    """Energy budget against time: KE, PE, released energy and ``KE + PE - released``."""
+    s = _series(run_dir)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    t = s["thermo_time"]
+    pe0 = s["thermo_potential"][0]
+    ax.plot(t, s["thermo_kinetic"], label="KE")
+    ax.plot(t, s["thermo_potential"] - pe0, label="PE - PE(0)")
+    ax.plot(t, s["thermo_released"], label="released by breaking")
+    ax.plot(t, s["thermo_budget"] - s["thermo_budget"][0], label="KE + PE - released, minus t = 0",
+            color="k", lw=1.2)
+    ax.set_xlabel(T_LABEL)
+    ax.set_ylabel("energy (units of D)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{_label(run_dir)}: energy budget", fontsize=9)
+    return _save(fig, path)
+
+
+def damage_map(run_dir, path, frame=-1):
+    """Damage binned over the layer's t = 0 shape (Lagrangian map), at one frame."""
+    s = _series(run_dir)
+    grid = s["damage_grid"][frame]
+    fig, ax = plt.subplots(figsize=(8, 2.6))
+    xe, ye = s["grid_xedges"], s["grid_yedges"]
+    im = ax.pcolormesh(xe, ye, np.ma.masked_invalid(grid), cmap="inferno_r", vmin=0, vmax=1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x at t = 0 (length)")
+    ax.set_ylabel("y at t = 0")
+    fig.colorbar(im, ax=ax, label="mean damage", shrink=0.8)
+    ax.set_title(f"{_label(run_dir)}: damage at t = {s['frame_time'][frame]:.1f}, "
+                 f"mapped onto the t = 0 layer", fontsize=9)
+    return _save(fig, path)
+
+
+def profile_plot(run_dir, path, n=5):
+    """Deflection of the layer along x at several times (Lagrangian strips)."""
+    s = _series(run_dir)
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ks = np.linspace(0, len(s["frame_time"]) - 1, n).astype(int)
+    for k in ks:
+        ax.plot(s["profile_x"], s["profile_deflection"][k], label=f"t = {s['frame_time'][k]:.0f}")
+    ax.set_xlabel("x at t = 0 (length)")
+    ax.set_ylabel("deflection y - y(0)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{_label(run_dir)}: profile of the deformed layer", fontsize=9)
+    return _save(fig, path)
+
+
+def movie(run_dir, path, color="damage", max_frames=40, fps=8):
+    """A short movie of a run: GIF with Pillow, or MP4 where ffmpeg exists.
+
+    Parameters
+    ----------
+    run_dir, path
+        The extension of ``path`` picks the format (``.gif`` or ``.mp4``).
+    color : {"damage", "displacement"}
+    max_frames : int
+    fps : int
+
+    Returns
+    -------
+    pathlib.Path or None
+        None when no writer for the format is available (a note says so).
+    """
+    from matplotlib import animation
+
+    path = Path(path)
+    writer_name = "pillow" if path.suffix == ".gif" else "ffmpeg"
+    if not animation.writers.is_available(writer_name):
+        return None
+    frames = RunFrames(run_dir)
+    ks = np.unique(np.linspace(0, len(frames.times) - 1, min(max_frames, len(frames.times))).astype(int))
+    ylim = _ylim(frames, ks)
+    vmax = _vmax_displacement(frames, ks) if color == "displacement" else 1.0
+    aspect = (ylim[1] - ylim[0]) / frames.width
+    fig, ax = plt.subplots(figsize=(6, 6 * aspect + 0.8), dpi=80)
+
+    def draw(k):
+        ax.clear()
+        _panel(ax, frames, k, color, ylim, vmax)
+        ax.set_xlabel(X_LABEL, fontsize=8)
+        ax.set_title(f"{frames.label}   t = {frames.times[k]:.1f}", fontsize=9, loc="left")
+
+    anim = animation.FuncAnimation(fig, draw, frames=list(ks))
+    writer = animation.PillowWriter(fps=fps) if writer_name == "pillow" else animation.FFMpegWriter(fps=fps)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    anim.save(str(path), writer=writer, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def _save(fig, path):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path

@@ -1,0 +1,195 @@
+"""Read thermo data, the LAMMPS version and errors from a LAMMPS log file.
+
+Both supported builds write the same layout: after ``Per MPI rank memory``
+comes a header line of thermo column names, then one row per thermo step,
+then ``Loop time of ...``. Warnings may interleave with the rows; they are
+skipped. A log whose last block has no ``Loop time`` line and whose run did
+not print ``Total wall time`` is truncated: the run died or is still going.
+"""
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import LJBreakInputError
+
+_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(nan|inf)$", re.I)
+
+
+@dataclass
+class ThermoBlock:
+    """The thermo output of one ``run`` command.
+
+    Attributes
+    ----------
+    columns : list of str
+        Header names as LAMMPS prints them (``Step``, ``Time``, ``KinEng``,
+        ``c_net[1]``, ``v_sag``, ...).
+    data : numpy.ndarray
+        ``(n_rows, n_columns)``.
+    complete : bool
+        The block ended with ``Loop time``.
+    """
+
+    columns: list
+    data: np.ndarray
+    complete: bool
+
+    def __getitem__(self, name):
+        return self.data[:, self.columns.index(name)]
+
+
+@dataclass
+class LogData:
+    """What :func:`read_log` found.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+    version : str or None
+        E.g. ``"29 Sep 2021"`` or ``"22 Jul 2025 - Update 4"``.
+    blocks : list of ThermoBlock
+    errors : list of str
+        ``ERROR`` lines, in order.
+    warnings : list of str
+    finished : bool
+        LAMMPS printed ``Total wall time`` (it reached the end of the input).
+    wall_time : float or None
+        Seconds, from ``Total wall time``.
+    """
+
+    path: Path
+    version: str = None
+    blocks: list = field(default_factory=list)
+    errors: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
+    finished: bool = False
+    wall_time: float = None
+
+    @property
+    def truncated(self):
+        """The log ends inside a run, or before any run ended, without an error."""
+        return not self.finished and (not self.blocks or not self.blocks[-1].complete)
+
+    def thermo(self, blocks=None):
+        """Thermo rows of several blocks joined, on the union of their columns.
+
+        Parameters
+        ----------
+        blocks : sequence of int, optional
+            Indices into :attr:`blocks` (default: all). A row repeated at
+            the boundary of two runs (the last step of one is the first of
+            the next) is kept once.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Column name to values; NaN where a block lacks the column.
+        """
+        chosen = [self.blocks[i] for i in (range(len(self.blocks)) if blocks is None else blocks)]
+        names = []
+        for b in chosen:
+            names += [c for c in b.columns if c not in names]
+        out = {n: [] for n in names}
+        last_step = None
+        for b in chosen:
+            rows = b.data
+            if last_step is not None and "Step" in b.columns and len(rows):
+                if rows[0, b.columns.index("Step")] == last_step:
+                    rows = rows[1:]
+            for n in names:
+                out[n].append(rows[:, b.columns.index(n)] if n in b.columns
+                              else np.full(len(rows), np.nan))
+            if "Step" in b.columns and len(b.data):
+                last_step = b.data[-1, b.columns.index("Step")]
+        return {n: np.concatenate(v) if v else np.array([]) for n, v in out.items()}
+
+
+def read_log(path, require_thermo=True, allow_truncated=False):
+    """Parse a LAMMPS log file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    require_thermo : bool
+        Raise if the log holds no thermo row.
+    allow_truncated : bool
+        Return a truncated log instead of raising (to report on a failed run).
+
+    Returns
+    -------
+    LogData
+
+    Raises
+    ------
+    LJBreakInputError
+        Missing or empty file; no thermo output; truncated log (unless
+        ``allow_truncated``).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LJBreakInputError(f"{path}: no such log file")
+    text = path.read_text(errors="replace")
+    if not text.strip():
+        raise LJBreakInputError(f"{path}: the log file is empty")
+    log = LogData(path)
+    lines = text.splitlines()
+    m = re.match(r"LAMMPS \((.+)\)", lines[0].strip())
+    if m:
+        log.version = m.group(1)
+    header = rows = None
+
+    def close(complete):
+        if header is not None:
+            data = np.array(rows, dtype=float).reshape(len(rows), len(header))
+            log.blocks.append(ThermoBlock(header, data, complete))
+
+    expect_header = False
+    for line in lines:
+        s = line.strip()
+        if s.startswith("ERROR"):
+            log.errors.append(s)
+        elif s.startswith("WARNING"):
+            log.warnings.append(s)
+        if s.startswith("Per MPI rank memory"):
+            close(False)
+            header, rows, expect_header = None, [], True
+            continue
+        if expect_header:
+            if s:
+                header, expect_header = s.split(), False
+            continue
+        if header is not None:
+            if s.startswith("Loop time"):
+                close(True)
+                header = None
+                continue
+            words = s.split()
+            if len(words) == len(header) and all(_NUMBER.match(w) for w in words):
+                rows.append([float(w) for w in words])
+        m = re.match(r"Total wall time:\s*(\d+):(\d+):(\d+)", s)
+        if m:
+            h, mi, se = map(int, m.groups())
+            log.wall_time = 3600.0 * h + 60.0 * mi + se
+            log.finished = True
+    close(False)
+    if require_thermo and not any(len(b.data) for b in log.blocks):
+        why = f" (last error: {log.errors[-1]})" if log.errors else ""
+        raise LJBreakInputError(f"{path}: the log holds no thermo output{why}")
+    if log.truncated and not allow_truncated and not log.errors:
+        raise LJBreakInputError(
+            f"{path}: the log is truncated: its last run has no 'Loop time' line and "
+            f"LAMMPS never printed 'Total wall time' (the run was killed or is still going)")
+    return log
+
+
+def last_error(path):
+    """The last ``ERROR`` line of a log, or None (no log, or no error)."""
+    try:
+        text = Path(path).read_text(errors="replace")
+    except OSError:
+        return None
+    errors = [s.strip() for s in text.splitlines() if s.strip().startswith("ERROR")]
+    return errors[-1] if errors else None

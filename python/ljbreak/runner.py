@@ -1,0 +1,196 @@
+"""Run one input deck through the ``lammps`` Python module, in its own process.
+
+``python -m ljbreak.runner --deck DECK --run-dir DIR [--var NAME VALUE]...``
+creates ``lammps.lammps(cmdargs=[-log DIR/log.lammps, -var ...])``, registers
+``lj/break`` with :func:`ljbreak.load`, runs ``lmp.file(DECK)`` from the deck's
+folder (as ``cd inputs && lmp -in deck`` would) and writes ``DIR/runner.json``
+(versions, wall time, the deck's variables as LAMMPS saw them). Then, unless
+``--no-analyse``, it post-processes the run (:mod:`ljbreak.postprocess`) into
+``DIR/summary.json``.
+
+One process per run, because Debian's LAMMPS 2021 Python module has no C++
+exceptions: a LAMMPS error ends the process. The sweep
+(:mod:`ljbreak.sweep`) reads the exit status and the log's last ``ERROR``
+line. Under ``mpirun -np N python -m ljbreak.runner ...`` every rank runs
+LAMMPS and rank 0 alone writes files.
+
+Exit status: 0 done; 1 LAMMPS failed (an exception, current LAMMPS only);
+3 post-processing failed; anything else: the process died (Debian: a LAMMPS
+error exits 1 from inside the library).
+"""
+
+import argparse
+import json
+import os
+import re
+import sys
+import time
+from pathlib import Path
+
+#: Environment variables that MPI launchers set to the process's rank.
+_RANK_VARS = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", "MPI_LOCALRANKID")
+
+
+def mpi_rank():
+    """This process's MPI rank, from the launcher's environment (0 without MPI)."""
+    for name in _RANK_VARS:
+        if name in os.environ:
+            return int(os.environ[name])
+    return 0
+
+
+def plugin_version(path=None):
+    """Version and git revision of the ``lj/break`` plugin library.
+
+    Read from the module's info string in the library file, so it works for
+    both builds without loading anything.
+
+    Parameters
+    ----------
+    path : str or os.PathLike, optional
+        The library (default: :func:`ljbreak.plugin_path` for this
+        environment's LAMMPS, or ``$LJBREAK_PLUGIN``).
+
+    Returns
+    -------
+    str
+        E.g. ``"0.1.0 (git afa70b3b42f4)"``, or ``"unknown"``.
+    """
+    try:
+        if path is None:
+            from . import plugin_path
+            flavor = os.environ.get("LJBREAK_FLAVOR")
+            path = plugin_path(20210929 if flavor == "debian" else 20990101)
+        data = Path(path).read_bytes()
+    except (OSError, ImportError):
+        return "unknown"
+    m = re.search(rb"lj/break v(\S+) \(git ([0-9A-Za-z_.-]+)\)", data)
+    return f"{m.group(1).decode()} (git {m.group(2).decode()})" if m else "unknown"
+
+
+def read_info_variables(path):
+    """Variables listed by LAMMPS's ``info variables`` in a file.
+
+    Returns
+    -------
+    dict of str to str
+        Name to value: index and string variables as set, equal-style ones
+        as last evaluated (else their formula).
+    """
+    out = {}
+    try:
+        text = Path(path).read_text()
+    except OSError:
+        return out
+    for m in re.finditer(r"Variable\[\s*\d+\]:\s*(\S+?),\s*style\s*=\s*(\S+?),\s*def\s*=\s*(.*)", text):
+        value = m.group(3).strip()
+        if m.group(2) == "equal":
+            # "FORMULA VALUE", or "FORMULA (undefined)" before its first evaluation;
+            # the decks define their numbers as $(...), so the formula is the number.
+            formula, _, current = value.rpartition(" ")
+            value = formula if current == "(undefined)" or not formula else current
+        out[m.group(1)] = value
+    return out
+
+
+def lammps_cmdargs(run_dir, variables):
+    """``cmdargs`` for ``lammps.lammps``: the log in the run folder, quiet screen, ``-var``s."""
+    # The deck opens its own log in its outdir at once; what LAMMPS prints before
+    # that (errors in the parameters) lands in startup.log.
+    args = ["-log", str(Path(run_dir) / "startup.log"), "-screen", "none", "-nocite"]
+    for name, value in variables.items():
+        args += ["-var", str(name), str(value)]
+    return args
+
+
+def _write_json(path, data):
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
+    os.replace(tmp, path)  # atomic: a reader never sees half a file
+
+
+def run(deck, run_dir, variables, analyse=True):
+    """Run ``deck`` once and write ``runner.json`` (and ``summary.json``).
+
+    Parameters
+    ----------
+    deck : str or os.PathLike
+    run_dir : str or os.PathLike
+        Existing run folder: gets ``startup.log``, ``runner.json``,
+        ``summary.json``.
+    variables : dict of str to str
+        ``-var`` overrides, ``outdir`` included.
+    analyse : bool
+        Post-process after a successful run.
+
+    Returns
+    -------
+    int
+        Exit status (see the module notes).
+    """
+    from lammps import lammps
+
+    import ljbreak
+    deck = Path(deck).resolve()
+    run_dir = Path(run_dir).resolve()
+    rank = mpi_rank()
+    os.chdir(deck.parent)
+    start = time.time()
+    lmp = lammps(cmdargs=lammps_cmdargs(run_dir, variables))
+    info = {"deck": str(deck), "variables_set": variables, "rank0_pid": os.getpid(),
+            "lammps_version": lmp.version(), "plugin_version": plugin_version(),
+            "flavor": os.environ.get("LJBREAK_FLAVOR", "unknown")}
+    try:
+        ljbreak.load(lmp)
+        lmp.file(str(deck))
+    except Exception as err:  # current LAMMPS raises on ERROR; Debian's never returns
+        info.update(status="failed", reason=f"{type(err).__name__}: {err}".strip(),
+                    wall_time=time.time() - start)
+        if rank == 0:
+            _write_json(run_dir / "runner.json", info)
+        return 1
+    # The deck's variables as LAMMPS holds them at the end (index, string and
+    # equal formulas): "info variables" works on both builds, where
+    # extract_variable() of Debian's 2021 module returns garbage for index ones.
+    info_file = run_dir / ".variables.txt"
+    lmp.command(f"info variables out overwrite {info_file}")
+    lmp.close()
+    info.update(status="ok", wall_time=time.time() - start)
+    if rank != 0:
+        return 0
+    info["variables"] = read_info_variables(info_file)
+    info_file.unlink(missing_ok=True)
+    _write_json(run_dir / "runner.json", info)
+    if not analyse:
+        return 0
+    from . import scenario
+    out = Path(variables.get("outdir", run_dir / "out"))
+    if not ((out / scenario.MARKER).exists() or (out / scenario.FRAMES).exists()):
+        # Not a soil-layer-like deck: nothing to analyse, the run itself is the result.
+        _write_json(run_dir / "summary.json", {
+            "status": "ok", "wall_time": info["wall_time"], "analysed": False,
+            "lammps_version": info["lammps_version"], "plugin_version": info["plugin_version"]})
+        return 0
+    from .postprocess import summarize_run
+    try:
+        summarize_run(run_dir)
+    except Exception as err:  # noqa: BLE001 - recorded, not raised: the sweep goes on
+        _write_json(run_dir / "summary.json", {
+            "status": "failed", "reason": f"post-processing: {type(err).__name__}: {err}"})
+        return 3
+    return 0
+
+
+def main(argv=None):
+    """Command line of ``python -m ljbreak.runner``."""
+    p = argparse.ArgumentParser(prog="python -m ljbreak.runner", description=__doc__.split("\n\n")[0])
+    p.add_argument("--deck", required=True)
+    p.add_argument("--run-dir", required=True)
+    p.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"))
+    p.add_argument("--no-analyse", action="store_true")
+    a = p.parse_args(argv)
+    return run(a.deck, a.run_dir, dict(a.var), analyse=not a.no_analyse)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

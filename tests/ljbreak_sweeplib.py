@@ -1,0 +1,50 @@
+"""Helpers of the Python-side tests: a tiny soil-layer run and the ljbreak command.
+
+TINY is the smallest soil-layer problem that still shows the physics in a
+few seconds: 150 particles, 5 rows, a gap of 12 opening at t = 2, 30 time
+units of stage 2. Its values are deck variables (``-var``), so these tests
+also check that the deck keeps them.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DECK = REPO / "inputs" / "soil_layer.in"
+
+TINY = {"size": "small", "W": "30", "H": "4", "gap": "12", "t_remove": "2", "t_end": "30",
+        "dump_dt": "1"}
+
+
+def ljbreak(*args, timeout=300, **kw):
+    """Run the ``ljbreak`` command (as ``python -m ljbreak``) and return the CompletedProcess."""
+    return subprocess.run([sys.executable, "-m", "ljbreak", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO, **kw)
+
+
+def tiny_run(folder, preset="weak", **extra):
+    """One finished, post-processed run folder of the TINY problem (via ljbreak.runner)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    variables = {**TINY, "preset": preset, **{k: str(v) for k, v in extra.items()}}
+    (folder / "params.json").write_text(json.dumps({"run_id": folder.name, "name": preset,
+                                                    "vars": variables}))
+    cmd = [sys.executable, "-m", "ljbreak.runner", "--deck", str(DECK), "--run-dir", str(folder)]
+    for k, v in {**variables, "outdir": str(folder / "out"),
+                 "cache": str(folder.parent / "stage1-cache")}.items():
+        cmd += ["--var", k, v]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    return folder
+
+
+def table_without_timing(path):
+    """results.csv rows without the wall-time column (the only one that may differ)."""
+    import csv
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        r.pop("wall_time", None)
+    return rows

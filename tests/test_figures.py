@@ -1,0 +1,89 @@
+"""Figures and the report: checked for content (size, not blank), not only existence."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from ljbreak_sweeplib import ljbreak, tiny_run
+
+from ljbreak import figures
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    return tiny_run(tmp_path_factory.mktemp("fig") / "weak", preset="weak")
+
+
+def check_image(path, min_w=300, min_h=150):
+    """Open a PNG/GIF, check its size and that it is not blank; return the RGB array."""
+    img = Image.open(path)
+    w, h = img.size
+    assert w >= min_w and h >= min_h, (path, img.size)
+    rgb = np.asarray(img.convert("RGB"), dtype=float)
+    assert rgb.std() > 10.0, f"{path} is (nearly) blank: pixel std {rgb.std():.2f}"
+    return rgb
+
+
+def coloured_fraction(rgb):
+    """Share of pixels that are neither grey nor white (the data's colour map)."""
+    spread = rgb.max(axis=2) - rgb.min(axis=2)
+    return float((spread > 40).mean())
+
+
+@pytest.mark.parametrize("color", ["damage", "displacement"])
+def test_snapshot_panels(run_dir, tmp_path, color):
+    path = figures.snapshot_panels(run_dir, tmp_path / "snap.png", times=[0, 10, 30], color=color)
+    rgb = check_image(path, 600, 400)
+    assert coloured_fraction(rgb) > 0.02  # the layer is drawn in colour
+
+
+def test_snapshots_show_the_layer_falling(run_dir, tmp_path):
+    """The lowest soil particle is lower at the end than at t = 0 (sagging layer)."""
+    frames = figures.RunFrames(run_dir)
+    first, last = frames.frame(0)[0], frames.frame(len(frames.times) - 1)[0]
+    assert last["y"].min() < first["y"].min() - 1.0
+    assert len(frames.frame(len(frames.times) - 1)[1]["x"]) < len(frames.frame(0)[1]["x"])  # gap
+
+
+def test_sweep_panels_and_curves(run_dir, tmp_path):
+    other = tiny_run(run_dir.parent / "strong", preset="strong")
+    p = figures.sweep_panels([run_dir, other], tmp_path / "sweep.png", times=[2, 15, 30])
+    rgb = check_image(p, 800, 200)
+    assert coloured_fraction(rgb) > 0.02
+    c = figures.curves([run_dir, other], tmp_path / "curves.png", t_remove=2)
+    check_image(c, 500, 400)
+
+
+@pytest.mark.parametrize("fn", ["energy_plot", "damage_map", "profile_plot"])
+def test_run_figures(run_dir, tmp_path, fn):
+    path = getattr(figures, fn)(run_dir, tmp_path / f"{fn}.png")
+    check_image(path, 400, 150)
+
+
+def test_movie(run_dir, tmp_path):
+    gif = figures.movie(run_dir, tmp_path / "m.gif", max_frames=6)
+    if gif is None:
+        pytest.skip("no Pillow writer")
+    img = Image.open(gif)
+    assert getattr(img, "n_frames", 1) == 6
+    check_image(gif, 300, 100)
+
+
+def test_report_of_a_sweep(tmp_path):
+    from ljbreak_sweeplib import TINY
+    out = tmp_path / "s"
+    sets = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
+    p = ljbreak("sweep", out, *sets, "--run", "name=weak preset=weak", "--run", "name=bad gap=100",
+                "--no-progress")
+    assert p.returncode == 1, p.stderr[-2000:]   # one run failed: reported, not fatal
+    md = (out / "report.md").read_text()
+    assert "| weak |" in md and "Runs that did not finish" in md and "gap" in md
+    images = re.findall(r"^!\[[^\]]*\]\(([^)]+)\)$", md, re.M)
+    assert len(images) >= 8
+    for rel in images:
+        check_image(out / rel, 300, 100)
+    assert "movie.gif" in md
+    assert json.loads((out / "sweep.json").read_text())["runs"][0]["name"] == "weak"

@@ -1,0 +1,301 @@
+"""The ljbreak command: sweeps end to end, resume after an interruption, bad input.
+
+Real runs use the TINY soil-layer problem (ljbreak_sweeplib): a few
+seconds each. Bad-input tests run no LAMMPS at all, or reuse one run folder.
+"""
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, tiny_run
+
+SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
+
+
+def test_two_run_sweep_end_to_end(tmp_path):
+    out = tmp_path / "sweep"
+    p = ljbreak("sweep", out, *SET, "--grid", "preset=weak,strong", "-j", "2", "--no-movie")
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert f"output folder: {out}" in p.stdout
+    rows = table_without_timing(out / "results.csv")
+    assert [r["preset"] for r in rows] == ["weak", "strong"]
+    assert all(r["status"] == "ok" for r in rows)
+    for col in ("final_sag", "peak_sag", "broken_fraction", "fragments", "first_break_time",
+                "lammps_version", "plugin_version"):
+        assert col in rows[0]
+    weak, strong = rows
+    assert float(weak["broken_fraction"]) > float(strong["broken_fraction"])
+    assert float(weak["final_sag"]) > float(strong["final_sag"])
+    # one stage-1 restart, computed by the first run and reused by the second
+    cached = list((out / "stage1-cache").iterdir())
+    assert len(cached) == 1, cached
+    logs = [(out / "runs" / r["run_id"] / "out" / "log.lammps").read_text() for r in rows]
+    # (the deck's own lines: the echoed commands contain both phrases)
+    assert [bool(re.search(r"^soil_layer: stage 1: reusing", log, re.M)) for log in logs] == [False, True]
+    for r in rows:
+        rd = out / "runs" / r["run_id"]
+        for name in ("params.json", "runner.json", "summary.json", "series.npz",
+                     "out/log.lammps", "out/frames.lammpstrj", "out/COMPLETED"):
+            assert (rd / name).is_file(), name
+        assert json.loads((rd / "summary.json").read_text())["status"] == "ok"
+    html = (out / "report.html").read_text()
+    assert "<table>" in html and "figures/sweep-damage.png" in html
+    assert (out / "figures" / "sweep-damage.png").stat().st_size > 10000
+    # a second call finds everything finished and redoes nothing
+    before = {p: p.stat().st_mtime_ns for p in out.glob("runs/*/summary.json")}
+    p = ljbreak("sweep", out, *SET, "--grid", "preset=weak,strong", "--no-report")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "resuming" in p.stderr
+    assert before == {p: p.stat().st_mtime_ns for p in out.glob("runs/*/summary.json")}
+
+
+def _wait_for(pred, timeout=120):
+    end = time.time() + timeout
+    while time.time() < end:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+# The second run is longer, so that the interruption finds it running.
+RESUME_ARGS = [*SET, "--grid", "t_end=30,50", "--set", "preset=weak", "-j", "1", "--no-report",
+               "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_table(tmp_path_factory):
+    full = tmp_path_factory.mktemp("full") / "sweep"
+    p = ljbreak("sweep", full, *RESUME_ARGS)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return table_without_timing(full / "results.csv")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupted_table):
+    args = RESUME_ARGS
+    expected = uninterrupted_table
+
+    cut = tmp_path / "cut"
+    proc = subprocess.Popen([sys.executable, "-m", "ljbreak", "sweep", str(cut), *args], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL)
+    runs = [r["run_id"] for r in expected]
+    first, second = (cut / "runs" / rid for rid in runs)
+    assert _wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file())
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
+    assert not (second / "summary.json").exists()
+    if sig == signal.SIGINT:
+        assert "interrupted" in err and "resume" in err
+        rows = table_without_timing(cut / "results.csv")
+        assert [r["status"] for r in rows] == ["ok", "pending"]
+    # the killed sweep's LAMMPS process is gone too (PR_SET_PDEATHSIG / killpg)
+    assert _wait_for(lambda: not _running(second), timeout=30)
+    kept = (first / "summary.json").stat().st_mtime_ns
+    p = ljbreak("sweep", cut, *args)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert (first / "summary.json").stat().st_mtime_ns == kept      # not redone
+    got = table_without_timing(cut / "results.csv")
+    assert got == expected
+
+
+def _running(run_dir):
+    """Is a process still working in this run folder (its command line names it)?"""
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                cmd = open(f"/proc/{pid}/cmdline", "rb").read().decode(errors="replace")
+            except OSError:
+                continue
+            if str(run_dir) in cmd and "ljbreak.runner" in cmd:
+                return True
+    return False
+
+
+def test_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
+    out = tmp_path / "sweep"
+    # gap wider than the obstacle: the deck stops with its own ERROR line
+    p = ljbreak("sweep", out, *SET, "--run", "name=ok preset=strong", "--run", "name=bad gap=100",
+                "--no-report", "--no-progress")
+    assert p.returncode == 1
+    rows = {r["name"]: r for r in table_without_timing(out / "results.csv")}
+    assert rows["ok"]["status"] == "ok"
+    assert rows["bad"]["status"] == "failed"
+    assert "gap" in rows["bad"]["reason"] and "exit status" in rows["bad"]["reason"]
+    assert "failed: bad-" in p.stderr
+
+
+# ----------------------------------------------------------------- bad input
+def _error(p, *words):
+    assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr
+    for w in words:
+        assert w in p.stderr, p.stderr
+
+
+def test_unknown_deck_variable(tmp_path):
+    out = tmp_path / "s"
+    _error(ljbreak("sweep", out, "--grid", "Dd=1,2"), "unknown deck variable 'Dd'", "did you mean D")
+    _error(ljbreak("sweep", out, "--set", "outdir=/tmp/x"), "outdir")
+    _error(ljbreak("sweep", out, "--grid", "D"), "NAME=")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name,text,words", [
+    ("s.toml", "[grid]\nD = [0.1, 0.3\n", ["malformed sweep file"]),
+    ("s.toml", "[grid]\nD = 0.1\n", ["grid.D must be a non-empty list"]),
+    ("s.toml", "[gird]\nD = [1]\n", ["unknown key(s) gird"]),
+    ("s.yaml", "- D: 1\n- D: 2\n", ["top level must be a table"]),
+    ("s.yaml", "grid: {D: [1, 2]\n", ["malformed sweep file"]),
+    ("s.yaml", "runs: [{D: [1, 2]}]\n", ["must be a number or a string"]),
+    ("s.yaml", "grid: {nope: [1, 2]}\n", ["unknown deck variable 'nope'"]),
+    ("s.json", "{}", [".toml, .yaml or .yml"]),
+])
+def test_malformed_sweep_file(tmp_path, name, text, words):
+    f = tmp_path / name
+    f.write_text(text)
+    _error(ljbreak("sweep", tmp_path / "out", "--file", f), *words)
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_file_toml_and_yaml_give_the_same_runs(tmp_path):
+    from ljbreak.sweep import build_runs, load_spec_file
+    (tmp_path / "a.toml").write_text('[set]\nsize = "small"\n[grid]\nD = [0.1, 0.3]\n'
+                                     '[[runs]]\nname = "weak"\npreset = "weak"\n')
+    (tmp_path / "a.yaml").write_text("set: {size: small}\ngrid: {D: [0.1, 0.3]}\n"
+                                     "runs: [{name: weak, preset: weak}]\n")
+    a, b = (load_spec_file(tmp_path / n) for n in ("a.toml", "a.yaml"))
+    ra, rb = (build_runs(s["grid"], s["runs"], s["set"]) for s in (a, b))
+    assert [r.run_id for r in ra] == [r.run_id for r in rb]
+    assert [r.vars for r in ra] == [{"size": "small", "preset": "weak"},
+                                    {"size": "small", "D": "0.1"}, {"size": "small", "D": "0.3"}]
+
+
+def test_folder_holding_another_sweep(tmp_path):
+    from ljbreak.sweep import Sweep, build_runs
+    out = tmp_path / "s"
+    Sweep(out, build_runs({"D": ["0.1"]}))._write_manifest()
+    manifest = (out / "sweep.json").read_bytes()
+    _error(ljbreak("sweep", out, "--grid", "D=0.2"), "holds another sweep")
+    assert (out / "sweep.json").read_bytes() == manifest
+    assert sorted(p.name for p in out.iterdir()) == ["sweep.json"]
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    _error(ljbreak("sweep", other, "--grid", "D=0.2"), "not a sweep folder")
+    assert [p.name for p in other.iterdir()] == ["notes.txt"]
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    return tiny_run(tmp_path_factory.mktemp("bad") / "weak", preset="weak")
+
+
+def _copy(run_folder, tmp_path):
+    rd = tmp_path / "run"
+    shutil.copytree(run_folder, rd)
+    return rd
+
+
+def _untouched(rd, p, *words):
+    before = (rd / "summary.json").read_bytes()
+    _error(p, *words)
+    assert (rd / "summary.json").read_bytes() == before
+
+
+def test_dump_without_needed_columns(run_folder, tmp_path):
+    rd = _copy(run_folder, tmp_path)
+    frames = rd / "out" / "frames.lammpstrj"
+    frames.write_text(frames.read_text().replace(" c_dmg[3]\n", "\n").replace("ATOMS id type x y",
+                                                                               "ATOMS id type x y"))
+    lines = []
+    for line in frames.read_text().splitlines():  # drop the damage values too
+        words = line.split()
+        lines.append(" ".join(words[:-1]) if len(words) == 7 and not line.startswith("ITEM") else line)
+    frames.write_text("\n".join(lines) + "\n")
+    _untouched(rd, ljbreak("analyse", rd), "no 'damage' column")
+    _error(ljbreak("check", frames, "--require", "damage"), "no 'damage' column")
+
+
+@pytest.mark.parametrize("what", ["empty dump", "truncated dump", "empty log", "truncated log"])
+def test_empty_or_truncated_files(run_folder, tmp_path, what):
+    rd = _copy(run_folder, tmp_path)
+    path = rd / "out" / ("frames.lammpstrj" if "dump" in what else "log.lammps")
+    text = path.read_text()
+    if what.startswith("empty"):
+        path.write_text("")
+    elif "dump" in what:
+        path.write_text(text[: int(len(text) * 0.6)])
+    else:  # cut inside the last run's thermo output
+        path.write_text(text[: text.rindex("Loop time") - 200])
+    word = {"empty dump": "empty", "truncated dump": "truncated", "empty log": "empty",
+            "truncated log": "truncated"}[what]
+    _untouched(rd, ljbreak("analyse", rd), str(path), word)
+    _error(ljbreak("check", path), word)
+
+
+def test_analyse_a_run_that_did_not_finish(run_folder, tmp_path):
+    rd = _copy(run_folder, tmp_path)
+    (rd / "out" / "COMPLETED").unlink()
+    _untouched(rd, ljbreak("analyse", rd), "did not finish")
+
+
+MINI_DECK = """\
+# a 2D lj/break strip pulled apart: index variables D and v, outdir set by the sweep
+if "$(version) < 20220000" then "python ljbreak_load input 1 SELF format p here 'from ljbreak import load as ljbreak_load'" "python ljbreak_load invoke"
+variable D index 1.0
+variable v index 0.05
+variable outdir index /tmp
+variable cache index /tmp
+units lj
+dimension 2
+boundary f f p
+lattice hex 1.1547
+region box block 0 20 0 4 -0.5 0.5
+create_box 1 box
+create_atoms 1 box
+mass 1 1.0
+pair_style lj/break
+pair_coeff * * ${D} 1.0
+compute net all pair lj/break
+variable left atom x<3
+variable right atom x>17
+group left variable left
+group right variable right
+velocity right set ${v} 0 0
+fix hold left setforce 0 0 0
+fix nve all nve
+fix e2d all enforce2d
+thermo_style custom step pe c_net[1] c_net[2]
+thermo 100
+run 1000
+shell mkdir ${outdir}
+print "done" file ${outdir}/done.txt
+"""
+
+
+def test_sweep_under_mpirun(tmp_path):
+    """--np 2: each run under mpirun; rank 0 alone writes the run's files."""
+    deck = tmp_path / "mini.in"
+    deck.write_text(MINI_DECK)
+    out = tmp_path / "s"
+    p = ljbreak("sweep", out, "--deck", deck, "--grid", "v=0.0,0.2", "--np", "2", "--no-report",
+                "--no-progress")
+    assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
+    rows = table_without_timing(out / "results.csv")
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    for r in rows:
+        rd = out / "runs" / r["run_id"]
+        assert "2 procs" in (rd / "startup.log").read_text()
+        assert json.loads((rd / "runner.json").read_text())["status"] == "ok"
+        assert (rd / "out" / "done.txt").is_file()
