@@ -40,6 +40,16 @@ def make_lmp():
         lmp.close()
 
 
+def child_env():
+    """Environment for child processes: ``os.environ``, not the C environment.
+
+    ``os.environ`` is the environment this process started with: an in-process
+    LAMMPS (MPI singleton) adds OMPI_*/PMIX_* variables to the C environment,
+    which would make a child ``mpirun`` believe it runs inside a job and fail.
+    """
+    return dict(os.environ)
+
+
 def mpirun_prefix(nprocs):
     """``mpirun`` arguments for ``nprocs`` ranks on a machine with fewer cores.
 
@@ -82,9 +92,6 @@ def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=600
     cmd = [*mpirun_prefix(nprocs), "lmp", "-in", deck.name, "-log", log.name, "-nocite"]
     for key, value in variables:
         cmd += ["-var", key, str(value)]
-    # os.environ is the environment this process started with: an in-process
-    # LAMMPS (MPI singleton) adds OMPI_*/PMIX_* variables to the C environment,
-    # which would make a child mpirun believe it runs inside a job
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
-                          timeout=timeout, stdin=subprocess.DEVNULL, env=dict(os.environ))
+                          timeout=timeout, stdin=subprocess.DEVNULL, env=child_env())
     return LammpsRun(proc, log)

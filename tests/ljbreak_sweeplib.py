@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import child_env
+
 REPO = Path(__file__).resolve().parents[1]
 DECK = REPO / "inputs" / "soil_layer.in"
 
@@ -21,7 +23,8 @@ TINY = {"size": "small", "W": "30", "H": "4", "gap": "12", "t_remove": "2", "t_e
 def ljbreak(*args, timeout=300, **kw):
     """Run the ``ljbreak`` command (as ``python -m ljbreak``) and return the CompletedProcess."""
     return subprocess.run([sys.executable, "-m", "ljbreak", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO, **kw)
+                          text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO,
+                          env=child_env(), **kw)
 
 
 def tiny_run(folder, preset="weak", **extra):
@@ -35,7 +38,8 @@ def tiny_run(folder, preset="weak", **extra):
     for k, v in {**variables, "outdir": str(folder / "out"),
                  "cache": str(folder.parent / "stage1-cache")}.items():
         cmd += ["--var", k, v]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL,
+                          env=child_env())
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     return folder
 

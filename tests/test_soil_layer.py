@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import FLAVOR, mpirun_prefix
+from conftest import FLAVOR, child_env, mpirun_prefix
 
 REPO = Path(__file__).resolve().parents[1]
 INPUTS = REPO / "inputs"
@@ -49,9 +49,8 @@ def run_lmp(args, nprocs=1, cwd=None, timeout=900, screen=False):
         cmd += ["-screen", "none"]
     for key, value in args.items():
         cmd += ["-var", key, str(value)]
-    # os.environ is this process's start-up environment (see conftest.run_deck)
     proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          stdin=subprocess.DEVNULL, env=dict(os.environ))
+                          stdin=subprocess.DEVNULL, env=child_env())
     return proc.returncode, proc.stdout + proc.stderr
 
 

@@ -15,6 +15,7 @@ import time
 
 import pytest
 
+from conftest import child_env
 from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, tiny_run
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
@@ -87,7 +88,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
     cut = tmp_path / "cut"
     proc = subprocess.Popen([sys.executable, "-m", "ljbreak", "sweep", str(cut), *args], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            stdin=subprocess.DEVNULL)
+                            stdin=subprocess.DEVNULL, env=child_env())
     runs = [r["run_id"] for r in expected]
     first, second = (cut / "runs" / rid for rid in runs)
     assert _wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file())
