@@ -15,7 +15,6 @@ weight N m g; the isostatic coordination 2d), never from the deck's own prints.
 """
 
 import math
-import os
 import subprocess
 from pathlib import Path
 
