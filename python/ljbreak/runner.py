@@ -23,6 +23,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import sys
 import time
 from pathlib import Path
@@ -137,6 +138,8 @@ def run(deck, run_dir, variables, analyse=True):
     os.chdir(deck.parent)
     start = time.time()
     lmp = lammps(cmdargs=lammps_cmdargs(run_dir, variables))
+    # MPI may catch SIGTERM for itself; the sweep's parent-death signal must end the run
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     info = {"deck": str(deck), "variables_set": variables, "rank0_pid": os.getpid(),
             "lammps_version": lmp.version(), "plugin_version": plugin_version(),
             "flavor": os.environ.get("LJBREAK_FLAVOR", "unknown")}

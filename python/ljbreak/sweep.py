@@ -248,6 +248,38 @@ def _die_with_parent():
         pass
 
 
+def _stop_leftovers(run_dir, timeout=30.0):
+    """Kill what still runs in ``run_dir`` from an interrupted sweep (Linux /proc).
+
+    A sweep killed outright (SIGKILL) leaves its runners to the parent-death
+    signal, which a runner may outlive for a while; one that still runs would
+    write into the folder that the resumed sweep clears and reuses.
+    """
+    mark = f"--run-dir\0{run_dir}\0".encode()
+    proc_dir = Path("/proc")
+    if not proc_dir.is_dir():
+        return
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        alive = []
+        for entry in proc_dir.iterdir():
+            if not entry.name.isdigit() or int(entry.name) == os.getpid():
+                continue
+            try:
+                if mark in (entry / "cmdline").read_bytes():
+                    alive.append(int(entry.name))
+            except OSError:
+                continue
+        if not alive:
+            return
+        for pid in alive:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        time.sleep(0.1)
+
+
 class Sweep:
     """A sweep in a folder: create or resume it, run it, write its table.
 
@@ -370,6 +402,7 @@ class Sweep:
     def _start(self, run):
         rd = self.run_dir(run)
         if rd.exists():  # an unfinished attempt: clear it (nothing finished is in it)
+            _stop_leftovers(rd)
             shutil.rmtree(rd)
         rd.mkdir(parents=True)
         (rd / "params.json").write_text(json.dumps(
