@@ -109,7 +109,7 @@ mass 1 1.0
 def interaction_block(variant, c):
     """Pair/bond styles; returns (text, thermo columns, names of those columns)."""
     if variant == "ljbreak":
-        text = f"""\
+        text = """\
 pair_style lj/break
 pair_coeff 1 1 1.0 1.0
 compute pb all pair lj/break

@@ -1,0 +1,354 @@
+#!/usr/bin/env python3
+"""MPI scaling of lj/break: measured 1 -> 2 ranks, and a model for a cluster (issue 5, "Scaling").
+
+    scripts/with-lammps current python bench/scaling.py [--quick] [--out DIR] [--cache DIR]
+
+Measured (the mpirun of the environment: MPICH on "current", Open MPI with
+--oversubscribe on "debian"; OMP_NUM_THREADS=1; repeats interleaved 1,2,1,2,...):
+
+* strong, deck: inputs/soil_layer.in, default size (5,000 particles), stage 2 only
+  (the stage-1 restart is computed once into --cache if missing), dump_bonds no,
+  restart_dt 0: the run to t_remove (elastic) and the fracture run to t_end
+  (24,000 steps in all), on 1 and 2 ranks; loop time, parallel efficiency
+  E = T1 / (2 T2) and the Pair / Neigh / Comm / Modify / Output shares.
+* strong, lattice: the "large" layer stands in as a lj/break triangular lattice of
+  1000 x 50 cells = 100,000 atoms (W = 1000 a, H = 86.6 a, p f p, bottom two rows held,
+  gravity 0.002 = g of size large, T = 1e-4), a few hundred steps; (stage 1 of the large
+  deck alone is far beyond what 2 cores do in minutes).
+* weak, lattice: 50,000 atoms per rank (500 x 50 cells on 1 rank, 1000 x 50 on 2).
+
+Model (printed and plotted): t_step(P) = t_a N / P + t_comm(P), with t_a the measured
+serial cost per atom-step, t_comm = m (alpha + bytes / beta) per step for slab or 2D
+decomposition; see docs/scaling.md.
+Writes DIR/scaling.json, DIR/scaling.md, DIR/scaling_model.png (default build/scaling).
+"""
+
+import argparse
+import json
+import math
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+DECK = REPO / "inputs" / "soil_layer.in"
+try:
+    from ljbreak.deck import LOAD_LINE
+except ImportError:
+    sys.exit("run inside scripts/with-lammps debian|current")
+
+B = (13.0 / 7.0) ** (1.0 / 6.0)
+SKIN = 0.3
+RHO = 2.0 / math.sqrt(3.0)           # atoms per a^2, triangular packing
+SECTIONS = ["Pair", "Neigh", "Comm", "Output", "Modify", "Other"]
+
+
+def mpirun_prefix(n):
+    if n == 1:
+        return []
+    probe = subprocess.run(["mpirun", "--version"], capture_output=True, text=True)
+    if "Open MPI" in probe.stdout + probe.stderr:
+        return ["mpirun", "--oversubscribe", "-np", str(n)]
+    return ["mpirun", "-np", str(n)]
+
+
+def parse_runs(text):
+    runs = []
+    for m in re.finditer(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text):
+        seg = text[m.end():m.end() + 3000]
+        r = dict(loop=float(m.group(1)), procs=int(m.group(2)), steps=int(m.group(3)),
+                 atoms=int(m.group(4)))
+        c = re.search(r"([0-9.]+)% CPU use", seg)
+        r["cpu"] = float(c.group(1)) if c else None
+        for s in SECTIONS:
+            c = re.search(rf"^{s}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)", seg, re.M)
+            if c:
+                r[s] = dict(min=float(c.group(1)), avg=float(c.group(2)), max=float(c.group(3)),
+                            pct=float(c.group(5)))
+        c = re.search(r"Ave neighs/atom = (\S+)", seg)
+        r["neighs"] = float(c.group(1)) if c else None
+        runs.append(r)
+    return runs
+
+
+def ghost_count(text):
+    m = re.findall(r"Nghost:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", text)
+    return [float(x[0]) for x in m]
+
+
+LATTICE = """{load}
+units lj
+dimension 2
+atom_style atomic
+atom_modify map array
+boundary p f p
+processors * 1 1
+lattice hex 1.1547005383792515
+region box block 0 {nx} -0.5 {nyb} -0.5 0.5
+create_box 1 box
+region atoms block 0 {nx} 0 {ny} -0.5 0.5
+create_atoms 1 region atoms
+mass 1 1.0
+pair_style lj/break
+pair_coeff 1 1 1.0 1.0
+neighbor {skin} bin
+neigh_modify every 1 delay 0 check yes
+timestep 0.005
+region base block INF INF INF 1.0 INF INF
+group base region base
+group mobile subtract all base
+velocity mobile create 1e-4 4928459 loop geom
+fix nve mobile nve
+fix hold base setforce 0 0 0
+fix grav mobile gravity 0.002 vector 0 -1 0
+fix e2d all enforce2d
+compute net all pair lj/break
+thermo_style custom step pe ke c_net[1] c_net[2]
+thermo_modify norm no
+thermo {nthermo}
+run 50
+run {nsteps}
+"""
+
+
+def run_case(work, tag, n, args, timeout):
+    d = work / tag
+    shutil.rmtree(d, ignore_errors=True)
+    d.mkdir(parents=True)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    cmd = mpirun_prefix(n) + ["lmp", "-screen", "none", "-log", str(d / "log.lammps")] + args
+    t = time.time()
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=d, env=env)
+        rc, out = p.returncode, p.stdout + p.stderr
+    except subprocess.TimeoutExpired:
+        rc, out = 124, "timeout"
+    wall = time.time() - t
+    return rc, out, wall, d
+
+
+def deck_case(work, tag, n, cache, timeout):
+    outdir = work / tag / "o"
+    rc, out, wall, d = run_case(work, tag, n, ["-in", str(DECK), "-var", "outdir", str(outdir),
+                                               "-var", "cache", str(cache), "-var", "stage", "2",
+                                               "-var", "dump_bonds", "no", "-var", "restart_dt", "0"],
+                                timeout)
+    log = outdir / "log.lammps"
+    text = log.read_text() if log.exists() else ""
+    runs = parse_runs(text)
+    res = dict(tag=tag, ranks=n, rc=rc, wall=wall, runs=runs[-2:], ghosts=ghost_count(text)[-2:])
+    if rc != 0:
+        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+    shutil.rmtree(d, ignore_errors=True)
+    return res
+
+
+def lattice_case(work, tag, n, nx, ny, nsteps, timeout):
+    d = work / tag
+    d.mkdir(parents=True, exist_ok=True)
+    (work / f"{tag}.in").write_text(LATTICE.format(load=LOAD_LINE, nx=nx, ny=ny, nyb=ny + 3,
+                                                   skin=SKIN, nsteps=nsteps, nthermo=nsteps))
+    rc, out, wall, d = run_case(work, tag, n, ["-in", str(work / f"{tag}.in")], timeout)
+    text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    runs = parse_runs(text)
+    res = dict(tag=tag, ranks=n, nx=nx, ny=ny, rc=rc, wall=wall, runs=runs[-1:], ghosts=ghost_count(text)[-1:])
+    if rc != 0:
+        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+    shutil.rmtree(d, ignore_errors=True)
+    return res
+
+
+def med(v):
+    v = [x for x in v if x is not None]
+    return dict(median=statistics.median(v), min=min(v), max=max(v), n=len(v)) if v else None
+
+
+def summarize(cases, which):
+    """Per ranks: median loop time of run `which` (index), shares, CPU use."""
+    out = {}
+    for n in sorted({c["ranks"] for c in cases}):
+        cs = [c for c in cases if c["ranks"] == n and c["rc"] == 0 and len(c["runs"]) > which]
+        if not cs:
+            continue
+        rr = [c["runs"][which] for c in cs]
+        s = dict(ranks=n, loop=med([r["loop"] for r in rr]), cpu=med([r["cpu"] for r in rr]),
+                 steps=rr[0]["steps"], atoms=rr[0]["atoms"],
+                 ghosts=med([c["ghosts"][which] for c in cs if len(c["ghosts"]) > which]))
+        for sec in SECTIONS:
+            s[sec] = med([r[sec]["pct"] for r in rr if sec in r])
+            s[sec + "_max_s"] = med([r[sec]["max"] for r in rr if sec in r])
+        s["ns_atom_step"] = s["loop"]["median"] * 1e9 * n / (s["steps"] * s["atoms"])  # core-ns
+        out[n] = s
+    return out
+
+
+# ------------------------------------------------------------------ model
+ALPHA = 2e-6        # s, latency per message
+BETA = 10e9         # bytes/s
+
+
+def model(N, W, H, P, t_a, rc=B, skin=SKIN, grid="best", fwd_bytes=24, rev_bytes=24,
+          neigh_every=10):
+    """Time per step on P ranks; returns dict(eff, t_comp, t_comm, px, py, halo)."""
+    delta = rc + skin
+    best = None
+    pys = [1] if grid == "slab" else [py for py in range(1, P + 1) if P % py == 0]
+    for py in pys:
+        px = P // py
+        w, h = W / px, H / py
+        if w < delta or h < delta:           # a subdomain thinner than the ghost cutoff:
+            hops = math.ceil(delta / min(w, h))   # LAMMPS needs multi-hop comm (cutoff > sub-domain)
+        else:
+            hops = 1
+        # ghost atoms per rank: left/right faces of height h (px > 1 or periodic x:
+        # always, x is periodic), top/bottom faces only inside the layer (py > 1),
+        # corners for 2D grids
+        faces_y = 2 if py > 2 else (1 if py == 2 else 0)
+        ghosts = RHO * delta * (2 * h + faces_y * w) + (faces_y * 2 * RHO * delta * delta if py > 1 else 0)
+        nmsg = (2 + 2 * (faces_y > 0)) * hops     # swaps per direction (send+recv counted once)
+        # forward (x) each step, reverse (f, newton on) each step; exchange+borders at rebuilds
+        bytes_step = ghosts * (fwd_bytes + rev_bytes)
+        t_comm = 2 * nmsg * ALPHA + bytes_step / BETA
+        t_comm += (2 * nmsg * ALPHA + ghosts * 40 / BETA) / neigh_every   # borders at rebuilds
+        t_comp = t_a * N / P
+        # pair work on ghosts is not duplicated with newton on; the neighbour binning of the
+        # ghosts is: t_a * ghosts * 0.1 (a tenth of an atom-step per ghost, measured order)
+        t_ghost = 0.1 * t_a * ghosts
+        t = t_comp + t_ghost + t_comm
+        r = dict(P=P, px=px, py=py, eff=t_comp / t, t_step=t, t_comp=t_comp, t_comm=t_comm,
+                 ghosts=ghosts, atoms_per_rank=N / P, hops=hops)
+        if best is None or r["t_step"] < best["t_step"]:
+            best = r
+    return best
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="2 repeats, 200 lattice steps (~1.5 min)")
+    ap.add_argument("--out", default=str(REPO / "build" / "scaling"))
+    ap.add_argument("--cache", default=None, help="stage-1 cache folder (default OUT/cache)")
+    ap.add_argument("--repeats", type=int, default=None)
+    a = ap.parse_args()
+    out = Path(a.out).resolve()
+    work = out / "work"
+    work.mkdir(parents=True, exist_ok=True)
+    cache = Path(a.cache).resolve() if a.cache else out / "cache"
+    reps = a.repeats or (2 if a.quick else 3)
+    nsteps = 200 if a.quick else 500
+    t0 = time.time()
+
+    # stage 1 of the default deck, once
+    rc, outp, wall, d = run_case(work, "stage1", 1, ["-in", str(DECK), "-var", "outdir", str(work / "stage1" / "o"),
+                                                     "-var", "cache", str(cache), "-var", "stage", "1"], 1200)
+    if rc != 0:
+        sys.exit(f"stage 1 failed: {outp[-500:]}")
+    print(f"scaling: stage 1 ready ({wall:.0f} s)", flush=True)
+
+    deck, strong, weak = [], [], []
+    for rep in range(reps):
+        order = [1, 2] if rep % 2 == 0 else [2, 1]
+        for n in order:
+            deck.append(deck_case(work, f"deck-np{n}-r{rep}", n, cache, 600))
+            strong.append(lattice_case(work, f"lat100k-np{n}-r{rep}", n, 1000, 50, nsteps, 600))
+            weak.append(lattice_case(work, f"weak-np{n}-r{rep}", n, 500 * n, 50, nsteps, 600))
+        print(f"scaling: repeat {rep} done ({time.time() - t0:.0f} s)", flush=True)
+
+    S = dict(deck_elastic=summarize(deck, 0), deck_fracture=summarize(deck, 1),
+             lattice_strong=summarize(strong, 0), lattice_weak=summarize(weak, 0))
+    eff = {}
+    for k in ("deck_elastic", "deck_fracture", "lattice_strong"):
+        s = S[k]
+        if 1 in s and 2 in s:
+            eff[k] = dict(speedup=s[1]["loop"]["median"] / s[2]["loop"]["median"],
+                          eff=s[1]["loop"]["median"] / (2 * s[2]["loop"]["median"]),
+                          eff_cpu=(s[1]["loop"]["median"] * s[1]["cpu"]["median"]) /
+                          (2 * s[2]["loop"]["median"] * s[2]["cpu"]["median"]) if s[2]["cpu"] else None)
+    s = S["lattice_weak"]
+    if 1 in s and 2 in s:
+        eff["lattice_weak"] = dict(eff=s[1]["loop"]["median"] / s[2]["loop"]["median"])
+
+    # model: t_a from the serial 100k lattice (CPU-normalised: loop * cpu%)
+    sl = S["lattice_strong"].get(1)
+    t_a = sl["loop"]["median"] * (sl["cpu"]["median"] / 100.0) / (sl["steps"] * sl["atoms"]) if sl else 1.0e-7
+    layers = [("large: W 1000, H 100 (N ~ 1.15e5)", 115000, 1000.0, 100.0),
+              ("4x wide: W 4000, H 100 (4.6e5)", 460000, 4000.0, 100.0),
+              ("W 4000, H 400 (1.8e6)", 1840000, 4000.0, 400.0),
+              ("W 16000, H 400 (7.4e6)", 7400000, 16000.0, 400.0)]
+    Ps = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024]
+    M = []
+    for name, N, W, H in layers:
+        for grid in ("slab", "best"):
+            rows = [model(N, W, H, P, t_a, grid=grid) for P in Ps]
+            below = [r["P"] for r in rows if r["eff"] < 0.8]
+            M.append(dict(layer=name, N=N, W=W, H=H, grid=grid, rows=rows, first_below_80=below[0] if below else None))
+
+    meta = dict(date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), load=os.getloadavg(),
+                quick=a.quick, repeats=reps, lattice_steps=nsteps, t_a=t_a, alpha=ALPHA, beta=BETA,
+                mpirun=" ".join(mpirun_prefix(2)), runtime_s=time.time() - t0,
+                lammps=subprocess.run(["lmp", "-h"], capture_output=True, text=True).stdout.split("\n")[1:3])
+    json.dump(dict(meta=meta, summary=S, efficiency=eff, model=M, deck=deck, strong=strong, weak=weak),
+              open(out / "scaling.json", "w"), indent=1, default=str)
+    write_md(out, meta, S, eff, M)
+    plot(out, M, meta)
+    print(f"scaling: wrote {out}/scaling.md ({time.time() - t0:.0f} s)")
+
+
+def fmt(ms, f="{:.3g}"):
+    return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})" if ms else "—"
+
+
+def write_md(out, meta, S, eff, M):
+    L = [f"# scaling results ({meta['date']}, load {meta['load'][0]:.2f}, {'quick, ' if meta['quick'] else ''}"
+         f"{meta['repeats']} repeats, `{meta['mpirun']}`)", ""]
+    titles = dict(deck_elastic="deck, default size, run 0 → t_remove (elastic)",
+                  deck_fracture="deck, default size, t_remove → t_end (fracture)",
+                  lattice_strong="lattice 100,000 atoms (strong)", lattice_weak="lattice 50,000 atoms per rank (weak)")
+    L += ["| case | ranks | steps | atoms | loop s, median (min–max) | CPU % | core-ns/atom-step | ghosts/rank | Pair % | Neigh % | Comm % | Modify % | Output % | Other % |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for k, t in titles.items():
+        for n, s in sorted(S[k].items()):
+            L.append(f"| {t} | {n} | {s['steps']} | {s['atoms']} | {fmt(s['loop'])} | {fmt(s['cpu'], '{:.0f}')} | "
+                     f"{s['ns_atom_step']:.0f} | {fmt(s['ghosts'], '{:.0f}')} | "
+                     + " | ".join(fmt(s[x], '{:.1f}') for x in ["Pair", "Neigh", "Comm", "Modify", "Output", "Other"]) + " |")
+    L += ["", "| case | speed-up 1→2 | efficiency (wall) | efficiency (CPU-normalised) |", "|---|---|---|---|"]
+    for k, e in eff.items():
+        L.append(f"| {titles[k]} | {e.get('speedup', float('nan')):.2f} | {e['eff']:.2f} | "
+                 f"{e['eff_cpu']:.2f} |" if e.get("eff_cpu") else f"| {titles[k]} | — | {e['eff']:.2f} | — |")
+    L += ["", f"Model: t_a = {meta['t_a'] * 1e9:.0f} ns per atom-step (serial 100k lattice, CPU-normalised), "
+          f"latency {meta['alpha'] * 1e6:g} µs, bandwidth {meta['beta'] / 1e9:g} GB/s.", "",
+          "| layer | grid | " + " | ".join(f"P={r['P']}" for r in M[0]["rows"]) + " | first P < 80 % |",
+          "|---|---|" + "---|" * len(M[0]["rows"]) + "---|"]
+    for m in M:
+        L.append(f"| {m['layer']} | {m['grid']} | " + " | ".join(
+            f"{r['eff']:.2f}" + (f" ({r['px']}×{r['py']})" if m['grid'] == 'best' and r['py'] > 1 else "")
+            for r in m["rows"]) + f" | {m['first_below_80']} |")
+    (out / "scaling.md").write_text("\n".join(L) + "\n")
+
+
+def plot(out, M, meta):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i, m in enumerate(M):
+        ax.plot([r["P"] for r in m["rows"]], [r["eff"] for r in m["rows"]],
+                ("-" if m["grid"] == "best" else "--"), color=f"C{i // 2}", marker="o", ms=3,
+                label=f"{m['layer']}, {'best grid' if m['grid'] == 'best' else 'slabs * 1 1'}")
+    ax.axhline(0.8, color="0.5", lw=0.8)
+    ax.set_xscale("log", base=2)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("MPI ranks P")
+    ax.set_ylabel("modelled parallel efficiency")
+    ax.set_title(f"t_a = {meta['t_a'] * 1e9:.0f} ns/atom-step, 2 µs, 10 GB/s")
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(out / "scaling_model.png", dpi=90)
+
+
+if __name__ == "__main__":
+    main()
