@@ -16,6 +16,7 @@ the total and pair-style instructions and their ratios.
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_pair  # noqa: E402  (the decks of the wall-clock benchmark)
 
 VARIANTS = ("ljbreak", "ljcut", "emulation")
+
+
+def lmp_binary():
+    """The LAMMPS executable itself: the wheel's ``lmp`` on PATH is a Python launcher."""
+    path = shutil.which("lmp")
+    with open(path, "rb") as f:
+        if f.read(2) != b"#!":
+            return path
+    import lammps
+    return str(Path(lammps.__file__).parent / "lmp")
 
 
 def count(outfile):
@@ -56,7 +67,7 @@ def main(argv=None):
         deck = out / f"intact-{v}.in"
         deck.write_text(bench_pair.make_deck("intact", v, c))
         cg = out / f"callgrind-{flavor}-{v}.out"
-        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}", "lmp", "-in",
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}", lmp_binary(), "-in",
                         deck.name, "-log", "none", "-screen", "none", "-nocite"],
                        cwd=out, check=True, capture_output=True, stdin=subprocess.DEVNULL)
         rows[v] = count(cg)
