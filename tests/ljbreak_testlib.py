@@ -247,8 +247,8 @@ DECK_TIMEOUT = 120
 def run_deck(tmp_path, body, nprocs=1, **kwargs):
     """``conftest.run_deck`` with the timeout :data:`DECK_TIMEOUT` by default.
 
-    MPICH is told to yield rather than busy-poll by ``scripts/with-lammps``
-    (4 ranks share 2 cores here). Same arguments and result as
+    MPICH is told to yield rather than busy-poll (``conftest.MPICH_YIELD``:
+    4 ranks share 2 cores here). Same arguments and result as
     ``conftest.run_deck``.
     """
     kwargs.setdefault("timeout", DECK_TIMEOUT)
