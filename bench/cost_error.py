@@ -2,6 +2,11 @@
 """Run time against error for the soil-layer scenario (issue 5, "Run time against error").
 
     scripts/with-lammps current python bench/cost_error.py [--quick] [--out DIR] [--seeds N]
+        [--D D] [--size small|default]
+
+--D sets the bond energy of the scene (default 1, "strong"; 0.2 is the "weak" preset) and
+--size the deck size (default small; "default" is the 4,600-particle layer, W 200, gap 60,
+t_end 120). dt values are fractions of T0, which scales as 1/sqrt(D).
 
 What it does (all runs serial, one ``lmp`` process each, ``-screen none``):
 
@@ -55,13 +60,23 @@ try:
 except ImportError:
     sys.exit("run inside scripts/with-lammps debian|current")
 
-T0 = 2 * math.pi * math.sqrt(1.0 / 72.0)          # 0.74048 (D = a = m = 1)
-DT_STAB = 2.0 / math.sqrt(6 * 72.0)               # velocity-Verlet bound, 0.09623
 B = (13.0 / 7.0) ** (1.0 / 6.0)
-T_REMOVE, T_BEAM, T_END = 20.0, 25.0, 70.0
-G = 0.02                                          # small size: g = 0.01 / 0.5
+T_REMOVE, T_BEAM = 20.0, 25.0
 DT_DEFAULT = 0.005
 DT_REF = DT_DEFAULT / 16
+SCALES = dict(small=0.5, default=1.0)
+# the scene, set by configure(): bond energy, deck size and what follows from them
+T0 = DT_STAB = D_BOND = SIZE = G = W = GAP = T_END = None
+
+
+def configure(D, size):
+    """Bond energy D (a = m = 1) and deck size: the deck's own scaling rules."""
+    global T0, DT_STAB, D_BOND, SIZE, G, W, GAP, T_END
+    s = SCALES[size]
+    D_BOND, SIZE = D, size
+    T0 = 2 * math.pi * math.sqrt(1.0 / (72.0 * D))        # 0.74048 for D = 1
+    DT_STAB = 2.0 / math.sqrt(6 * 72.0 * D)                # velocity-Verlet bound
+    G, W, GAP, T_END = 0.01 / s, 200 * s, 60 * s, T_REMOVE + 100 * s
 
 
 def dt_for(ratio, span=T_BEAM - T_REMOVE):
@@ -99,7 +114,7 @@ group        gapall region gapr
 group        gapobs intersect gapall obstacle
 delete_atoms group gapobs compress no
 pair_style   lj/break{cutoff}
-pair_coeff   * * 1.0 1.0
+pair_coeff   * * {D} 1.0
 fix          grav soil gravity {g} vector 0 -1 0
 fix_modify   grav energy yes
 {velocity}
@@ -140,9 +155,9 @@ def run_setting(work, name, s, seed, restart, timeout):
     vel = (f"velocity soil create 1e-8 {1000 + seed} dist gaussian mom yes loop geom"
            if seed > 0 else "")
     deck = STAGE2.format(load=LOAD_LINE, restart=restart, skin=s["skin"], every=s["every"],
-                         check=s["check"], dt=repr(dt), glo=50 - 15, ghi=50 + 15,
+                         check=s["check"], dt=repr(dt), glo=(W - GAP) / 2, ghi=(W + GAP) / 2,
                          cutoff=(f" cutoff {s['cutoff']}" if s.get("cutoff") else ""),
-                         g=G, velocity=vel, mlo=49, mhi=51,
+                         D=D_BOND, g=G, velocity=vel, mlo=W / 2 - 1, mhi=W / 2 + 1,
                          nthermo=max(1, round(0.5 / dt)), nbeam=nbeam, nfrac=nfrac)
     (d / "in.lmp").write_text(deck)
     rc, out, wall = lmp(["-in", "in.lmp"], d / "log.lammps", timeout=timeout, cwd=d)
@@ -192,7 +207,8 @@ def deck_dt_messages(work, ratios):
         shutil.rmtree(d, ignore_errors=True)
         d.mkdir(parents=True)
         rc, out, wall = lmp(["-in", str(DECK), "-var", "outdir", str(d / "o"), "-var", "cache",
-                             str(d / "nocache"), "-var", "size", "small", "-var", "stage", "2",
+                             str(d / "nocache"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
+                             "-var", "stage", "2",
                              "-var", "dt", f"{dt:.6g}"], d / "log.txt", timeout=60)
         text = (d / "log.txt").read_text() if (d / "log.txt").exists() else ""
         msgs = [l.strip() for l in (text + out).splitlines()
@@ -206,7 +222,7 @@ def deck_run(work, name, extra, timeout=300):
     d = work / f"deck-{name}"
     shutil.rmtree(d, ignore_errors=True)
     rc, out, wall = lmp(["-in", str(DECK), "-var", "outdir", str(d), "-var", "cache",
-                         str(work / f"cache-{name}"), "-var", "size", "small",
+                         str(work / f"cache-{name}"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
                          "-var", "dump_bonds", "no", "-var", "restart_dt", "0"] + extra,
                         "none", timeout=timeout)
     log = d / "log.lammps"
@@ -234,8 +250,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="5 seeds, fewer points (~1.5 min)")
     ap.add_argument("--out", default=str(REPO / "build" / "cost_error"))
-    ap.add_argument("--seeds", type=int, default=None, help="seeds per setting (default 3 quick, 6)")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds per setting (default 5 quick, 12)")
+    ap.add_argument("--D", type=float, default=1.0, help="bond energy (default 1; weak preset 0.2)")
+    ap.add_argument("--size", choices=sorted(SCALES), default="small")
     a = ap.parse_args()
+    configure(a.D, a.size)
     out = Path(a.out).resolve()
     work = out / "work"
     work.mkdir(parents=True, exist_ok=True)
@@ -342,7 +361,7 @@ def main():
     print("cost_error: deck messages for large dt ...", flush=True)
     deckmsg = deck_dt_messages(work, [0.01, 0.1, 0.13, 0.2])
 
-    meta = dict(date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+    meta = dict(date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), D=D_BOND, size=SIZE,
                 load=os.getloadavg(), quick=a.quick, seeds=nseeds, T0=T0, dt_stab=DT_STAB,
                 dt_ref=DT_REF, sag_ref=sag_ref, fbroken_ref=fref, refname=refname,
                 lammps=subprocess.run(["lmp", "-h"], capture_output=True, text=True).stdout.split("\n")[1:3],
@@ -361,7 +380,7 @@ def fmt(ms, f="{:.3g}"):
 
 
 def write_md(out, meta, table, stage1, deckmsg):
-    L = [f"# cost_error results ({meta['date']}, load {meta['load'][0]:.2f}, "
+    L = [f"# cost_error results (D = {D_BOND}, size {SIZE}; {meta['date']}, load {meta['load'][0]:.2f}, "
          f"{'quick, ' if meta['quick'] else ''}{meta['seeds']} seeds)", "",
          f"T0 = {T0:.5f}, velocity-Verlet bound 2/ω_max = {DT_STAB:.5f} = {DT_STAB / T0:.4f} T0. "
          f"Beam reference: dt = {DT_REF:g} (0.005/16), sag(t = 25) = {meta['sag_ref']:.6g}. "
@@ -428,7 +447,7 @@ def plot(out, table, meta):
     ax[0].step([r["cpu_per_T0"]["median"] for r in front], [max(r["sag_err_rel"], 1e-9) for r in front],
                where="post", color="0.5", lw=1, label="Pareto front")
     ax[0].set_xscale("log"); ax[0].set_yscale("log")
-    ax[0].set_xlabel("CPU time per simulated T0 [s] (loop × CPU use; small layer, 1140 atoms, 1 rank)")
+    ax[0].set_xlabel(f"CPU time per simulated T0 [s] (loop × CPU use; {SIZE} layer, D = {D_BOND}, 1 rank)")
     ax[0].set_ylabel("relative error of sag(t_remove + 5) vs dt/16")
     ax[0].set_title("elastic beam: cost vs error")
     ax[0].legend(fontsize=7)

@@ -14,10 +14,17 @@ echo "# stage 1 of the default size (cached in $tmp)" >&2
 lmp -in "$here/../soil_layer.in" -log none -screen none -nocite -var stage 1 \
     -var outdir "$tmp/s1" -var cache "$tmp/cache" >/dev/null
 s1=$(ls "$tmp"/cache/stage1-*.restart)
+printf '%s\nread_restart %s\nwrite_data %s nocoeff\n' "$(head -1 "$here/bench_soil_layer.in")" "$s1" \
+    "$tmp/s1.data" >"$tmp/to_data.in"
+lmp -in "$tmp/to_data.in" -log none -screen none -nocite >/dev/null
 
-once() {  # loop time of one run of the bench deck with "$@"
-    lmp -in "$here/bench_soil_layer.in" -log "$tmp/log" -screen none -nocite \
-        -var s1 "$s1" -var dumpdir "$tmp" "$@" >/dev/null
+np2=(mpirun -np 2)
+[[ ${LJBREAK_FLAVOR:-} == debian ]] && np2=(mpirun --oversubscribe -np 2)
+once() {  # loop time of one run of the bench deck with "$@" (a first "np2": on 2 ranks)
+    local launch=()
+    [[ ${1:-} == np2 ]] && { launch=("${np2[@]}"); shift; }
+    "${launch[@]}" lmp -in "$here/bench_soil_layer.in" -log "$tmp/log" -screen none -nocite \
+        -var s1 "$s1" -var data "$tmp/s1.data" -var dumpdir "$tmp" "$@" >/dev/null
     awk '/^Loop time of/ {t = $4} END {print t}' "$tmp/log"
 }
 min() { awk -v a="$1" -v b="$2" 'BEGIN {print (b == "" || a + 0 < b + 0) ? a : b}'; }
@@ -39,6 +46,11 @@ row "skin 0.3 every 1 check yes vs skin 0.1" "-var;skin;0.3" "-var;skin;0.1"
 row "skin 0.3 every 1 check yes vs skin 0.6" "-var;skin;0.3" "-var;skin;0.6"
 row "skin 0.3 every 1 check yes vs every 20 check no" "-var;skin;0.3" "-var;every;20;-var;check;no"
 row "thermo every 100 vs every step" "-var;thermo_n;100" "-var;thermo_n;1"
+row "energy+virial on thermo steps vs tallied every step, not printed" "-var;thermo_n;100" \
+    "-var;thermo_n;100;-var;tally_n;1"
+row "dimension 2 vs the layer in a 3D box (3D neighbour bins, kernel, comm)" "-var;dim;2" "-var;dim;3"
+row "2 ranks: processors * 1 1 vs 1 * 1 (layers)" "np2;-var;grid;slab" "np2;-var;grid;layers"
+row "2 ranks: processors * 1 1 vs LAMMPS's default grid" "np2;-var;grid;slab" "np2;-var;grid;auto"
 row "dump every 600 (40 frames) vs every step" "-var;dump_n;600" "-var;dump_n;1"
 # the accelerated variants of lj/cut that stage 1 can use unchanged (Debian: OPT; PyPI: OMP)
 if [[ ${LJBREAK_FLAVOR:-} == debian ]]; then
