@@ -2,6 +2,7 @@
 """MPI scaling of lj/break: measured 1 -> 2 ranks, and a model for a cluster (issue 5, "Scaling").
 
     scripts/with-lammps current python bench/scaling.py [--quick] [--out DIR] [--cache DIR]
+    scripts/with-lammps debian  python bench/scaling.py --large --cache DIR   # size large only
 
 Measured (the mpirun of the environment: MPICH on "current", Open MPI with
 --oversubscribe on "debian"; OMP_NUM_THREADS=1; repeats interleaved 1,2,1,2,...):
@@ -13,8 +14,9 @@ Measured (the mpirun of the environment: MPICH on "current", Open MPI with
   E = T1 / (2 T2) and the Pair / Neigh / Comm / Modify / Output shares.
 * strong, lattice: the "large" layer stands in as a lj/break triangular lattice of
   1000 x 50 cells = 100,000 atoms (W = 1000 a, H = 86.6 a, p f p, bottom two rows held,
-  gravity 0.002 = g of size large, T = 1e-4), a few hundred steps; (stage 1 of the large
-  deck alone is far beyond what 2 cores do in minutes).
+  gravity 0.002 = g of size large, T = 1e-4), a few hundred steps. The deck itself at
+  size large is --large: its stage-1 packing (14 min on 2 ranks) must be in --cache; then
+  stage 2 to t = 30 (6,000 steps) on 1 and 2 ranks.
 * weak, lattice: 50,000 atoms per rank (500 x 50 cells on 1 rank, 1000 x 50 on 2).
 
 Model (printed and plotted): t_step(P) = t_a N / P + t_comm(P), with t_a the measured
@@ -132,12 +134,12 @@ def run_case(work, tag, n, args, timeout):
     return rc, out, wall, d
 
 
-def deck_case(work, tag, n, cache, timeout):
+def deck_case(work, tag, n, cache, timeout, extra=()):
     outdir = work / tag / "o"
     rc, out, wall, d = run_case(work, tag, n, ["-in", str(DECK), "-var", "outdir", str(outdir),
                                                "-var", "cache", str(cache), "-var", "stage", "2",
-                                               "-var", "dump_bonds", "no", "-var", "restart_dt", "0"],
-                                timeout)
+                                               "-var", "dump_bonds", "no", "-var", "restart_dt", "0"]
+                                + list(extra), timeout)
     log = outdir / "log.lammps"
     text = log.read_text() if log.exists() else ""
     runs = parse_runs(text)
@@ -227,9 +229,53 @@ def model(N, W, H, P, t_a, rc=B, skin=SKIN, grid="best", fwd_bytes=24, rev_bytes
     return best
 
 
+def efficiencies(S, keys):
+    """Speed-up and parallel efficiency 1 -> 2 ranks (wall and CPU-normalised) per case."""
+    eff = {}
+    for k in keys:
+        s = S[k]
+        if 1 in s and 2 in s:
+            eff[k] = dict(speedup=s[1]["loop"]["median"] / s[2]["loop"]["median"],
+                          eff=s[1]["loop"]["median"] / (2 * s[2]["loop"]["median"]),
+                          eff_cpu=(s[1]["loop"]["median"] * s[1]["cpu"]["median"]) /
+                          (2 * s[2]["loop"]["median"] * s[2]["cpu"]["median"]) if s[2]["cpu"] else None)
+    return eff
+
+
+LARGE_TITLES = dict(large_elastic="deck, size large, run 0 → t_remove (elastic)",
+                    large_removed="deck, size large, t_remove → t = 30 (gap open)")
+
+
+def large_only(out, work, cache, reps):
+    """The deck itself at size large (117,000 particles), stage 2 to t = 30, 1 and 2 ranks.
+
+    Its stage-1 packing must already be in the cache (about 25 min on 2 cores:
+    lmp -in inputs/soil_layer.in -var size large -var stage 1 -var cache DIR)."""
+    t0 = time.time()
+    cases = []
+    for rep in range(reps):
+        for n in ([1, 2] if rep % 2 == 0 else [2, 1]):
+            cases.append(deck_case(work, f"large-np{n}-r{rep}", n, cache, 1800,
+                                   ["-var", "size", "large", "-var", "t_end", "30"]))
+            print(f"scaling: large, {n} rank(s), repeat {rep}: rc {cases[-1]['rc']} "
+                  f"({time.time() - t0:.0f} s)", flush=True)
+    S = {k: summarize(cases, i) for i, k in enumerate(LARGE_TITLES)}
+    eff = efficiencies(S, LARGE_TITLES)
+    meta = dict(date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), load=os.getloadavg(),
+                repeats=reps, mpirun=" ".join(mpirun_prefix(2)), runtime_s=time.time() - t0)
+    json.dump(dict(meta=meta, summary=S, efficiency=eff, cases=cases),
+              open(out / "scaling-large.json", "w"), indent=1, default=str)
+    L = [f"# scaling, size large ({meta['date']}, load {meta['load'][0]:.2f}, {reps} repeats, "
+         f"`{meta['mpirun']}`)", ""] + case_table(S, LARGE_TITLES) + [""] + eff_table(eff, LARGE_TITLES)
+    (out / "scaling-large.md").write_text("\n".join(L) + "\n")
+    print("\n".join(L))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="2 repeats, 200 lattice steps (~1.5 min)")
+    ap.add_argument("--large", action="store_true",
+                    help="only the deck at size large, stage 2 to t = 30 (its stage-1 packing in --cache)")
     ap.add_argument("--out", default=str(REPO / "build" / "scaling"))
     ap.add_argument("--cache", default=None, help="stage-1 cache folder (default OUT/cache)")
     ap.add_argument("--repeats", type=int, default=None)
@@ -240,6 +286,8 @@ def main():
     cache = Path(a.cache).resolve() if a.cache else out / "cache"
     reps = a.repeats or (2 if a.quick else 3)
     nsteps = 200 if a.quick else 500
+    if a.large:
+        return large_only(out, work, cache, reps)
     t0 = time.time()
 
     # stage 1 of the default deck, once
@@ -260,14 +308,7 @@ def main():
 
     S = dict(deck_elastic=summarize(deck, 0), deck_fracture=summarize(deck, 1),
              lattice_strong=summarize(strong, 0), lattice_weak=summarize(weak, 0))
-    eff = {}
-    for k in ("deck_elastic", "deck_fracture", "lattice_strong"):
-        s = S[k]
-        if 1 in s and 2 in s:
-            eff[k] = dict(speedup=s[1]["loop"]["median"] / s[2]["loop"]["median"],
-                          eff=s[1]["loop"]["median"] / (2 * s[2]["loop"]["median"]),
-                          eff_cpu=(s[1]["loop"]["median"] * s[1]["cpu"]["median"]) /
-                          (2 * s[2]["loop"]["median"] * s[2]["cpu"]["median"]) if s[2]["cpu"] else None)
+    eff = efficiencies(S, ("deck_elastic", "deck_fracture", "lattice_strong"))
     s = S["lattice_weak"]
     if 1 in s and 2 in s:
         eff["lattice_weak"] = dict(eff=s[1]["loop"]["median"] / s[2]["loop"]["median"])
@@ -302,23 +343,32 @@ def fmt(ms, f="{:.3g}"):
     return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})" if ms else "—"
 
 
+def case_table(S, titles):
+    L = ["| case | ranks | steps | atoms | loop s, median (min–max) | CPU % | core-ns/atom-step | ghosts/rank | Pair % | Neigh % | Comm % | Modify % | Output % | Other % |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for k, t in titles.items():
+        for n, s in sorted(S[k].items()):
+            L.append(f"| {t} | {n} | {s['steps']} | {s['atoms']} | {fmt(s['loop'])} | {fmt(s['cpu'], '{:.0f}')} | "
+                     f"{s['ns_atom_step']:.0f} | {fmt(s['ghosts'], '{:.0f}')} | "
+                     + " | ".join(fmt(s[x], '{:.1f}') for x in ["Pair", "Neigh", "Comm", "Modify", "Output", "Other"]) + " |")
+    return L
+
+
+def eff_table(eff, titles):
+    L = ["| case | speed-up 1→2 | efficiency (wall) | efficiency (CPU-normalised) |", "|---|---|---|---|"]
+    for k, e in eff.items():
+        L.append(f"| {titles[k]} | {e.get('speedup', float('nan')):.2f} | {e['eff']:.2f} | "
+                 f"{e['eff_cpu']:.2f} |" if e.get("eff_cpu") else f"| {titles[k]} | — | {e['eff']:.2f} | — |")
+    return L
+
+
 def write_md(out, meta, S, eff, M):
     L = [f"# scaling results ({meta['date']}, load {meta['load'][0]:.2f}, {'quick, ' if meta['quick'] else ''}"
          f"{meta['repeats']} repeats, `{meta['mpirun']}`)", ""]
     titles = dict(deck_elastic="deck, default size, run 0 → t_remove (elastic)",
                   deck_fracture="deck, default size, t_remove → t_end (fracture)",
                   lattice_strong="lattice 100,000 atoms (strong)", lattice_weak="lattice 50,000 atoms per rank (weak)")
-    L += ["| case | ranks | steps | atoms | loop s, median (min–max) | CPU % | core-ns/atom-step | ghosts/rank | Pair % | Neigh % | Comm % | Modify % | Output % | Other % |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for k, t in titles.items():
-        for n, s in sorted(S[k].items()):
-            L.append(f"| {t} | {n} | {s['steps']} | {s['atoms']} | {fmt(s['loop'])} | {fmt(s['cpu'], '{:.0f}')} | "
-                     f"{s['ns_atom_step']:.0f} | {fmt(s['ghosts'], '{:.0f}')} | "
-                     + " | ".join(fmt(s[x], '{:.1f}') for x in ["Pair", "Neigh", "Comm", "Modify", "Output", "Other"]) + " |")
-    L += ["", "| case | speed-up 1→2 | efficiency (wall) | efficiency (CPU-normalised) |", "|---|---|---|---|"]
-    for k, e in eff.items():
-        L.append(f"| {titles[k]} | {e.get('speedup', float('nan')):.2f} | {e['eff']:.2f} | "
-                 f"{e['eff_cpu']:.2f} |" if e.get("eff_cpu") else f"| {titles[k]} | — | {e['eff']:.2f} | — |")
+    L += case_table(S, titles) + [""] + eff_table(eff, titles)
     L += ["", f"Model: t_a = {meta['t_a'] * 1e9:.0f} ns per atom-step (serial 100k lattice, CPU-normalised), "
           f"latency {meta['alpha'] * 1e6:g} µs, bandwidth {meta['beta'] / 1e9:g} GB/s.", "",
           "| layer | grid | " + " | ".join(f"P={r['P']}" for r in M[0]["rows"]) + " | first P < 80 % |",
