@@ -261,7 +261,7 @@ def main():
     nseeds = a.seeds or (5 if a.quick else 12)
     t_start = time.time()
 
-    print("cost_error: reference deck run (small, dt 0.005) ...", flush=True)
+    print(f"cost_error: reference deck run ({SIZE}, D = {D_BOND}, dt 0.005) ...", flush=True)
     ref, refdir = deck_run(work, "shipped", [])
     if ref["rc"] != 0:
         sys.exit(f"deck run failed: {ref}")
@@ -406,7 +406,7 @@ def write_md(out, meta, table, stage1, deckmsg):
                  f"{r['cutoff']:.4g} | {fmt(r['wall_per_T0'])} | {fmt(r['cpu_per_T0'])} | {fmt(r['ns_atom_step'])} | "
                  f"{fmt(r['steps_per_cpu_s'], '{:.0f}')} | {fmt(r['cpu'], '{:.0f}')} | {se} | {fb} | {dfb} | "
                  f"{front} | {', '.join(notes)} |")
-    L += ["", "## Stage-1 strategy (full deck runs, small size)", "",
+    L += ["", f"## Stage-1 strategy (full deck runs, size {SIZE})", "",
           "| stage 1 | stage-1 wall s (process − stage-2 loops) | stage-1 steps | t_stack at rest | sag(25) | Δ sag vs shipped | broken fraction t_end |",
           "|---|---|---|---|---|---|---|"]
     s0 = stage1[0].get("sag_beam")
