@@ -41,14 +41,13 @@ and their reading in docs/beam.md.
 import argparse
 import json
 import math
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
+from benchlib import DECK, REPO, new_lmp, run_lmp
 SQ3 = math.sqrt(3.0)
 S_ROW = SQ3 / 2                      # row spacing of the triangular lattice (a = 1)
 C_BOND = 72.0                        # Pi''(a) for D = a = 1
@@ -98,14 +97,6 @@ def gravity_for(L, h, rho_line):
 
 
 # ----------------------------------------------------------------------------- LAMMPS
-def new_lmp():
-    from lammps import lammps
-    import ljbreak
-    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-    ljbreak.load(lmp)
-    return lmp
-
-
 def commands(lmp, text):
     for line in text.strip().splitlines():
         lmp.command(line.strip())
@@ -136,6 +127,17 @@ def y_of(lmp, wanted):
     return x[order[np.searchsorted(ids[order], wanted)], 1].copy()
 
 
+def midspan(lmp, xc):
+    """IDs of the free atoms within a/2 of x = xc, and all atoms' x and type in ID order.
+
+    Called before anything is deleted, so the IDs are still 1..N."""
+    order = np.argsort(lmp.numpy.extract_atom("id"))
+    x = lmp.numpy.extract_atom("x")[order]
+    types = lmp.numpy.extract_atom("type")[order]
+    ids = np.arange(1, len(order) + 1)
+    return ids[(types == 1) & (np.abs(x[:, 0] - xc) < 0.51)], x, types
+
+
 def open_gap(lmp, xlo, xhi):
     """Delete the held (obstacle) atoms with xlo < x < xhi, keeping the other IDs."""
     commands(lmp, f"""
@@ -144,6 +146,19 @@ group gapall region gap
 group gapobs intersect gapall held
 delete_atoms group gapobs compress no
 """)
+
+
+def gap_drop(lmp, mid, xlo, xhi, load):
+    """Midspan drop when the obstacle under xlo..xhi goes, from the relaxed complete state.
+
+    Returns the drop, the relaxation iterations used and the intact bonds of the
+    relaxed complete state."""
+    it = minimize(lmp, load)
+    y0 = y_of(lmp, mid)
+    bonds = lmp.extract_compute("net", 0, 1)[0]
+    open_gap(lmp, xlo, xhi)
+    it += minimize(lmp, load)
+    return float(np.mean(y0 - y_of(lmp, mid))), it, bonds
 
 
 def add_gravity(lmp, g):
@@ -202,29 +217,21 @@ region outside block {x0} {x0 + L} INF INF INF INF side out units box
 set region outside type 2
 """)
     else:
-        commands(lmp, f"""
+        commands(lmp, """
 region under block INF INF INF -0.1 INF INF units box
 set region under type 2
 """)
     commands(lmp, COMMON)
     natoms = lmp.get_natoms()
-    ids = np.arange(1, natoms + 1)
-    types = lmp.numpy.extract_atom("type")
-    xs = lmp.numpy.extract_atom("x")
-    order = np.argsort(lmp.numpy.extract_atom("id"))
-    xs, types = xs[order], types[order]
-    mid = ids[(types == 1) & (np.abs(xs[:, 0] - (x0 + L / 2)) < 0.51)]
+    mid, _, types = midspan(lmp, x0 + L / 2)
     add_gravity(lmp, g)
     load = g * int(np.count_nonzero(types == 1))
     if support == "clamped":
         y0 = y_of(lmp, mid)
         it = minimize(lmp, load)
-    else:
-        it = minimize(lmp, load)         # on the complete obstacle: the reference
-        y0 = y_of(lmp, mid)
-        open_gap(lmp, x0, x0 + L)
-        it += minimize(lmp, load)
-    sag = float(np.mean(y0 - y_of(lmp, mid)))
+        sag = float(np.mean(y0 - y_of(lmp, mid)))
+    else:                                # against the layer relaxed on the complete obstacle
+        sag, it, _ = gap_drop(lmp, mid, x0, x0 + L, load)
     broken = lmp.extract_compute("net", 0, 1)[1]
     lmp.close()
     q = n * g
@@ -287,23 +294,20 @@ def stage1_packing(work, W, H, seed):
     restarts = sorted(cache.glob("stage1-*.restart"))
     if not restarts:
         cache.parent.mkdir(parents=True, exist_ok=True)     # the deck makes one level only
-        subprocess.run(["lmp", "-in", str(REPO / "inputs" / "soil_layer.in"), "-screen", "none",
-                        "-log", str(work / f"stage1-{tag}.log"), "-nocite", "-var", "stage", "1",
-                        "-var", "W", str(W), "-var", "H", str(H), "-var", "seed", str(seed),
-                        "-var", "outdir", str(work / f"s1-{tag}"), "-var", "cache", str(cache)],
-                       check=True, capture_output=True)
+        log = work / f"stage1-{tag}.log"
+        rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "stage", "1", "-var", "W", str(W),
+                              "-var", "H", str(H), "-var", "seed", str(seed), "-var", "outdir",
+                              str(work / f"s1-{tag}"), "-var", "cache", str(cache)], log, timeout=1800)
         restarts = sorted(cache.glob("stage1-*.restart"))
+        if rc != 0 or not restarts:
+            sys.exit(f"beam: stage 1 of the deck failed (rc {rc}), see {log}:\n{out[-500:]}")
     return restarts[-1]
 
 
-_PACKING_EH = {}
-
-
 def packing_layer_stiffness(restart):
-    """E h of the stacked layer alone (obstacle deleted), measured once per packing."""
-    if restart not in _PACKING_EH:
-        lmp = new_lmp()
-        commands(lmp, f"""
+    """E h of the stacked layer alone (obstacle deleted)."""
+    lmp = new_lmp()
+    commands(lmp, f"""
 atom_modify map array
 read_restart {restart}
 mass * 1.0
@@ -311,10 +315,10 @@ group obst type 2
 delete_atoms group obst compress no
 velocity all set 0 0 0
 """)
-        commands(lmp, COMMON)
-        _PACKING_EH[restart] = layer_stiffness(lmp)
-        lmp.close()
-    return _PACKING_EH[restart]
+    commands(lmp, COMMON)
+    eh = layer_stiffness(lmp)
+    lmp.close()
+    return eh
 
 
 def _removal_drop(restart, gap, g, g_tol):
@@ -331,11 +335,8 @@ velocity all set 0 0 0
     commands(lmp, COMMON)
     lo, hi = lmp.extract_box()[:2]
     xc = (hi[0] + lo[0]) / 2
-    order = np.argsort(lmp.numpy.extract_atom("id"))
-    x = lmp.numpy.extract_atom("x")[order]
-    soil = lmp.numpy.extract_atom("type")[order] == 1
-    ids = np.arange(1, lmp.get_natoms() + 1)
-    mid = ids[soil & (np.abs(x[:, 0] - xc) < 0.51)]
+    mid, x, types = midspan(lmp, xc)
+    soil = types == 1
     # thickness: per 1-a column over the span, top - bottom centre + one row spacing
     cols = np.floor(x[soil, 0] - (xc - gap / 2)).astype(int)
     ys = x[soil, 1]
@@ -343,30 +344,25 @@ velocity all set 0 0 0
     geo = dict(W=hi[0] - lo[0], nsoil=int(soil.sum()),
                h=float(np.mean([c.max() - c.min() for c in spans]) + S_ROW))
     add_gravity(lmp, g)
-    tol_load = g_tol * geo["nsoil"]
-    it = minimize(lmp, tol_load)
-    y0 = y_of(lmp, mid)
-    geo["bonds0"] = lmp.extract_compute("net", 0, 1)[0]
-    open_gap(lmp, xc - gap / 2, xc + gap / 2)
-    it += minimize(lmp, tol_load)
-    drop = float(np.mean(y0 - y_of(lmp, mid)))
+    drop, it, geo["bonds0"] = gap_drop(lmp, mid, xc - gap / 2, xc + gap / 2, g_tol * geo["nsoil"])
     broken = lmp.extract_compute("net", 0, 1)[1]
     lmp.close()
     return drop, it, broken, geo
 
 
-def packing_beam(restart, gap, g):
+def packing_beam(restart, gap, g, eh):
     """Sag of the stacked layer over a gap (centred) due to its weight.
 
     Removing the obstacle also releases the packing's self-stress (its bonds were formed
     at the stage-1 contact distances, not at a), which moves the layer whatever g is. In
     the linear regime the weight's share is the difference of the drops at g and at 0.
+    eh is the layer's axial stiffness (:func:`packing_layer_stiffness`).
     """
     dropped, it, broken, geo = _removal_drop(restart, gap, g, g)
     prestress, it0, broken0, _ = _removal_drop(restart, gap, 0.0, g)
     sag = dropped - prestress
     h, W, nsoil = geo["h"], geo["W"], geo["nsoil"]
-    e_layer = packing_layer_stiffness(restart) / h
+    e_layer = eh / h
     q = nsoil * g / W
     w_eb, w_t = sag_theory(q, gap, h)
     return dict(support="packing", L=gap, W=W, h=h, h_mass=nsoil * S_ROW / W, L_over_h=gap / h,
@@ -469,8 +465,9 @@ def packing_series(res, work, seeds, gaps, t0):
     rows = []
     for seed in seeds:
         restart = stage1_packing(work, 400, 8, seed)
+        eh = packing_layer_stiffness(restart)
         for gap in gaps:
-            r = packing_beam(restart, gap, gravity_for(gap, 8.0, 8.0 / S_ROW))
+            r = packing_beam(restart, gap, gravity_for(gap, 8.0, 8.0 / S_ROW), eh)
             r["seed"] = seed
             rows.append(r)
             progress(t0, f"packing seed {seed} gap {gap:4d}  L/h {r['L_over_h']:6.2f}  "

@@ -53,12 +53,7 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-DECK = REPO / "inputs" / "soil_layer.in"
-try:
-    from ljbreak.deck import LOAD_LINE
-except ImportError:
-    sys.exit("run inside scripts/with-lammps debian|current")
+from benchlib import DECK, LOAD_LINE, REPO, fmt_spread as fmt, med, parse_runs, run_lmp
 
 B = (13.0 / 7.0) ** (1.0 / 6.0)
 T_REMOVE, T_BEAM = 20.0, 25.0
@@ -83,18 +78,6 @@ def dt_for(ratio, span=T_BEAM - T_REMOVE):
     """dt close to ratio*T0 that divides the beam span exactly."""
     n = max(1, round(span / (ratio * T0)))
     return span / n
-
-
-def lmp(args, log, timeout=300, cwd=None):
-    cmd = ["lmp", "-screen", "none", "-log", str(log)] + args
-    t = time.time()
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=cwd)
-        rc = p.returncode
-        out = p.stdout + p.stderr
-    except subprocess.TimeoutExpired:
-        rc, out = 124, "timeout"
-    return rc, out, time.time() - t
 
 
 STAGE2 = """{load}
@@ -135,16 +118,6 @@ print        "END sag=$(v_sag:%.10g) intact=$(c_net[1]) broken=$(c_net[2]) forme
 """
 
 
-def parse_runs(text):
-    runs = []
-    for m in re.finditer(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms"
-                         r"(.*?)% CPU use", text, re.S):
-        cpu = float(re.findall(r"([0-9.]+)$", m.group(5).strip())[0])
-        runs.append(dict(loop=float(m.group(1)), steps=int(m.group(3)),
-                         atoms=int(m.group(4)), cpu=cpu))
-    return runs
-
-
 def run_setting(work, name, s, seed, restart, timeout):
     dt = s["dt"]
     nbeam = round((T_BEAM - T_REMOVE) / dt)
@@ -160,7 +133,7 @@ def run_setting(work, name, s, seed, restart, timeout):
                          D=D_BOND, g=G, velocity=vel, mlo=W / 2 - 1, mhi=W / 2 + 1,
                          nthermo=max(1, round(0.5 / dt)), nbeam=nbeam, nfrac=nfrac)
     (d / "in.lmp").write_text(deck)
-    rc, out, wall = lmp(["-in", "in.lmp"], d / "log.lammps", timeout=timeout, cwd=d)
+    rc, out, wall = run_lmp(["-in", "in.lmp"], d / "log.lammps", timeout=timeout, cwd=d)
     text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
     r = dict(setting=name, seed=seed, rc=rc, wall=wall)
     m = re.search(r"^BEAM sag=(\S+)", text, re.M)
@@ -191,13 +164,6 @@ def run_setting(work, name, s, seed, restart, timeout):
     return r
 
 
-def med_spread(v):
-    v = [x for x in v if x is not None]
-    if not v:
-        return None
-    return dict(median=statistics.median(v), min=min(v), max=max(v), n=len(v))
-
-
 def deck_dt_messages(work, ratios):
     """What the shipped deck says for dt = ratio*T0 (stops before writing anything?)."""
     res = []
@@ -206,10 +172,10 @@ def deck_dt_messages(work, ratios):
         d = work / f"deckdt-{r}"
         shutil.rmtree(d, ignore_errors=True)
         d.mkdir(parents=True)
-        rc, out, wall = lmp(["-in", str(DECK), "-var", "outdir", str(d / "o"), "-var", "cache",
-                             str(d / "nocache"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
-                             "-var", "stage", "2",
-                             "-var", "dt", f"{dt:.6g}"], d / "log.txt", timeout=60)
+        rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d / "o"), "-var", "cache",
+                                 str(d / "nocache"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
+                                 "-var", "stage", "2", "-var", "dt", f"{dt:.6g}"],
+                                d / "log.txt", timeout=60)
         text = (d / "log.txt").read_text() if (d / "log.txt").exists() else ""
         msgs = [l.strip() for l in (text + out).splitlines()
                 if l.strip().startswith(("WARNING", "ERROR")) and ("dt" in l or "stab" in l)]
@@ -221,10 +187,10 @@ def deck_dt_messages(work, ratios):
 def deck_run(work, name, extra, timeout=300):
     d = work / f"deck-{name}"
     shutil.rmtree(d, ignore_errors=True)
-    rc, out, wall = lmp(["-in", str(DECK), "-var", "outdir", str(d), "-var", "cache",
-                         str(work / f"cache-{name}"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
-                         "-var", "dump_bonds", "no", "-var", "restart_dt", "0"] + extra,
-                        "none", timeout=timeout)
+    rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d), "-var", "cache",
+                             str(work / f"cache-{name}"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
+                             "-var", "dump_bonds", "no", "-var", "restart_dt", "0"] + extra,
+                            "none", timeout=timeout)
     log = d / "log.lammps"
     text = log.read_text() if log.exists() else ""
     runs = parse_runs(text)
@@ -317,7 +283,7 @@ def main():
                    nan=any(r.get("nan") for r in rs),
                    dangerous=max([r["dangerous"] or 0 for r in ok], default=None))
         for key in ("wall_per_T0", "cpu_per_T0", "ns_atom_step", "steps_per_cpu_s", "cpu"):
-            row[key] = med_spread([r.get(key) for r in ok])
+            row[key] = med([r.get(key) for r in ok])
         s0 = [r for r in ok if r["seed"] == 0]
         if s0 and sag_ref:
             row["sag_beam"] = s0[0]["sag_beam"]
@@ -371,12 +337,6 @@ def main():
     write_md(out, meta, table, stage1, deckmsg)
     plot(out, table, meta)
     print(f"cost_error: wrote {out}/cost_error.md, .json, _pareto.png ({time.time() - t_start:.0f} s)")
-
-
-def fmt(ms, f="{:.3g}"):
-    if not ms:
-        return "—"
-    return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})"
 
 
 def write_md(out, meta, table, stage1, deckmsg):

@@ -41,7 +41,8 @@ import sys
 import time
 from pathlib import Path
 
-from scaling import B, DECK, LOAD_LINE, REPO, SKIN, model, mpirun_prefix, run_case
+from benchlib import DECK, LOAD_LINE, REPO, mpirun_prefix
+from scaling import B, SKIN, model, run_case
 
 sys.path.insert(0, str(REPO / "tests"))
 from conftest import MPICH_YIELD  # noqa: E402

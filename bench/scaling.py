@@ -31,51 +31,17 @@ import math
 import os
 import re
 import shutil
-import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-DECK = REPO / "inputs" / "soil_layer.in"
-try:
-    from ljbreak.deck import LOAD_LINE
-except ImportError:
-    sys.exit("run inside scripts/with-lammps debian|current")
+from benchlib import (DECK, LOAD_LINE, REPO, SECTIONS, fmt_spread as fmt, med, mpirun_prefix,
+                      parse_runs, run_lmp)
 
 B = (13.0 / 7.0) ** (1.0 / 6.0)
 SKIN = 0.3
 RHO = 2.0 / math.sqrt(3.0)           # atoms per a^2, triangular packing
-SECTIONS = ["Pair", "Neigh", "Comm", "Output", "Modify", "Other"]
-
-
-def mpirun_prefix(n):
-    if n == 1:
-        return []
-    probe = subprocess.run(["mpirun", "--version"], capture_output=True, text=True)
-    if "Open MPI" in probe.stdout + probe.stderr:
-        return ["mpirun", "--oversubscribe", "-np", str(n)]
-    return ["mpirun", "-np", str(n)]
-
-
-def parse_runs(text):
-    runs = []
-    for m in re.finditer(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text):
-        seg = text[m.end():m.end() + 3000]
-        r = dict(loop=float(m.group(1)), procs=int(m.group(2)), steps=int(m.group(3)),
-                 atoms=int(m.group(4)))
-        c = re.search(r"([0-9.]+)% CPU use", seg)
-        r["cpu"] = float(c.group(1)) if c else None
-        for s in SECTIONS:
-            c = re.search(rf"^{s}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)", seg, re.M)
-            if c:
-                r[s] = dict(min=float(c.group(1)), avg=float(c.group(2)), max=float(c.group(3)),
-                            pct=float(c.group(5)))
-        c = re.search(r"Ave neighs/atom = (\S+)", seg)
-        r["neighs"] = float(c.group(1)) if c else None
-        runs.append(r)
-    return runs
 
 
 def ghost_count(text):
@@ -122,15 +88,7 @@ def run_case(work, tag, n, args, timeout):
     d = work / tag
     shutil.rmtree(d, ignore_errors=True)
     d.mkdir(parents=True)
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    cmd = mpirun_prefix(n) + ["lmp", "-screen", "none", "-log", str(d / "log.lammps")] + args
-    t = time.time()
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=d, env=env)
-        rc, out = p.returncode, p.stdout + p.stderr
-    except subprocess.TimeoutExpired:
-        rc, out = 124, "timeout"
-    wall = time.time() - t
+    rc, out, wall = run_lmp(args, d / "log.lammps", timeout, cwd=d, nprocs=n)
     return rc, out, wall, d
 
 
@@ -163,11 +121,6 @@ def lattice_case(work, tag, n, nx, ny, nsteps, timeout):
         res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
     shutil.rmtree(d, ignore_errors=True)
     return res
-
-
-def med(v):
-    v = [x for x in v if x is not None]
-    return dict(median=statistics.median(v), min=min(v), max=max(v), n=len(v)) if v else None
 
 
 def summarize(cases, which):
@@ -337,10 +290,6 @@ def main():
     write_md(out, meta, S, eff, M)
     plot(out, M, meta)
     print(f"scaling: wrote {out}/scaling.md ({time.time() - t0:.0f} s)")
-
-
-def fmt(ms, f="{:.3g}"):
-    return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})" if ms else "—"
 
 
 def case_table(S, titles):

@@ -31,6 +31,8 @@ import time
 
 import numpy as np
 
+from benchlib import new_lmp
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 SQ3 = math.sqrt(3.0)
@@ -146,14 +148,6 @@ def ideal_strength_theory(direction, D=1.0, a=1.0):
 
 
 # ----------------------------------------------------------------------------- LAMMPS
-def new_lmp(logfile="none"):
-    from lammps import lammps
-    import ljbreak
-    lmp = lammps(cmdargs=["-log", logfile, "-screen", "none", "-nocite"])
-    ljbreak.load(lmp)
-    return lmp
-
-
 def setup_lattice(lmp, nx, ny, D=1.0, a=1.0, m=1.0, triclinic=False, skin=0.3):
     rho = 2.0 / (SQ3 * a * a)
     for c in ["units lj", "dimension 2", "boundary p p p", "atom_style atomic",

@@ -11,6 +11,7 @@ import subprocess
 import pytest
 
 from ljbreak.deck import LOAD_LINE
+from ljbreak.sweep import mpirun_prefix  # noqa: F401  (Open MPI needs --oversubscribe here)
 import ljbreak
 
 FLAVOR = os.environ.get("LJBREAK_FLAVOR", "unknown")
@@ -61,18 +62,6 @@ def child_env():
     Adds :data:`MPICH_YIELD`.
     """
     return {**MPICH_YIELD, **os.environ}
-
-
-def mpirun_prefix(nprocs):
-    """``mpirun`` arguments for ``nprocs`` ranks on a machine with fewer cores.
-
-    Open MPI (Debian) refuses more ranks than cores unless told; MPICH's
-    hydra (PyPI build) oversubscribes by default and rejects that flag.
-    """
-    if nprocs <= 1:
-        return []
-    extra = ["--oversubscribe"] if FLAVOR == "debian" else []
-    return ["mpirun", *extra, "-np", str(nprocs)]
 
 
 class LammpsRun:

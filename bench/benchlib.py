@@ -1,0 +1,80 @@
+"""What the bench/ scripts share: paths, LAMMPS instances and processes, log parsing.
+
+Import it from a script run as ``scripts/with-lammps FLAVOR python bench/SCRIPT.py``
+(bench/ is then on ``sys.path``).
+"""
+
+import os
+import re
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ljbreak.sweep import mpirun_prefix
+
+REPO = Path(__file__).resolve().parent.parent
+DECK = REPO / "inputs" / "soil_layer.in"
+try:
+    from ljbreak.deck import LOAD_LINE  # noqa: F401  (for the scripts that write decks)
+except ImportError:
+    sys.exit("run inside scripts/with-lammps debian|current")
+
+SECTIONS = ["Pair", "Neigh", "Comm", "Output", "Modify", "Other"]
+
+
+def new_lmp(logfile="none"):
+    """A quiet LAMMPS instance in this process, with the plugin loaded."""
+    from lammps import lammps
+    import ljbreak
+    lmp = lammps(cmdargs=["-log", logfile, "-screen", "none", "-nocite"])
+    ljbreak.load(lmp)
+    return lmp
+
+
+def run_lmp(args, log, timeout, cwd=None, nprocs=1):
+    """One ``lmp`` process (under mpirun for nprocs > 1, one OpenMP thread per rank).
+
+    Returns (return code, stdout + stderr, wall seconds); a timeout gives rc 124.
+    """
+    cmd = mpirun_prefix(nprocs) + ["lmp", "-screen", "none", "-log", str(log)] + list(args)
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    t = time.time()
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=cwd, env=env)
+        rc, out = p.returncode, p.stdout + p.stderr
+    except subprocess.TimeoutExpired:
+        rc, out = 124, "timeout"
+    return rc, out, time.time() - t
+
+
+def parse_runs(text):
+    """Every run of a LAMMPS log: loop time, procs, steps, atoms, % CPU, section shares."""
+    runs = []
+    for m in re.finditer(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text):
+        seg = text[m.end():m.end() + 3000]
+        r = dict(loop=float(m.group(1)), procs=int(m.group(2)), steps=int(m.group(3)),
+                 atoms=int(m.group(4)))
+        c = re.search(r"([0-9.]+)% CPU use", seg)
+        r["cpu"] = float(c.group(1)) if c else None
+        for s in SECTIONS:
+            c = re.search(rf"^{s}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)", seg, re.M)
+            if c:
+                r[s] = dict(min=float(c.group(1)), avg=float(c.group(2)), max=float(c.group(3)),
+                            pct=float(c.group(5)))
+        c = re.search(r"Ave neighs/atom = (\S+)", seg)
+        r["neighs"] = float(c.group(1)) if c else None
+        runs.append(r)
+    return runs
+
+
+def med(values):
+    """Median, min, max and count of the values that are not None (None if there are none)."""
+    v = [x for x in values if x is not None]
+    return dict(median=statistics.median(v), min=min(v), max=max(v), n=len(v)) if v else None
+
+
+def fmt_spread(ms, f="{:.3g}"):
+    """``median (min–max)`` of a :func:`med` result, or a dash."""
+    return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})" if ms else "—"
