@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import LJBreakInputError
+from .potential import bond_energy
 
 #: Names that ``compute lj/break/atom`` columns may carry in a dump header,
 #: by meaning. ``c_ID[k]`` is the header LAMMPS writes for ``c_ID[k]``
@@ -61,6 +62,8 @@ class DumpIndex:
         ``(n_frames, 3, 2)`` box bounds (lo, hi) of each frame.
     offsets : list of int
         Byte offset of each frame's ``ITEM: TIMESTEP`` line.
+    counts : numpy.ndarray
+        Number of atoms of each frame.
     """
 
     path: Path
@@ -69,7 +72,7 @@ class DumpIndex:
     steps: np.ndarray
     bounds: np.ndarray
     offsets: list = field(repr=False)
-    counts: np.ndarray = field(default=None, repr=False)
+    counts: np.ndarray = field(repr=False)
 
     @property
     def n_frames(self):
@@ -190,6 +193,30 @@ def scan_dump(path, required=("id", "x", "y"), constant_count=True):
     return index
 
 
+def read_block(f, index, k):
+    """The atom lines of frame ``k`` as a float array, one row per atom, in file order.
+
+    Parameters
+    ----------
+    f : binary file
+        ``index.path``, open for reading.
+    index : DumpIndex
+    k : int
+
+    Raises
+    ------
+    LJBreakInputError
+        If an atom line cannot be read as numbers.
+    """
+    f.seek(index.offsets[k])
+    for _ in range(9):
+        f.readline()
+    try:
+        return np.loadtxt(f, max_rows=int(index.counts[k]), ndmin=2, dtype=float)
+    except ValueError as err:
+        raise _bad(index.path, f"step {index.steps[k]}: unreadable atom line ({err})") from None
+
+
 def read_frames(index, names, types=None):
     """Read whole columns of every frame with numpy, sorted by atom id.
 
@@ -221,16 +248,9 @@ def read_frames(index, names, types=None):
         types = np.asarray([float(t) for t in types])
     out = {n: [] for n in names}
     ids = None
-    counts = index.counts if index.counts is not None else [index.n_atoms] * index.n_frames
     with open(index.path, "rb") as f:
-        for k, offset in enumerate(index.offsets):
-            f.seek(offset)
-            for _ in range(9):
-                f.readline()
-            try:
-                block = np.loadtxt(f, max_rows=int(counts[k]), ndmin=2, dtype=float)
-            except ValueError as err:
-                raise _bad(index.path, f"step {index.steps[k]}: unreadable atom line ({err})") from None
+        for k in range(index.n_frames):
+            block = read_block(f, index, k)
             if types is not None:
                 block = block[np.isin(block[:, type_col], types)]
             block = block[np.argsort(block[:, id_col], kind="stable")]
@@ -493,8 +513,7 @@ def read_bond_dump(path, D=1.0, a=1.0, shift=0.0):
                 raise _bad(path, f"truncated at step {step}")
             table = np.loadtxt(rows, ndmin=2, dtype=float) if n else np.zeros((0, len(cols)))
             i, j, r, e = (table[:, 1], table[:, 2], table[:, 3], table[:, 4])
-            s6 = (a / np.maximum(r, 1e-12)) ** 6
-            pi = D * (s6 * s6 - 2.0 * s6)
+            pi = bond_energy(np.maximum(r, 1e-12), D, a)
             other = np.where(r < a, pi + D, 0.0)
             intact = np.abs(e - (pi - shift)) < np.abs(e - other)
             out[step] = np.column_stack([i[intact], j[intact]]).astype(np.int64)

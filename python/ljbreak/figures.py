@@ -10,6 +10,7 @@ one row per time, coloured by damage (``compute lj/break/atom``) or by
 displacement since t = 0; the remaining obstacle is drawn in grey.
 """
 
+import functools
 import json
 from pathlib import Path
 
@@ -22,7 +23,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
 from . import scenario  # noqa: E402
-from .dumpio import scan_dump  # noqa: E402
+from .dumpio import read_block, scan_dump  # noqa: E402
+from .fileio import read_json  # noqa: E402
 
 X_LABEL = "x (length, LJ units)"
 Y_LABEL = "y (length, LJ units)"
@@ -51,13 +53,11 @@ class RunFrames:
     def __init__(self, run_dir):
         run_dir = Path(run_dir)
         self.run_dir = run_dir
-        runner = json.loads((run_dir / "runner.json").read_text())
-        var = runner.get("variables", {})
+        var = json.loads((run_dir / "runner.json").read_text()).get("variables", {})
         self.dt = float(var["dt"])
         self.a = float(var.get("a", 1.0))
         self.t_remove = float(var.get("t_remove", np.nan))
-        params = json.loads((run_dir / "params.json").read_text()) if (run_dir / "params.json").is_file() else {}
-        self.label = params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items()) or run_dir.name
+        self.label = _label(run_dir)
         self.index = scan_dump(run_dir / "out" / scenario.FRAMES,
                                required=("id", "type", "x", "y", "damage"), constant_count=False)
         self.width = float(self.index.bounds[0, 0, 1] - self.index.bounds[0, 0, 0])
@@ -65,14 +65,15 @@ class RunFrames:
         self._dmg = self.index.column("damage")
         self._cols = {c: i for i, c in enumerate(self.index.columns)}
         self._ref = None
+        self.frame = functools.lru_cache(maxsize=8)(self._read_frame)
 
-    def frame(self, k):
-        """``(soil, obstacle)`` of frame ``k``: dicts of ``id``, ``x``, ``y``, ``damage``."""
+    def _read_frame(self, k):
+        """``(soil, obstacle)`` of frame ``k``: dicts of ``id``, ``x``, ``y``, ``damage``.
+
+        Read through :meth:`frame`, which keeps the last few frames: a figure asks for
+        the same frame for its limits, its colour scale and its panel."""
         with open(self.index.path, "rb") as f:
-            f.seek(self.index.offsets[k])
-            for _ in range(9):
-                f.readline()
-            block = np.loadtxt(f, max_rows=int(self.index.counts[k]), ndmin=2)
+            block = read_block(f, self.index, k)
         c = self._cols
         parts = []
         for t in (scenario.SOIL_TYPE, scenario.OBSTACLE_TYPE):
@@ -94,6 +95,11 @@ class RunFrames:
     def nearest_frames(self, times):
         """Frame indices nearest to the given times."""
         return [int(np.argmin(np.abs(self.times - t))) for t in times]
+
+
+def _frames(run):
+    """``run`` itself if it is a :class:`RunFrames`, else the frames of that run folder."""
+    return run if isinstance(run, RunFrames) else RunFrames(run)
 
 
 def default_times(frames, n=4):
@@ -150,7 +156,8 @@ def snapshot_panels(run_dir, path, times=None, color="damage"):
 
     Parameters
     ----------
-    run_dir : str or os.PathLike
+    run_dir : str or os.PathLike or RunFrames
+        A run folder, or its frames already indexed.
     path : str or os.PathLike
         PNG to write.
     times : sequence of float, optional
@@ -161,7 +168,7 @@ def snapshot_panels(run_dir, path, times=None, color="damage"):
     -------
     pathlib.Path
     """
-    frames = RunFrames(run_dir)
+    frames = _frames(run_dir)
     times = default_times(frames) if times is None else times
     ks = frames.nearest_frames(times)
     ylim = _ylim(frames, ks)
@@ -185,8 +192,8 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
 
     Parameters
     ----------
-    run_dirs : sequence of path
-        Finished run folders.
+    run_dirs : sequence of path or RunFrames
+        Finished run folders (or their frames already indexed).
     path : str or os.PathLike
     times : sequence of float, optional
         Default: those of :func:`default_times` for the first run.
@@ -196,7 +203,7 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
     -------
     pathlib.Path
     """
-    all_frames = [RunFrames(d) for d in run_dirs]
+    all_frames = [_frames(d) for d in run_dirs]
     times = default_times(all_frames[0]) if times is None else times
     lims = [_ylim(f, f.nearest_frames(times)) for f in all_frames]
     ylim = (min(l[0] for l in lims), max(l[1] for l in lims))
@@ -230,11 +237,10 @@ def _series(run_dir):
 
 
 def _label(run_dir):
-    p = Path(run_dir) / "params.json"
-    if p.is_file():
-        params = json.loads(p.read_text())
-        return params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items())
-    return Path(run_dir).name
+    """The run's name, else its variables, else its folder name."""
+    params = read_json(Path(run_dir) / "params.json")
+    return (params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items())
+            or Path(run_dir).name)
 
 
 def curves(run_dirs, path, t_remove=None):
@@ -325,8 +331,9 @@ def movie(run_dir, path, color="damage", max_frames=40, fps=8):
 
     Parameters
     ----------
-    run_dir, path
-        The extension of ``path`` picks the format (``.gif`` or ``.mp4``).
+    run_dir : str or os.PathLike or RunFrames
+    path : str or os.PathLike
+        The extension picks the format (``.gif`` or ``.mp4``).
     color : {"damage", "displacement"}
     max_frames : int
     fps : int
@@ -342,7 +349,7 @@ def movie(run_dir, path, color="damage", max_frames=40, fps=8):
     writer_name = "pillow" if path.suffix == ".gif" else "ffmpeg"
     if not animation.writers.is_available(writer_name):
         return None
-    frames = RunFrames(run_dir)
+    frames = _frames(run_dir)
     ks = np.unique(np.linspace(0, len(frames.times) - 1, min(max_frames, len(frames.times))).astype(int))
     ylim = _ylim(frames, ks)
     vmax = _vmax_displacement(frames, ks) if color == "displacement" else 1.0

@@ -22,6 +22,7 @@ from . import scenario
 from .analysis import DamageMap, Fragments, LayerProfile, MidspanSag, critical_distance
 from .dumpio import open_dump, read_bond_dump
 from .errors import LJBreakInputError
+from .fileio import read_json, write_atomic
 from .logio import last_error, read_log
 
 #: Clusters smaller than this count as debris, not as fragments.
@@ -35,14 +36,6 @@ def _float(variables, name, default=None):
         if default is None:
             raise LJBreakInputError(f"the run's variables lack a numeric {name!r}") from None
         return default
-
-
-def run_variables(run_dir):
-    """The deck's variables of a finished run (``runner.json``), or {}."""
-    path = Path(run_dir) / "runner.json"
-    if not path.is_file():
-        return {}
-    return json.loads(path.read_text()).get("variables", {})
 
 
 def stage2_thermo(log, dt):
@@ -117,8 +110,8 @@ def summarize_run(run_dir, write=True):
     """
     run_dir = Path(run_dir)
     out = run_dir / "out"
-    params = json.loads((run_dir / "params.json").read_text()) if (run_dir / "params.json").is_file() else {}
-    runner = json.loads((run_dir / "runner.json").read_text()) if (run_dir / "runner.json").is_file() else {}
+    params = read_json(run_dir / "params.json")
+    runner = read_json(run_dir / "runner.json")
     if not (out / scenario.MARKER).is_file():
         why = last_error(out / scenario.LOG) or last_error(run_dir / "startup.log") or "no error in the log"
         raise LJBreakInputError(f"{out}: the run did not finish (no {scenario.MARKER}): {why}")
@@ -191,7 +184,5 @@ def summarize_run(run_dir, write=True):
             profile_x=profile.results.x, profile_top=profile.results.top,
             profile_bottom=profile.results.bottom, profile_deflection=profile.results.deflection,
         )
-        tmp = run_dir / "summary.json.tmp"
-        tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-        tmp.replace(run_dir / "summary.json")
+        write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
     return summary

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from . import figures
 from .errors import LJBreakInputError
+from .postprocess import MIN_FRAGMENT
 from .sweep import read_table
 
 #: Columns of the report's table (a subset of results.csv, in this order).
@@ -59,29 +60,32 @@ def make_figures(folder, times=None, movie=True, log=print):
     fig_dir = folder / "figures"
     t_remove = ok[0][2].get("t_remove")
     dirs = [rd for _, rd, _ in ok]
+    frames = {rd: figures.RunFrames(rd) for rd in dirs}       # index each dump once
 
     def add(where, title, path):
         where.append((title, path))
         log(f"[report] {path.relative_to(folder)}")
 
     add(out["sweep"], "Layer across the sweep, coloured by damage",
-        figures.sweep_panels(dirs, fig_dir / "sweep-damage.png", times, "damage"))
+        figures.sweep_panels(list(frames.values()), fig_dir / "sweep-damage.png", times, "damage"))
     add(out["sweep"], "Layer across the sweep, coloured by displacement",
-        figures.sweep_panels(dirs, fig_dir / "sweep-displacement.png", times, "displacement"))
+        figures.sweep_panels(list(frames.values()), fig_dir / "sweep-displacement.png", times,
+                             "displacement"))
     add(out["sweep"], "Midspan sag and broken bonds against time",
         figures.curves(dirs, fig_dir / "curves.png", t_remove))
     for r, rd, s in ok:
         mine = out["runs"].setdefault(r["run_id"], [])
         base = fig_dir / r["run_id"]
-        add(mine, "Snapshots, damage", figures.snapshot_panels(rd, base / "snapshots-damage.png", times, "damage"))
+        add(mine, "Snapshots, damage",
+            figures.snapshot_panels(frames[rd], base / "snapshots-damage.png", times, "damage"))
         add(mine, "Snapshots, displacement",
-            figures.snapshot_panels(rd, base / "snapshots-displacement.png", times, "displacement"))
+            figures.snapshot_panels(frames[rd], base / "snapshots-displacement.png", times, "displacement"))
         add(mine, "Damage map (final frame)", figures.damage_map(rd, base / "damage-map.png"))
         add(mine, "Profile of the deformed layer", figures.profile_plot(rd, base / "profile.png"))
         add(mine, "Energy budget", figures.energy_plot(rd, base / "energy.png"))
     if movie:
         r, rd, _ = ok[0]
-        gif = figures.movie(rd, fig_dir / r["run_id"] / "movie.gif")
+        gif = figures.movie(frames[rd], fig_dir / r["run_id"] / "movie.gif")
         if gif is None:
             out["notes"].append("movie skipped: matplotlib has no Pillow writer here")
         else:
@@ -124,7 +128,7 @@ def write_report(folder, figs=None, title="ljbreak sweep report"):
         md.append(f"LAMMPS {lv}, lj/break plugin {pv}.")
     md += ["", "Units: LJ (lengths of the bond length scale, energies of D, dimensionless time, "
            "t = 0 at the start of stage 2). Sag: drop of the midspan, positive down. "
-           "Fragments: clusters of at least 3 soil particles joined by intact bonds.", "",
+           f"Fragments: clusters of at least {MIN_FRAGMENT} soil particles joined by intact bonds.", "",
            "## Results", "",
            "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for r in rows:
@@ -152,7 +156,7 @@ def write_report(folder, figs=None, title="ljbreak sweep report"):
          "img{max-width:100%}</style></head><body>", f"<h1>{e(title)}</h1>",
          f"<p>Deck <code>{e(manifest['deck'])}</code>, {len(rows)} runs. "
          + " ".join(f"LAMMPS {e(str(lv))}, plugin {e(str(pv))}." for lv, pv in versions) + "</p>",
-         "<p>Units: LJ; sag positive down; fragments: clusters of at least 3 soil particles "
+         f"<p>Units: LJ; sag positive down; fragments: clusters of at least {MIN_FRAGMENT} soil particles "
          "joined by intact bonds.</p>",
          "<h2>Results</h2><table><tr>" + "".join(f"<th>{e(c)}</th>" for c in cols) + "</tr>"]
     for r in rows:

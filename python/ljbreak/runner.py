@@ -28,6 +28,8 @@ import sys
 import time
 from pathlib import Path
 
+from .fileio import write_atomic
+
 #: Environment variables that MPI launchers set to the process's rank.
 _RANK_VARS = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", "MPI_LOCALRANKID")
 
@@ -59,9 +61,10 @@ def plugin_version(path=None):
     """
     try:
         if path is None:
-            from . import plugin_path
+            from .loader import DEBIAN_VERSION, plugin_path
             flavor = os.environ.get("LJBREAK_FLAVOR")
-            path = plugin_path(20210929 if flavor == "debian" else 20990101)
+            # the Debian build is the one for exactly that version, the current one for any later
+            path = plugin_path(DEBIAN_VERSION if flavor == "debian" else DEBIAN_VERSION + 1)
         data = Path(path).read_bytes()
     except (OSError, ImportError):
         return "unknown"
@@ -105,9 +108,7 @@ def lammps_cmdargs(run_dir, variables):
 
 
 def _write_json(path, data):
-    tmp = Path(str(path) + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
-    os.replace(tmp, path)  # atomic: a reader never sees half a file
+    write_atomic(path, json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
 
 
 def run(deck, run_dir, variables, analyse=True):

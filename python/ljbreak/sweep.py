@@ -51,6 +51,7 @@ from pathlib import Path
 from . import scenario
 from .deckvars import check_names
 from .errors import LJBreakInputError
+from .fileio import read_json, write_atomic
 from .logio import last_error
 
 #: Columns of results.csv after the parameters.
@@ -339,7 +340,7 @@ class Sweep:
             old = json.loads(self.manifest.read_text())
         except ValueError:
             raise LJBreakInputError(f"{self.manifest}: unreadable sweep manifest") from None
-        mine = {k: self.identity[k] for k in ("deck", "deck_sha256", "nprocs", "runs")}
+        mine = self.identity
         theirs = {k: old.get(k) for k in mine}
         if mine != theirs:
             what = [k for k in mine if mine[k] != theirs[k]]
@@ -367,9 +368,7 @@ class Sweep:
         self.folder.mkdir(parents=True, exist_ok=True)
         data = {**self.identity, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
                 "ljbreak_version": __version__, "stage1_vars": list(self.stage1_vars)}
-        tmp = self.manifest.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(data, indent=2) + "\n")
-        tmp.replace(self.manifest)
+        write_atomic(self.manifest, json.dumps(data, indent=2) + "\n")
 
     # -- state of runs ----------------------------------------------------------
     def summary(self, run):
@@ -426,9 +425,7 @@ class Sweep:
             reason = None
             if s is not None and s.get("reason"):
                 reason = s["reason"]
-            runner = {}
-            if (rd / "runner.json").is_file():
-                runner = json.loads((rd / "runner.json").read_text())
+            runner = read_json(rd / "runner.json")
             reason = (reason or last_error(rd / "out" / scenario.LOG)
                       or last_error(rd / "startup.log") or runner.get("reason") or _reason_from_output(rd / "stdout.txt"))
             code = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
@@ -436,9 +433,7 @@ class Sweep:
                  "exit_code": rc, "wall_time": wall, "run_id": run.run_id, "name": run.name,
                  "params": run.vars, "lammps_version": runner.get("lammps_version", ""),
                  "plugin_version": runner.get("plugin_version", "")}
-        tmp = rd / "summary.json.tmp"
-        tmp.write_text(json.dumps(s, indent=2, sort_keys=True) + "\n")
-        tmp.replace(rd / "summary.json")
+        write_atomic(rd / "summary.json", json.dumps(s, indent=2, sort_keys=True) + "\n")
         return s
 
     def run(self, jobs=1, progress=True, retry_failed=False, stream=None):
@@ -542,9 +537,7 @@ class Sweep:
         w.writeheader()
         w.writerows(rows)
         path = self.folder / "results.csv"
-        tmp = path.with_suffix(".csv.tmp")
-        tmp.write_text(buf.getvalue())
-        tmp.replace(path)
+        write_atomic(path, buf.getvalue())
         return path
 
 
