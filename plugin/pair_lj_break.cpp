@@ -372,7 +372,8 @@ void PairLJBreak::prune_network()
 }
 
 /* ----------------------------------------------------------------------
-   tag-based bonds need each bond to have one image within b
+   tag-based bonds need each bond to have one image within b, and no other
+   image of a partner in the neighbor list
 ------------------------------------------------------------------------- */
 
 void PairLJBreak::check_box()
@@ -380,13 +381,24 @@ void PairLJBreak::check_box()
   double bmax = 0.0;
   for (int i = 1; i <= atom->ntypes; i++)
     for (int j = i; j <= atom->ntypes; j++) bmax = std::max(bmax, std::sqrt(bsq[i][j]));
+  // flag_bonds() flags every list entry that carries a partner's ID; a periodic image
+  // of a partner lies at least L - b away and must therefore be beyond the list's reach
+  const double reach = bmax + neighbor->cutneighmax;
   const double *prd = domain->prd;
   const char *names = "xyz";
-  for (int d = 0; d < domain->dimension; d++)
-    if (domain->periodicity[d] && prd[d] < 2.0 * bmax)
+  for (int d = 0; d < domain->dimension; d++) {
+    if (!domain->periodicity[d]) continue;
+    if (prd[d] < 2.0 * bmax)
       error->all(FLERR,
                  "Pair style lj/break: periodic box length {} in {} is shorter than 2 b = {}",
                  prd[d], names[d], 2.0 * bmax);
+    if (prd[d] < reach)
+      error->all(FLERR,
+                 "Pair style lj/break: periodic box length {} in {} is shorter than b + neighbor "
+                 "cutoff = {}: a bond partner's periodic image would be in the neighbor list; "
+                 "use a longer box or a smaller skin",
+                 prd[d], names[d], reach);
+  }
 }
 
 /* ----------------------------------------------------------------------

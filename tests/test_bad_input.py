@@ -99,6 +99,9 @@ CASES = [
     dict(id="periodic-short-mixed-b", ntypes=2, nx=3,
          coeff="1 1 1.0 1.0\npair_coeff 2 2 1.0 1.0 1.6",
          must=["periodic box length 3", "in x", "2 b = 3.2"]),
+    # longer than 2 b, but a partner's image (>= L - b away) would be within b + skin
+    dict(id="periodic-image-in-neighbor-list", nx=3, post="neighbor 1.0 bin",
+         must=["periodic box length 3", "in x", "b + neighbor cutoff = 3.21736", "skin"]),
 ]
 
 
