@@ -74,16 +74,30 @@ class LammpsRun:
 
     def thermo(self):
         """Thermo rows of the log as a list of dicts (last run only)."""
-        rows, header = [], None
-        for line in self.log.splitlines():
-            words = line.split()
-            if words[:1] == ["Step"]:
-                header, rows = words, []
-            elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
-                rows.append(dict(zip(header, map(float, words))))
-            elif header and line.startswith("Loop time"):
-                header = None
-        return rows
+        blocks = thermo_blocks(self.log)
+        return blocks[-1] if blocks else []
+
+
+def thermo_blocks(log):
+    """Thermo rows of every run in a log, as a list (per run) of lists of dicts."""
+    blocks, header = [], None
+    for line in log.splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            header = words
+            blocks.append([])
+        elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
+            blocks[-1].append(dict(zip(header, map(float, words))))
+        elif line.startswith("Loop time"):
+            header = None
+    return blocks
+
+
+@pytest.fixture(scope="session")
+def tiny_weak_run(tmp_path_factory):
+    """One finished run folder of the tiny weak-preset problem, for the tests that only read it."""
+    from ljbreak_sweeplib import tiny_run       # it imports this module
+    return tiny_run(tmp_path_factory.mktemp("tiny") / "weak", preset="weak")
 
 
 def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=600):

@@ -5,7 +5,6 @@ lattice builders, data/dump file I/O and small LAMMPS accessors. Expected
 values in the tests are derived from these, never from LAMMPS output.
 """
 
-import re
 
 import numpy as np
 
@@ -183,16 +182,7 @@ def all_thermo_rows(log):
     ``LammpsRun.thermo()`` keeps only the last run; decks with several runs
     need them all. A step that ends one run and starts the next appears twice.
     """
-    rows, header = [], None
-    for line in log.splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            header = words
-        elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
-            rows.append(dict(zip(header, map(float, words))))
-        elif line.startswith("Loop time"):
-            header = None
-    return rows
+    return [row for block in conftest.thermo_blocks(log) for row in block]
 
 
 def global_vector(lmp, cid):

@@ -207,21 +207,14 @@ def test_thermo_energy_budget():
 # ----------------------------------------------------------------- a real run of the deck
 import json  # noqa: E402
 
-from ljbreak_sweeplib import tiny_run  # noqa: E402
-
 from ljbreak import scenario  # noqa: E402
 from ljbreak.dumpio import read_bond_dump  # noqa: E402
 from ljbreak.logio import read_log  # noqa: E402
 from ljbreak.postprocess import stage2_thermo  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def real_run(tmp_path_factory):
-    return tiny_run(tmp_path_factory.mktemp("real") / "weak", preset="weak")
-
-
-def test_real_run_summary(real_run):
-    s = json.loads((real_run / "summary.json").read_text())
+def test_real_run_summary(tiny_weak_run):
+    s = json.loads((tiny_weak_run / "summary.json").read_text())
     assert s["status"] == "ok"
     assert s["broken_before_removal"] == 0          # nothing breaks while supported
     assert s["first_break_time"] > s["t_remove"]
@@ -231,14 +224,14 @@ def test_real_run_summary(real_run):
     assert s["lammps_version"] and s["plugin_version"].startswith("0.")
 
 
-def test_real_run_dump_agrees_with_thermo(real_run):
+def test_real_run_dump_agrees_with_thermo(tiny_weak_run):
     """The reader and MidspanSag reproduce the deck's own v_sag at the dump steps."""
-    var = json.loads((real_run / "runner.json").read_text())["variables"]
+    var = json.loads((tiny_weak_run / "runner.json").read_text())["variables"]
     dt, a = float(var["dt"]), float(var["a"])
-    u = open_dump(real_run / "out" / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,))
+    u = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,))
     assert u.atoms.n_atoms == int(float(var["N"]))
     sag = A.MidspanSag(u.atoms, x_mid=float(var["xmid"]), width=2 * a).run()
-    th = stage2_thermo(read_log(real_run / "out" / scenario.LOG), dt)
+    th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), dt)
     at = {int(s): v for s, v in zip(th["step"], th["sag"])}
     pairs = [(sag.results.sag[k], at[int(st)]) for k, st in enumerate(sag.results.step) if int(st) in at]
     assert len(pairs) >= 10
@@ -246,20 +239,20 @@ def test_real_run_dump_agrees_with_thermo(real_run):
     np.testing.assert_allclose(mine, deck, atol=2e-4)  # float32 positions in MDAnalysis
 
 
-def test_real_run_fragments_and_breaks(real_run):
-    var = json.loads((real_run / "runner.json").read_text())["variables"]
+def test_real_run_fragments_and_breaks(tiny_weak_run):
+    var = json.loads((tiny_weak_run / "runner.json").read_text())["variables"]
     D, a, dt = float(var["D"]), float(var["a"]), float(var["dt"])
     width = float(var["Wb"])
     box = [width, 1e6, 1e6, 90, 90, 90]
-    u = open_dump(real_run / "out" / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,))
-    bonds = read_bond_dump(real_run / "out" / scenario.BONDS, D=D, a=a)
+    u = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,))
+    bonds = read_bond_dump(tiny_weak_run / "out" / scenario.BONDS, D=D, a=a)
     dumped = A.Fragments(u.atoms, method="dumped", bonds=bonds).run()
     rebuilt = A.Fragments(u.atoms, method="bonds", box=box).run()
     assert dumped.results.n_fragments[0] == rebuilt.results.n_fragments[0] == 1
     # the geometric rebuild may miss a break between frames: never more fragments
     assert np.all(rebuilt.results.n_fragments <= dumped.results.n_fragments + 1)
     # broken soil-soil bonds seen in the frames never exceed the plugin's count
-    th = stage2_thermo(read_log(real_run / "out" / scenario.LOG), dt)
+    th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), dt)
     geo = A.BrokenBonds(u.atoms, box=box).run()
     assert geo.results.broken[-1] <= th["broken"][-1]
     assert geo.results.broken[-1] > 0

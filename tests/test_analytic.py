@@ -22,8 +22,9 @@ import pytest
 from lammps import (LMP_SIZE_ROWS, LMP_STYLE_GLOBAL, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY,
                     LMP_TYPE_VECTOR)
 
+from ljbreak_testlib import B_OVER_A, fmt
+
 RTOL = 1e-12
-B_OVER_A = (13.0 / 7.0) ** (1.0 / 6.0)
 
 # Per-type coefficients (D, a, b); b None means the default a (13/7)^(1/6).
 # "pair" is the types of the two atoms; "c12" an explicit pair_coeff 1 2.
@@ -158,11 +159,6 @@ def assert_rel(got, want, what, rtol=RTOL):
     else:
         err = np.max(np.abs(got - want)) / scale
         assert err < rtol, f"{what}: got {got}, expected {want}, relative error {err:.3g}"
-
-
-def fmt(x):
-    """Float as LAMMPS reads it back exactly (shortest round-trip repr)."""
-    return repr(float(x))
 
 
 def coeff_line(i, j, coeffs, extra=""):

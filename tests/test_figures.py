@@ -12,11 +12,6 @@ from ljbreak_sweeplib import ljbreak, tiny_run
 from ljbreak import figures
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    return tiny_run(tmp_path_factory.mktemp("fig") / "weak", preset="weak")
-
-
 def check_image(path, min_w=300, min_h=150):
     """Open a PNG/GIF, check its size and that it is not blank; return the RGB array."""
     img = Image.open(path)
@@ -34,37 +29,37 @@ def coloured_fraction(rgb):
 
 
 @pytest.mark.parametrize("color", ["damage", "displacement"])
-def test_snapshot_panels(run_dir, tmp_path, color):
-    path = figures.snapshot_panels(run_dir, tmp_path / "snap.png", times=[0, 10, 30], color=color)
+def test_snapshot_panels(tiny_weak_run, tmp_path, color):
+    path = figures.snapshot_panels(tiny_weak_run, tmp_path / "snap.png", times=[0, 10, 30], color=color)
     rgb = check_image(path, 600, 400)
     assert coloured_fraction(rgb) > 0.02  # the layer is drawn in colour
 
 
-def test_snapshots_show_the_layer_falling(run_dir, tmp_path):
+def test_snapshots_show_the_layer_falling(tiny_weak_run, tmp_path):
     """The lowest soil particle is lower at the end than at t = 0 (sagging layer)."""
-    frames = figures.RunFrames(run_dir)
+    frames = figures.RunFrames(tiny_weak_run)
     first, last = frames.frame(0)[0], frames.frame(len(frames.times) - 1)[0]
     assert last["y"].min() < first["y"].min() - 1.0
     assert len(frames.frame(len(frames.times) - 1)[1]["x"]) < len(frames.frame(0)[1]["x"])  # gap
 
 
-def test_sweep_panels_and_curves(run_dir, tmp_path):
-    other = tiny_run(run_dir.parent / "strong", preset="strong")
-    p = figures.sweep_panels([run_dir, other], tmp_path / "sweep.png", times=[2, 15, 30])
+def test_sweep_panels_and_curves(tiny_weak_run, tmp_path):
+    other = tiny_run(tiny_weak_run.parent / "strong", preset="strong")
+    p = figures.sweep_panels([tiny_weak_run, other], tmp_path / "sweep.png", times=[2, 15, 30])
     rgb = check_image(p, 800, 200)
     assert coloured_fraction(rgb) > 0.02
-    c = figures.curves([run_dir, other], tmp_path / "curves.png", t_remove=2)
+    c = figures.curves([tiny_weak_run, other], tmp_path / "curves.png", t_remove=2)
     check_image(c, 500, 400)
 
 
 @pytest.mark.parametrize("fn", ["energy_plot", "damage_map", "profile_plot"])
-def test_run_figures(run_dir, tmp_path, fn):
-    path = getattr(figures, fn)(run_dir, tmp_path / f"{fn}.png")
+def test_run_figures(tiny_weak_run, tmp_path, fn):
+    path = getattr(figures, fn)(tiny_weak_run, tmp_path / f"{fn}.png")
     check_image(path, 400, 150)
 
 
-def test_movie(run_dir, tmp_path):
-    gif = figures.movie(run_dir, tmp_path / "m.gif", max_frames=6)
+def test_movie(tiny_weak_run, tmp_path):
+    gif = figures.movie(tiny_weak_run, tmp_path / "m.gif", max_frames=6)
     if gif is None:
         pytest.skip("no Pillow writer")
     img = Image.open(gif)

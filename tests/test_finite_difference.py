@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
 
-B_OVER_A = (13.0 / 7.0) ** (1.0 / 6.0)
+from ljbreak_testlib import B_OVER_A, fmt
+
 H = 1e-6  # finite-difference step
 MARGIN = 5e-3  # least distance of any pair from the branch boundary
 RTOL = 1e-6
@@ -133,11 +134,6 @@ def make_cluster(spec):
         return dict(x=x[order], types=types[order], nlate=int(late.sum()), lengths=lengths,
                     periodic=periodic, bonds=bonds, contacts=contacts)
     raise RuntimeError("no admissible configuration drawn")
-
-
-def fmt(v):
-    """A number as exact deck text (shortest round-trip repr of the float)."""
-    return repr(float(v))
 
 
 def build(lmp, spec, cluster):

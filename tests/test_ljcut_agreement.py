@@ -19,6 +19,7 @@ import pytest
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
 
 from conftest import run_deck
+from ljbreak_testlib import fmt
 
 RTOL = 1e-10
 TWO_M16 = 2.0 ** (-1.0 / 6.0)
@@ -96,11 +97,6 @@ def configuration(dim, rule, seed=5):
     assert np.all(r[inside] < b[inside] - 0.01)
     assert np.all(r[~inside] > b[~inside] + 0.05)
     return dict(x=x, types=types, lengths=lengths, nbonds=int(inside.sum()))
-
-
-def fmt(v):
-    """A number as exact deck text (shortest round-trip repr of the float)."""
-    return repr(float(v))
 
 
 def style_lines(style, case):

@@ -19,7 +19,8 @@ import pytest
 from lammps import (LMP_SIZE_ROWS, LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_STYLE_LOCAL,
                     LMP_TYPE_ARRAY, LMP_TYPE_SCALAR, LMP_TYPE_VECTOR)
 
-from conftest import run_deck
+from conftest import run_deck, thermo_blocks
+from ljbreak_testlib import fmt
 
 B = (13.0 / 7.0) ** (1.0 / 6.0)  # default b for D = a = 1
 NX, NY = 10, 12  # atoms per row, rows
@@ -31,11 +32,6 @@ def pi(r):
     """``Pi(r)`` for D = a = 1."""
     s6 = r ** -6
     return s6 * s6 - 2.0 * s6
-
-
-def fmt(v):
-    """A number as exact deck text (shortest round-trip repr of the float)."""
-    return repr(float(v))
 
 
 def lattice(periodic=True):
@@ -112,21 +108,6 @@ def deck(periodic=True, hot=True):
     if hot:
         lines.append(f"run {HOT_STEPS}")
     return lines
-
-
-def thermo_blocks(log):
-    """Thermo rows of every run in a log, as a list (per run) of lists of dicts."""
-    blocks, header = [], None
-    for line in log.splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            header = words
-            blocks.append([])
-        elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
-            blocks[-1].append(dict(zip(header, map(float, words))))
-        elif line.startswith("Loop time"):
-            header = None
-    return blocks
 
 
 def network(lmp):

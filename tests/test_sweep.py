@@ -16,7 +16,7 @@ import time
 import pytest
 
 from conftest import child_env
-from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, tiny_run
+from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 
@@ -197,14 +197,9 @@ def test_folder_holding_another_sweep(tmp_path):
     assert [p.name for p in other.iterdir()] == ["notes.txt"]
 
 
-@pytest.fixture(scope="module")
-def run_folder(tmp_path_factory):
-    return tiny_run(tmp_path_factory.mktemp("bad") / "weak", preset="weak")
-
-
-def _copy(run_folder, tmp_path):
+def _copy(tiny_weak_run, tmp_path):
     rd = tmp_path / "run"
-    shutil.copytree(run_folder, rd)
+    shutil.copytree(tiny_weak_run, rd)
     return rd
 
 
@@ -214,8 +209,8 @@ def _untouched(rd, p, *words):
     assert (rd / "summary.json").read_bytes() == before
 
 
-def test_dump_without_needed_columns(run_folder, tmp_path):
-    rd = _copy(run_folder, tmp_path)
+def test_dump_without_needed_columns(tiny_weak_run, tmp_path):
+    rd = _copy(tiny_weak_run, tmp_path)
     frames = rd / "out" / "frames.lammpstrj"
     frames.write_text(frames.read_text().replace(" c_dmg[3]\n", "\n").replace("ATOMS id type x y",
                                                                                "ATOMS id type x y"))
@@ -229,8 +224,8 @@ def test_dump_without_needed_columns(run_folder, tmp_path):
 
 
 @pytest.mark.parametrize("what", ["empty dump", "truncated dump", "empty log", "truncated log"])
-def test_empty_or_truncated_files(run_folder, tmp_path, what):
-    rd = _copy(run_folder, tmp_path)
+def test_empty_or_truncated_files(tiny_weak_run, tmp_path, what):
+    rd = _copy(tiny_weak_run, tmp_path)
     path = rd / "out" / ("frames.lammpstrj" if "dump" in what else "log.lammps")
     text = path.read_text()
     if what.startswith("empty"):
@@ -245,8 +240,8 @@ def test_empty_or_truncated_files(run_folder, tmp_path, what):
     _error(ljbreak("check", path), word)
 
 
-def test_analyse_a_run_that_did_not_finish(run_folder, tmp_path):
-    rd = _copy(run_folder, tmp_path)
+def test_analyse_a_run_that_did_not_finish(tiny_weak_run, tmp_path):
+    rd = _copy(tiny_weak_run, tmp_path)
     (rd / "out" / "COMPLETED").unlink()
     _untouched(rd, ljbreak("analyse", rd), "did not finish")
 
