@@ -589,6 +589,14 @@ def plots(res, out, tag):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     files = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        f = os.path.join(out, f"validation_{name}-{tag}.png")
+        fig.savefig(f, dpi=80)
+        files.append(f)
+        plt.close(fig)
+
     el = res.get("elasticity")
     if el:
         fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
@@ -603,8 +611,7 @@ def plots(res, out, tag):
             ax[1].loglog([r["wavelength"] for r in rr], [abs(r["relerr"]) for r in rr], "o-", label=f"c_{pol} vs continuum")
             ax[1].loglog([r["wavelength"] for r in rr], [abs(r["relerr_vs_lattice"]) + 1e-17 for r in rr], "s--", label=f"omega_{pol} vs lattice dispersion")
         ax[1].set_xlabel("wavelength / a"); ax[1].legend(fontsize=7); ax[1].set_title("wave speeds")
-        fig.tight_layout(); f = os.path.join(out, f"validation_elastic-{tag}.png"); fig.savefig(f, dpi=80); files.append(f)
-        plt.close(fig)
+        save(fig, "elastic")
     st = res.get("strength")
     if st:
         fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -613,8 +620,7 @@ def plots(res, out, tag):
             ax.plot(sc[:, 0], sc[:, 1], "o", ms=3, label=f"LAMMPS, strain {d}")
             ax.plot(sc[:, 0], sc[:, 3], "-", label=f"theory {d} (intact)")
         ax.set_xlabel("uniaxial strain"); ax.set_ylabel("stress sigma (force/length)"); ax.legend(fontsize=7)
-        fig.tight_layout(); f = os.path.join(out, f"validation_strength-{tag}.png"); fig.savefig(f, dpi=80); files.append(f)
-        plt.close(fig)
+        save(fig, "strength")
     en = res.get("energy")
     if en:
         fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -626,8 +632,7 @@ def plots(res, out, tag):
             ax.loglog(x, [abs(r["final_dev"]) / r["natoms"] / r["t_end_T0"] + 1e-17 for r in rr], "s--",
                       label=f"{k}: |drift|/N per T0 (slope {en[k + '_slope_drift']:.2f})")
         ax.set_xlabel("dt / T0"); ax.set_ylabel("energy error per atom (D)"); ax.legend(fontsize=6)
-        fig.tight_layout(); f = os.path.join(out, f"validation_energy-{tag}.png"); fig.savefig(f, dpi=80); files.append(f)
-        plt.close(fig)
+        save(fig, "energy")
     return files
 
 
