@@ -40,10 +40,33 @@ bash scripts/fetch-debian-headers.sh "$debian_src"
 # Both from Debian's Python 3.11, whose dist-packages hold Debian's lammps module.
 py=/usr/bin/python3
 
+# A venv names its own folder (script shebangs, activate, pyvenv.cfg) and the
+# editable install names the checkout's python/: in a moved or copied checkout
+# they would run and import the old one. Rewriting the old checkout's path in
+# the venv's text files is enough (pyvenv.cfg records where it was made).
+relocate_venv() {
+    local name=$1 venv=$repo/.venv/$1 old
+    [[ -f $venv/pyvenv.cfg ]] || return 0
+    old=$(sed -n "s|^command = .* -m venv \(--[^ ]* \)*\(/.*\)/\.venv/$name\$|\2|p" \
+          "$venv/pyvenv.cfg")
+    [[ -n $old && $old != "$repo" ]] || return 0
+    say "venv $name: the checkout moved: it was made in $old;" \
+        "repointing its scripts and editable install"
+    grep -rlIZF --exclude-dir=__pycache__ -- "$old/" "$venv" | xargs -0 -r "$py" -c '
+import os, sys
+old, new = map(os.fsencode, sys.argv[1:3])
+for path in sys.argv[3:]:
+    with open(path, "rb") as f:
+        text = f.read()
+    with open(path, "wb") as f:
+        f.write(text.replace(old, new))' "$old/" "$repo/"
+}
+
 # make_venv NAME VENV_ARGS -- PIP_REQUIREMENTS...
 make_venv() {
     local name=$1 venv=$repo/.venv/$1 stamp hash
     shift
+    relocate_venv "$name"
     local venv_args=()
     while [[ $1 != -- ]]; do venv_args+=("$1"); shift; done
     shift
@@ -69,14 +92,28 @@ make_venv debian --system-site-packages -- pytest numpy "${post[@]}"
 make_venv current -- lammps==2025.7.22.4.0 mpich==5.0.2 pytest numpy "${post[@]}"
 
 # --- d. the plugin, once per LAMMPS build ------------------------------------
+# CMake refuses a build folder whose cache names another source or build folder
+# (a moved or copied checkout); its absolute paths are everywhere: start afresh.
+fresh_if_moved() {
+    local dir=$repo/build/$1 src was
+    [[ -f $dir/CMakeCache.txt ]] || return 0
+    src=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$dir/CMakeCache.txt")
+    was=$(sed -n 's/^CMAKE_CACHEFILE_DIR:INTERNAL=//p' "$dir/CMakeCache.txt")
+    [[ $src == "$repo" && $was == "$dir" ]] && return 0
+    say "build $1: the checkout moved: CMakeCache.txt is for $was (source $src); building afresh"
+    rm -rf "$dir"
+}
+
 if [[ -f CMakeLists.txt ]]; then
     wheel_cmake=$(.venv/current/bin/python -c \
         'import lammps, os; print(os.path.join(os.path.dirname(lammps.__file__), "cmake"))')
+    fresh_if_moved debian
     say "build debian: build/debian"
     scripts/with-lammps debian cmake -S . -B build/debian -G Ninja \
         -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=/usr/bin/mpicxx \
         -DLJBREAK_LAMMPS=debian -DLJBREAK_DEBIAN_SRC="$debian_src" >/dev/null
     scripts/with-lammps debian cmake --build build/debian
+    fresh_if_moved current
     say "build current: build/current"
     scripts/with-lammps current cmake -S . -B build/current -G Ninja \
         -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$repo/.venv/current/bin/mpicxx" \
