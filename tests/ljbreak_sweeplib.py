@@ -52,3 +52,38 @@ def table_without_timing(path):
     for r in rows:
         r.pop("wall_time", None)
     return rows
+
+
+def runner_processes(folder, parent=None):
+    """``{pid: run folder}`` of the live ``ljbreak.runner`` processes working under ``folder``.
+
+    ``parent``: only the children of that process (a runner's forks, e.g. for
+    the deck's ``shell`` commands, have its command line until they exec).
+    """
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            words = (entry / "cmdline").read_bytes().decode(errors="replace").split("\0")
+            state, ppid = (entry / "stat").read_text().rsplit(")", 1)[1].split()[:2]
+        except (OSError, ValueError):
+            continue
+        if parent is not None and int(ppid) != parent:
+            continue
+        if state != "Z" and "ljbreak.runner" in words and "--run-dir" in words:
+            run_dir = Path(words[words.index("--run-dir") + 1])
+            if Path(folder) in run_dir.parents:
+                found[int(entry.name)] = run_dir
+    return found
+
+
+def wait_for(pred, timeout):
+    """Poll ``pred`` every 50 ms until it is true (True) or ``timeout`` seconds pass (False)."""
+    import time
+    end = time.time() + timeout
+    while time.time() < end:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return False
