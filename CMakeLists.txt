@@ -2,6 +2,9 @@
 #   -DLJBREAK_LAMMPS=debian   Debian 12's liblammps-dev (29 Sep 2021, no PLUGIN package)
 #   -DLJBREAK_LAMMPS=current  the PyPI `lammps` wheel (22 Jul 2025, PLUGIN package);
 #                             point CMAKE_PREFIX_PATH at <site-packages>/lammps/cmake
+#   -DLJBREAK_LAMMPS=gpu      the LAMMPS that `scripts/setup.sh gpu` builds with the GPU
+#                             package (OpenCL): also lj/break/gpu; LJBREAK_GPU_LAMMPS_BUILD
+#                             names its build folder, LJBREAK_GPU_LAMMPS_SRC its source tree
 cmake_minimum_required(VERSION 3.16)
 
 if(CMAKE_SOURCE_DIR STREQUAL CMAKE_BINARY_DIR)
@@ -10,10 +13,10 @@ endif()
 
 project(ljbreak VERSION 0.1.0 LANGUAGES CXX)
 
-set(LJBREAK_LAMMPS "current" CACHE STRING "LAMMPS build to compile against: debian or current")
-set_property(CACHE LJBREAK_LAMMPS PROPERTY STRINGS debian current)
-if(NOT LJBREAK_LAMMPS MATCHES "^(debian|current)$")
-  message(FATAL_ERROR "LJBREAK_LAMMPS must be 'debian' or 'current', not '${LJBREAK_LAMMPS}'")
+set(LJBREAK_LAMMPS "current" CACHE STRING "LAMMPS build to compile against: debian, current or gpu")
+set_property(CACHE LJBREAK_LAMMPS PROPERTY STRINGS debian current gpu)
+if(NOT LJBREAK_LAMMPS MATCHES "^(debian|current|gpu)$")
+  message(FATAL_ERROR "LJBREAK_LAMMPS must be 'debian', 'current' or 'gpu', not '${LJBREAK_LAMMPS}'")
 endif()
 
 set(CMAKE_CXX_STANDARD 17)
@@ -52,7 +55,11 @@ if(LJBREAK_LAMMPS STREQUAL "current" AND NOT LAMMPS_DIR)
   endforeach()
   set(LAMMPS_DIR "${shim}/lib/cmake/LAMMPS")
 endif()
-find_package(LAMMPS REQUIRED CONFIG)
+if(LJBREAK_LAMMPS STREQUAL "gpu")
+  include(cmake/ljbreak_gpu.cmake)
+else()
+  find_package(LAMMPS REQUIRED CONFIG)
+endif()
 # LAMMPS_VERSION reads 20210929 (Debian) or 2025.7.22.4 (wheel): reduce both to
 # yyyymmdd for version tests in the code, and to LAMMPS's "22 Jul 2025" string
 if(LAMMPS_VERSION MATCHES "^([0-9][0-9][0-9][0-9])([0-9][0-9])([0-9][0-9])$")
@@ -96,6 +103,8 @@ if(LJBREAK_LAMMPS STREQUAL "debian")
     endif()
   endif()
   target_include_directories(ljbreakplugin BEFORE PRIVATE "${LJBREAK_DEBIAN_SRC}/src")
+elseif(LJBREAK_LAMMPS STREQUAL "gpu")
+  ljbreak_add_gpu(ljbreakplugin)
 else()
   # the wheel's config exports <prefix>/include, its headers sit in include/lammps
   get_target_property(lammps_includes LAMMPS::lammps INTERFACE_INCLUDE_DIRECTORIES)

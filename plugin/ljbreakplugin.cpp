@@ -16,6 +16,9 @@
 #include "ljbreak_version.h"
 #include "modify.h"
 #include "pair_lj_break.h"
+#ifdef LJBREAK_GPU
+#include "pair_lj_break_gpu.h"
+#endif
 
 using namespace LAMMPS_NS;
 
@@ -28,6 +31,13 @@ static Pair *pair_creator(LAMMPS *lmp)
 {
   return new PairLJBreak(lmp);
 }
+
+#ifdef LJBREAK_GPU
+static Pair *pair_gpu_creator(LAMMPS *lmp)
+{
+  return new PairLJBreakGPU(lmp);
+}
+#endif
 
 static Fix *fix_creator(LAMMPS *lmp, int narg, char **arg)
 {
@@ -55,6 +65,13 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.creator.v1 = (lammpsplugin_factory1 *) &pair_creator;
   (*register_plugin)(&plugin, lmp);
 
+#ifdef LJBREAK_GPU
+  plugin.name = "lj/break/gpu";
+  plugin.info = LJBREAK_INFO("lj/break/gpu pair style: lj/break on the device (GPU package)");
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &pair_gpu_creator;
+  (*register_plugin)(&plugin, lmp);
+#endif
+
   plugin.style = "fix";
   plugin.name = PairLJBreak::FIX_STYLE;
   plugin.info = LJBREAK_INFO("internal fix of lj/break: the per-atom bond network");
@@ -77,6 +94,9 @@ extern "C" int ljbreak_register(void *ptr)
 {
   auto lmp = static_cast<LAMMPS *>(ptr);
   (*lmp->force->pair_map)["lj/break"] = &pair_creator;
+#ifdef LJBREAK_GPU
+  (*lmp->force->pair_map)["lj/break/gpu"] = &pair_gpu_creator;
+#endif
   (*lmp->modify->fix_map)[PairLJBreak::FIX_STYLE] = &fix_creator;
   (*lmp->modify->compute_map)["lj/break/atom"] = &compute_creator;
   return 0;

@@ -39,7 +39,7 @@ static constexpr int NEXTRA = 4;
 PairLJBreak::PairLJBreak(LAMMPS *lmp) :
     Pair(lmp), cut_global(0.0), maxbond(DEFAULT_MAXBOND), any_damping(false), D(nullptr),
     a(nullptr), b(nullptr), gamma(nullptr), lj1(nullptr), lj2(nullptr), lj3(nullptr),
-    lj4(nullptr), asq(nullptr), bsq(nullptr), offset(nullptr), bonds(nullptr)
+    lj4(nullptr), asq(nullptr), bsq(nullptr), offset(nullptr), bonds(nullptr), full_list(false)
 {
   restartinfo = 1;
   writedata = 1;
@@ -304,6 +304,7 @@ void PairLJBreak::form_network()
       const double delz = x[i][2] - x[j][2];
       if (delx * delx + dely * dely + delz * delz >= bsq[type[i]][type[j]]) continue;
       bonds->add_partner(i, tag[j]);
+      if (full_list) continue;    // j's own row bonds j's side
       if (j < nlocal)
         bonds->add_partner(j, tag[i]);
       else
@@ -538,12 +539,7 @@ void PairLJBreak::init_style()
     error->all(FLERR, "Pair style lj/break requires atom IDs (atom_modify id yes)");
 
   check_damping();
-
-#if LJBREAK_LAMMPS_VERSION_NUMBER >= 20220217
-  neighbor->add_request(this);
-#else
-  neighbor->request(this, instance_me);
-#endif
+  request_neighbors();
 
   const int ifix = modify->find_fix(FIX_ID);
   if (ifix >= 0)
@@ -552,6 +548,19 @@ void PairLJBreak::init_style()
     bonds = dynamic_cast<FixLJBreakBonds *>(
         modify->add_fix(fmt::format("{} all {} {}", FIX_ID, FIX_STYLE, maxbond)));
   if (!bonds) error->all(FLERR, "Pair style lj/break: fix {} is not of style {}", FIX_ID, FIX_STYLE);
+}
+
+/* ----------------------------------------------------------------------
+   a half list: each pair once
+------------------------------------------------------------------------- */
+
+void PairLJBreak::request_neighbors()
+{
+#if LJBREAK_LAMMPS_VERSION_NUMBER >= 20220217
+  neighbor->add_request(this);
+#else
+  neighbor->request(this, instance_me);
+#endif
 }
 
 /* ----------------------------------------------------------------------

@@ -48,10 +48,12 @@ class PairLJBreak : public Pair {
   double **lj1, **lj2, **lj3, **lj4;    // force and energy prefactors
   double **asq, **bsq, **offset;        // contact range, bond range, bond energy shift
   class FixLJBreakBonds *bonds;
+  bool full_list;       // the list holds each pair twice (lj/break/gpu): bond one side per row
   std::vector<unsigned char> bonded;    // 1 for each neighbour-list entry that is a bond
   std::vector<bigint> firstbonded;      // offset of each list row in bonded
 
   virtual void allocate();
+  virtual void request_neighbors();
   template <int EVFLAG, int EFLAG, int NEWTON_PAIR> void dispatch();
   template <int EVFLAG, int EFLAG, int NEWTON_PAIR, int DAMP, int TWO_D> void eval();
   void form_network();
