@@ -2,6 +2,8 @@
 # Fetch the C++ headers of Debian's LAMMPS (29 Sep 2021) from its source package.
 #
 # Usage: scripts/fetch-debian-headers.sh [DEST]   (default: build/lammps-20210929-src)
+#        LJBREAK_SOURCE_TARBALL=FILE scripts/fetch-debian-headers.sh
+#            only fetch the whole source tarball, to FILE (scripts/setup-gpu.sh)
 #
 # liblammps-dev ships only 34 headers and lacks the bundled fmt 7 that utils.h
 # includes, so a pair style cannot be compiled against it alone. The source
@@ -15,7 +17,8 @@ dest=${1:-$repo/build/lammps-20210929-src}
 mkdir -p "$dest"
 dest=$(cd "$dest" && pwd)
 
-if [[ -f $dest/src/pair.h && -f $dest/src/fmt/format.h ]]; then
+tarball_out=${LJBREAK_SOURCE_TARBALL:-}
+if [[ -z $tarball_out && -f $dest/src/pair.h && -f $dest/src/fmt/format.h ]]; then
     exit 0
 fi
 
@@ -60,6 +63,11 @@ orig=("$tmp"/dl/lammps_*.orig.tar.*)
 if [[ ! -f ${orig[0]} ]]; then
     echo "fetch-debian-headers: no lammps_*.orig.tar.* was downloaded" >&2
     exit 1
+fi
+
+if [[ -n $tarball_out ]]; then
+    mv "${orig[0]}" "$tarball_out"
+    exit 0
 fi
 
 echo "fetch-debian-headers: unpacking headers into $dest/src" >&2

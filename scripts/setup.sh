@@ -3,16 +3,30 @@
 # builds: Debian's LAMMPS 29 Sep 2021 and the PyPI lammps wheel (22 Jul 2025).
 # Idempotent: a second run only checks and rebuilds what changed.
 # Run as root (apt); everything else goes under build/ and .venv/.
+#
+#   scripts/setup.sh                  the two builds above
+#   scripts/setup.sh gpu [mixed]      and the gpu flavour: LAMMPS built from source with
+#                                     the GPU package (OpenCL, PoCL as the CPU device;
+#                                     double precision unless mixed), 5-8 min once
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
 start=$SECONDS
 say() { echo "[setup] $*"; }
+extra=${1:-}
+gpu_prec=${2:-double}
+if [[ -n $extra && $extra != gpu ]] || [[ $gpu_prec != double && $gpu_prec != mixed ]]; then
+    echo "usage: scripts/setup.sh [gpu [double|mixed]]" >&2
+    exit 2
+fi
 
 # --- a. Debian packages ------------------------------------------------------
 apt_packages=(lammps liblammps-dev python3-lammps openmpi-bin libopenmpi-dev
               python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils)
+# the gpu flavour: OpenCL's loader and headers, PoCL (a CPU OpenCL device), Python headers
+[[ ${1:-} != gpu ]] || apt_packages+=(ocl-icd-opencl-dev opencl-headers pocl-opencl-icd
+                                      clinfo python3-dev)
 missing=()
 for p in "${apt_packages[@]}"; do
     status=$(dpkg-query -W -f='${db:Status-Abbrev}' "$p" 2>/dev/null || true)
@@ -123,9 +137,27 @@ else
     say "no CMakeLists.txt yet: plugin not built"
 fi
 
-# --- e. summary ------------------------------------------------------------
+# --- e. the gpu flavour, on request ----------------------------------------
+if [[ $extra == gpu ]]; then
+    bash scripts/setup-gpu.sh "$gpu_prec"
+    make_venv gpu --system-site-packages -- pytest numpy "${post[@]}"
+    gpu_build=build/gpu
+    [[ $gpu_prec == double ]] || gpu_build+=-$gpu_prec
+    fresh_if_moved "${gpu_build#build/}"
+    say "build gpu ($gpu_prec): $gpu_build"
+    LJBREAK_GPU_PREC=$gpu_prec scripts/with-lammps gpu cmake -S . -B "$gpu_build" -G Ninja \
+        -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=/usr/bin/mpicxx -DLJBREAK_LAMMPS=gpu \
+        -DLJBREAK_GPU_LAMMPS_BUILD="$repo/build/lammps-gpu/$gpu_prec" \
+        -DLJBREAK_GPU_LAMMPS_SRC="$repo/build/lammps-gpu/src" >/dev/null
+    scripts/with-lammps gpu cmake --build "$gpu_build"
+fi
+
+# --- f. summary ------------------------------------------------------------
 say "done in $((SECONDS - start)) s"
 say "  Debian LAMMPS:  /usr/bin/lmp, python .venv/debian/bin/python, plugin build/debian/ljbreakplugin.so"
 say "  PyPI LAMMPS:    .venv/current/bin/lmp, python .venv/current/bin/python, plugin build/current/ljbreakplugin.so"
 say "  source headers: build/lammps-20210929-src/src"
-say "  run a command:  scripts/with-lammps debian|current CMD...   tests: scripts/test.sh"
+if [[ $extra == gpu ]]; then
+    say "  GPU LAMMPS:     build/lammps-gpu/$gpu_prec/lmp (OpenCL), plugin $gpu_build/ljbreakplugin.so"
+fi
+say "  run a command:  scripts/with-lammps debian|current|gpu CMD...   tests: scripts/test.sh"

@@ -1,24 +1,37 @@
 #!/usr/bin/env bash
 # The project's test command: set up (idempotent), then run the Python test
-# suite once against each LAMMPS build. Extra arguments go to pytest.
-# Fails if either run fails, collects no tests, or passes none.
+# suite once against each LAMMPS build, and its GPU tests (tests/test_gpu*.py)
+# on the gpu flavour (LAMMPS with the GPU package on PoCL, built once by
+# `scripts/setup.sh gpu`, 5-8 min; LJBREAK_TEST_GPU=0 leaves it out).
+# Extra arguments go to pytest. Fails if any run fails, collects no tests, or
+# passes none.
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
 
-bash scripts/setup.sh
+flavors=(debian current)
+if [[ ${LJBREAK_TEST_GPU:-1} != 0 ]]; then
+    flavors+=(gpu)
+    bash scripts/setup.sh gpu
+else
+    bash scripts/setup.sh
+fi
 
 results=build/test-results
 mkdir -p "$results"
 failed=0 total_passed=0 total_failed=0 total_skipped=0
 summary=()
-for flavor in debian current; do
+for flavor in "${flavors[@]}"; do
     xml=$results/$flavor.xml
     rm -f "$xml"
-    echo "[test] $flavor: python -m pytest tests -ra $*"
+    tests=(tests)
+    [[ $flavor != gpu ]] || tests=(tests/test_gpu*.py)
+    echo "[test] $flavor: python -m pytest ${tests[*]} -ra $*"
+    start=$SECONDS
     rc=0
-    scripts/with-lammps "$flavor" python -m pytest tests -ra --junitxml="$xml" "$@" || rc=$?
+    scripts/with-lammps "$flavor" python -m pytest "${tests[@]}" -ra --junitxml="$xml" "$@" || rc=$?
+    echo "[test] $flavor: $((SECONDS - start)) s"
     # Counts from the JUnit report; a missing report (pytest crashed) counts as nothing.
     read -r passed nfailed skipped < <(.venv/"$flavor"/bin/python - "$xml" <<'PY'
 import sys
@@ -55,6 +68,7 @@ PY
     fi
 done
 
-echo "ljbreak tests: ${summary[0]}, ${summary[1]}"
+printf -v line '%s, ' "${summary[@]}"
+echo "ljbreak tests: ${line%, }"
 echo "total: $total_passed passed, $total_failed failed, $total_skipped skipped"
 exit "$failed"
