@@ -47,7 +47,37 @@ def undisturbed(tmp_path_factory):
     assert p.returncode == 0, p.stderr[-3000:]
     rows = table_without_timing(folder / "results.csv")
     assert len(rows) == 20 and all(r["status"] == "ok" for r in rows), rows
-    return rows
+    return rows, _files(folder)
+
+
+def _files(folder):
+    return sorted(str(f.relative_to(folder)) for f in folder.rglob("*") if f.is_file())
+
+
+def _state(pid):
+    """A process's state letter (R, S, T, Z, ...), None once it is gone."""
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return None
+
+
+def _kill_while_alive(pid):
+    """kill -9 ``pid`` unless it has ended (True: killed).
+
+    A runner may end between the look-up and the kill, and a kill of a process
+    that has exited (not yet reaped) does nothing: stop it first, then kill it
+    only if it stopped rather than ended.
+    """
+    try:
+        os.kill(pid, signal.SIGSTOP)
+    except ProcessLookupError:
+        return False
+    wait_for(lambda: _state(pid) in ("T", "t", "Z", None), 5)
+    if _state(pid) in ("Z", None):
+        return False
+    os.kill(pid, signal.SIGKILL)
+    return True
 
 
 def _start_sweep(folder, args, output):
@@ -91,6 +121,7 @@ def _check_table(folder, expected, killed, finished, why):
 
 
 def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undisturbed):
+    undisturbed, undisturbed_files = undisturbed
     seed = int(os.environ.get("LJBREAK_STRESS_SEED") or random.SystemRandom().randrange(2**32))
     rng = random.Random(seed)
     log = [f"stress seed {seed} (LJBREAK_STRESS_SEED={seed} replays these choices):"]
@@ -127,9 +158,7 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
                 continue
             pid = rng.choice(sorted(runners))
             run_dir = runners[pid]
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:     # it had just ended
+            if not _kill_while_alive(pid):      # it ended meanwhile
                 continue
             kills.pop(0)
             log.append(f"{time.time() - start:6.1f} s: kill -9 runner {pid} of {run_dir.name}")
@@ -163,16 +192,13 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
     assert p.returncode == 0, f"{p.stderr[-3000:]}\n{why()}"
     assert table_without_timing(folder / "results.csv") == undisturbed, why()
     _check_table(folder, undisturbed, set(), finished, why)     # redid only the failed ones
-    left = [str(f.relative_to(folder)) for f in folder.rglob("*")
-            if f.name.endswith((".tmp", ".partial"))]
-    assert not left, f"leftover files {left}\n{why()}"
+    files = _files(folder)           # no leftovers (*.tmp, *.partial, an attempt's files)
+    assert files == undisturbed_files, \
+        f"{set(files) ^ set(undisturbed_files)} in one sweep folder only\n{why()}"
     assert wait_for(lambda: not runner_processes(folder), 30), why()
     print(why())
 
 
-@pytest.mark.xfail(strict=True, reason="sweep.py seeds a stage-1 group when any run of it ends, "
-                   "failed too: after its first run dies, the next runs all compute stage 1 at "
-                   "once (/tmp/stress_bugs.md, bug 1)")
 def test_after_a_killed_stage1_run_the_next_computes_it_alone(tmp_path):
     folder = tmp_path / "sweep"
     sweep = _start_sweep(folder, sweep_args("t_end=30,40,50"), tmp_path / "sweep.txt")
