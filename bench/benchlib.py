@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from ljbreak.sweep import mpirun_prefix
+from ljbreak.mpirun import mpirun_prefix
 
 REPO = Path(__file__).resolve().parent.parent
 DECK = REPO / "inputs" / "soil_layer.in"

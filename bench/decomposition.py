@@ -5,7 +5,7 @@
     scripts/with-lammps current python bench/decomposition.py [--quick] [--out DIR] [--cache DIR]
 
 Counts need no cores: every case is one ``lmp`` process on P ranks (the mpirun of the
-environment, Open MPI with --oversubscribe or MPICH with conftest.MPICH_YIELD) that reads
+environment, Open MPI with --oversubscribe or MPICH with ljbreak.mpirun.MPICH_YIELD) that reads
 a restart and does ``run 0``; LAMMPS's end-of-run statistics give, per rank,
 Nlocal (owned atoms), Nghost (ghost atoms) and Neighs (half-list pairs: the pair work,
 which is not uniform because obstacle-obstacle pairs are excluded), ave/max/min and the
@@ -42,10 +42,8 @@ import time
 from pathlib import Path
 
 from benchlib import DECK, LOAD_LINE, REPO, mpirun_prefix
+from ljbreak.mpirun import MPICH_YIELD
 from scaling import B, SKIN, model, run_case
-
-sys.path.insert(0, str(REPO / "tests"))
-from conftest import MPICH_YIELD  # noqa: E402
 
 DELTA = B + SKIN
 PIT = 52.0           # default pit, g (t_end - t_remove)^2 / 2 + 2 a

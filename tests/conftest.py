@@ -11,7 +11,7 @@ import subprocess
 import pytest
 
 from ljbreak.deck import LOAD_LINE
-from ljbreak.sweep import mpirun_prefix  # noqa: F401  (Open MPI needs --oversubscribe here)
+from ljbreak.mpirun import MPICH_YIELD, mpirun_prefix  # noqa: F401  (re-exported for the tests)
 import ljbreak
 
 FLAVOR = os.environ.get("LJBREAK_FLAVOR", "unknown")
@@ -41,25 +41,14 @@ def make_lmp():
         lmp.close()
 
 
-#: MPICH (PyPI build) busy-polls while it waits: with more ranks than cores
-#: (the tests run 4 ranks on 2 cores) a 4-rank run takes 55 s instead of 4 s.
-#: These make it yield. Only for the tests: with a core per rank they slow
-#: MPICH down 5-10x (docs/scaling.md). Open MPI ignores them.
-MPICH_YIELD = {
-    "MPIR_CVAR_POLLS_BEFORE_YIELD": "1",
-    "MPIR_CVAR_CH4_PROGRESS_THROTTLE": "true",
-    "MPIR_CVAR_CH4_PROGRESS_THROTTLE_NO_PROGRESS_COUNT": "1",
-    "MPIR_CVAR_ENABLE_HEAVY_YIELD": "1",
-}
-
-
 def child_env():
     """Environment for child processes: ``os.environ``, not the C environment.
 
     ``os.environ`` is the environment this process started with: an in-process
     LAMMPS (MPI singleton) adds OMPI_*/PMIX_* variables to the C environment,
     which would make a child ``mpirun`` believe it runs inside a job and fail.
-    Adds :data:`MPICH_YIELD`.
+    Adds :data:`ljbreak.mpirun.MPICH_YIELD` even where ranks do not outnumber
+    cores: the suite runs several processes side by side on 2 cores.
     """
     return {**MPICH_YIELD, **os.environ}
 

@@ -27,14 +27,16 @@ def ljbreak(*args, timeout=300, **kw):
                           env=child_env(), **kw)
 
 
-def tiny_run(folder, preset="weak", **extra):
+def tiny_run(folder, preset="weak", nprocs=1, **extra):
     """One finished, post-processed run folder of the TINY problem (via ljbreak.runner)."""
+    from ljbreak.mpirun import mpirun_prefix
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     variables = {**TINY, "preset": preset, **{k: str(v) for k, v in extra.items()}}
     (folder / "params.json").write_text(json.dumps({"run_id": folder.name, "name": preset,
                                                     "vars": variables}))
-    cmd = [sys.executable, "-m", "ljbreak.runner", "--deck", str(DECK), "--run-dir", str(folder)]
+    cmd = [*mpirun_prefix(nprocs), sys.executable, "-m", "ljbreak.runner", "--deck", str(DECK),
+           "--run-dir", str(folder)]
     for k, v in {**variables, "outdir": str(folder / "out"),
                  "cache": str(folder.parent / "stage1-cache")}.items():
         cmd += ["--var", k, v]

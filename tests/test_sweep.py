@@ -4,6 +4,7 @@ Real runs use the TINY soil-layer problem (ljbreak_sweeplib): a few
 seconds each. Bad-input tests run no LAMMPS at all, or reuse one run folder.
 """
 
+import hashlib
 import json
 import os
 import re
@@ -36,8 +37,12 @@ def test_two_run_sweep_end_to_end(tmp_path):
     assert float(weak["broken_fraction"]) > float(strong["broken_fraction"])
     assert float(weak["final_sag"]) > float(strong["final_sag"])
     # one stage-1 restart, computed by the first run and reused by the second
-    cached = list((out / "stage1-cache").iterdir())
+    cached = list((out / "stage1-cache").glob("*.restart"))
     assert len(cached) == 1, cached
+    assert sorted(p.name for p in (out / "stage1-cache").iterdir()) == [
+        cached[0].name, cached[0].name + ".sha256"]
+    assert (cached[0].parent / (cached[0].name + ".sha256")).read_text().strip() == \
+        hashlib.sha256(cached[0].read_bytes()).hexdigest()
     logs = [(out / "runs" / r["run_id"] / "out" / "log.lammps").read_text() for r in rows]
     # (the deck's own lines: the echoed commands contain both phrases)
     assert [bool(re.search(r"^soil_layer: stage 1: reusing", log, re.M)) for log in logs] == [False, True]
@@ -125,14 +130,15 @@ def _running(run_dir):
 
 def test_failed_run_is_recorded_and_the_sweep_goes_on(tmp_path):
     out = tmp_path / "sweep"
-    # gap wider than the obstacle: the deck stops with its own ERROR line
-    p = ljbreak("sweep", out, *SET, "--run", "name=ok preset=strong", "--run", "name=bad gap=100",
+    # values that pass the deck's checks, but stage 1 does not come to rest in time: the
+    # deck stops with its own ERROR line while running
+    p = ljbreak("sweep", out, *SET, "--run", "name=bad stack_tmax=20", "--run", "name=ok preset=strong",
                 "--no-report", "--no-progress")
-    assert p.returncode == 1
+    assert p.returncode == 1, p.stderr[-2000:]
     rows = {r["name"]: r for r in table_without_timing(out / "results.csv")}
     assert rows["ok"]["status"] == "ok"
     assert rows["bad"]["status"] == "failed"
-    assert "gap" in rows["bad"]["reason"] and "exit status" in rows["bad"]["reason"]
+    assert "stack_tmax = 20" in rows["bad"]["reason"] and "exit status" in rows["bad"]["reason"]
     assert "failed: bad-" in p.stderr
 
 

@@ -10,12 +10,16 @@
     ljbreak check FILE...                   check LAMMPS dumps and logs
     ljbreak variables [--deck DECK]         the deck's overridable variables
 
-Exit status: 0 all runs ok; 1 some runs failed (recorded in results.csv);
-2 bad input (message on stderr, nothing finished touched); 130 interrupted
-(rerun the same command to resume).
+Exit status: 0 all runs ok (``check``: every file whole); 1 some runs
+failed (recorded in results.csv); 2 bad input (``check``: a damaged,
+truncated or incomplete file; message on stderr, nothing finished
+touched); 4 a file could not be
+written (a full disk, no permission: one line names it; no half-written file
+is left); 130 interrupted (rerun the same command to resume).
 """
 
 import argparse
+import errno
 import json
 import os
 import signal
@@ -24,6 +28,33 @@ from pathlib import Path
 
 from . import scenario
 from .errors import LJBreakInputError
+
+
+#: Seconds a run of a sweep may take before it is stopped and recorded as failed:
+#: generous (the ``large`` deck's stage 1 takes 15 min on 2 ranks), against a hang.
+DEFAULT_RUN_TIMEOUT = 6 * 3600
+
+
+def _positive(text):
+    """argparse type: a whole number > 0."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a whole number > 0")
+    return n
+
+
+def _seconds(text):
+    """argparse type: seconds >= 0 (0: no limit)."""
+    try:
+        t = float(text)
+    except ValueError:
+        t = -1.0
+    if not t >= 0 or t == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number of seconds >= 0")
+    return t
 
 
 def _default_jobs(nprocs):
@@ -61,14 +92,20 @@ def _runs_from_args(args):
     deck = args.deck or spec.get("deck") or scenario.DECK
     jobs = args.jobs or spec.get("jobs")
     nprocs = args.np or spec.get("np") or 1
+    if args.run_timeout is None and "run_timeout" in spec:
+        args.run_timeout = spec["run_timeout"]
     return build_runs(grid, runs, fixed), deck, jobs, int(nprocs)
 
 
 def _run_sweep(folder, runs, deck, jobs, nprocs, args):
+    from .precheck import check_values
     from .sweep import Sweep
 
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs)
     jobs = int(jobs or _default_jobs(nprocs))
+    if not sweep.resuming:
+        check_values(sweep.deck, runs)
+    timeout = DEFAULT_RUN_TIMEOUT if args.run_timeout is None else args.run_timeout
     state = "resuming" if sweep.resuming else "starting"
     print(f"[ljbreak] {state} sweep of {len(runs)} run(s) in {sweep.folder} "
           f"({jobs} at a time, {nprocs} rank(s) each)", file=sys.stderr)
@@ -78,7 +115,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
     signal.signal(signal.SIGTERM, stop)
     try:
         summaries = sweep.run(jobs=jobs, progress=not args.no_progress,
-                              retry_failed=args.retry_failed)
+                              retry_failed=args.retry_failed, run_timeout=timeout or None)
     except KeyboardInterrupt:
         done = sum(1 for r in sweep.runs if sweep.summary(r))
         print(f"\n[ljbreak] interrupted: {done} of {len(sweep.runs)} runs finished; run the same "
@@ -149,9 +186,13 @@ def cmd_check(args):
                   f"{index.n_atoms} atoms in the first, columns {' '.join(index.columns)}")
         else:
             log = read_log(path)
+            if not log.finished and not log.errors:
+                raise LJBreakInputError(
+                    f"{path}: the log is truncated or incomplete: its runs are whole, but LAMMPS "
+                    f"never printed 'Total wall time' (cut short, killed, or still going)")
             rows = sum(len(b.data) for b in log.blocks)
-            print(f"{path}: log, LAMMPS {log.version}, {len(log.blocks)} runs, {rows} thermo rows"
-                  + (f", last error: {log.errors[-1]}" if log.errors else ""))
+            print(f"{path}: log, LAMMPS {log.version or 'version unknown'}, {len(log.blocks)} runs, "
+                  f"{rows} thermo rows" + (f", last error: {log.errors[-1]}" if log.errors else ""))
     return 0
 
 
@@ -160,14 +201,18 @@ def cmd_variables(args):
 
     deck = args.deck or scenario.DECK
     for v in deck_variables(deck).values():
-        print(f"{v.name:14s} {v.default:24s} {v.description}")
+        note = "[set by the sweep: one per run] " if v.name in scenario.RESERVED else ""
+        print(f"{v.name:14s} {v.default:24s} {note}{v.description}")
     return 0
 
 
 def _sweep_options(p):
-    p.add_argument("-j", "--jobs", type=int, help="runs at the same time (default: cores / ranks)")
-    p.add_argument("--np", type=int, help="MPI ranks per run: each run under mpirun -np N "
-                                          "(LJBREAK_MPIRUN overrides the launcher)")
+    p.add_argument("-j", "--jobs", type=_positive, help="runs at the same time (default: cores / ranks)")
+    p.add_argument("--np", type=_positive, help="MPI ranks per run: each run under mpirun -np N "
+                                                "(LJBREAK_MPIRUN overrides the launcher)")
+    p.add_argument("--run-timeout", type=_seconds, metavar="SECONDS",
+                   help=f"stop a run still going after this long and record it as failed "
+                        f"(default {DEFAULT_RUN_TIMEOUT} s; 0: no limit)")
     p.add_argument("--deck", help=f"input deck (default {scenario.DECK})")
     p.add_argument("--no-progress", action="store_true", help="one line per run, no progress bar")
     p.add_argument("--retry-failed", action="store_true", help="redo runs recorded as failed")
@@ -223,6 +268,12 @@ def main(argv=None):
     except LJBreakInputError as err:
         print(f"ljbreak: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a full disk, a read-only folder: say where, not a traceback
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"ljbreak: error: {where}{err.strerror or err} "
+              f"(errno {err.errno}{', ' + errno.errorcode.get(err.errno, '') if err.errno else ''})",
+              file=sys.stderr)
+        return 4
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ from pathlib import Path
 from .errors import LJBreakInputError
 
 _VARIABLE = re.compile(r"^\s*variable\s+(\S+)\s+index\s+(.*)$")
+# one defined only inside an if command's quoted branch (e.g. scale, from size)
+_BRANCH_VARIABLE = re.compile(r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
 _INCLUDE = re.compile(r"^\s*include\s+(\S+)")
 
 
@@ -70,6 +72,7 @@ def deck_variables(deck):
     if not deck.is_file():
         raise LJBreakInputError(f"{deck}: no such input deck")
     found = {}
+    branches = {}
     seen = set()
 
     def scan(path):
@@ -78,6 +81,8 @@ def deck_variables(deck):
         seen.add(path)
         for line in _logical_lines(path.read_text(errors="replace")):
             code, _, comment = line.partition("#")
+            for name, value in _BRANCH_VARIABLE.findall(code):
+                branches.setdefault(name, []).append(value.strip())
             m = _VARIABLE.match(code)
             if m and m.group(1) not in found:
                 try:
@@ -91,6 +96,9 @@ def deck_variables(deck):
                 scan((path.parent / m.group(1)).resolve())
 
     scan(deck.resolve())
+    for name, values in branches.items():
+        found.setdefault(name, DeckVariable(name, "|".join(dict.fromkeys(values)),
+                                            "default: one of these, chosen by an if of the deck"))
     return found
 
 

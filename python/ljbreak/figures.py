@@ -11,7 +11,6 @@ displacement since t = 0; the remaining obstacle is drawn in grey.
 """
 
 import functools
-import json
 from pathlib import Path
 
 import matplotlib
@@ -53,7 +52,7 @@ class RunFrames:
     def __init__(self, run_dir):
         run_dir = Path(run_dir)
         self.run_dir = run_dir
-        var = json.loads((run_dir / "runner.json").read_text()).get("variables", {})
+        var = read_json(run_dir / "runner.json").get("variables", {})
         self.dt = float(var["dt"])
         self.a = float(var.get("a", 1.0))
         self.t_remove = float(var.get("t_remove", np.nan))

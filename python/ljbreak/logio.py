@@ -139,6 +139,9 @@ def read_log(path, require_thermo=True, allow_truncated=False):
     m = re.match(r"LAMMPS \((.+)\)", lines[0].strip())
     if m:
         log.version = m.group(1)
+    else:  # a log opened by the deck's "log" command: the deck prints the version itself
+        m = re.search(r"^\w+: LAMMPS (\d{8})\b", text, re.M)
+        log.version = m.group(1) if m else None
     header = rows = None
 
     def close(complete):

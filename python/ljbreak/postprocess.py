@@ -74,6 +74,46 @@ def stage2_thermo(log, dt):
     return out
 
 
+def run_folder_outdir(run_dir):
+    """The deck's output folder of a run folder, after checking what the folder is.
+
+    A sweep's run folder holds the deck's outdir as ``out/``; a folder that a
+    deck run wrote by hand (``lmp -in soil_layer.in -var outdir DIR``) is its
+    own outdir.
+
+    Raises
+    ------
+    LJBreakInputError
+        Naming what the folder is and what ``ljbreak analyse`` wants.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        raise LJBreakInputError(f"{run_dir}: no such folder")
+    if not run_dir.is_dir():
+        raise LJBreakInputError(f"{run_dir} is a file, not a run folder")
+    if (run_dir / "sweep.json").is_file():
+        raise LJBreakInputError(
+            f"{run_dir} is a sweep folder, not one run: analyse one of its runs "
+            f"({run_dir / 'runs' / 'ID'}), or draw the sweep's report with 'ljbreak report {run_dir}'")
+    if (run_dir / "out").is_dir():
+        return run_dir / "out"
+    if (run_dir / scenario.LOG).is_file() or (run_dir / scenario.MARKER).is_file():
+        return run_dir
+    raise LJBreakInputError(
+        f"{run_dir} is not a run folder: expected a sweep's run folder (with out/{scenario.LOG} "
+        f"and out/{scenario.MARKER}) or a soil-layer deck's outdir (with {scenario.LOG} and "
+        f"{scenario.MARKER})")
+
+
+def check_dump_end(path, last_time, t_end, dump_dt, dt):
+    """Raise unless the dump's last frame is the last one the deck writes before ``t_end``."""
+    if not t_end - dump_dt - 0.5 * dt <= last_time <= t_end + 0.5 * dt:
+        raise LJBreakInputError(
+            f"{path}: the last frame is at t = {last_time:g}, but the log ends at t_end = "
+            f"{t_end:g} and frames come every {dump_dt:g}: the dump is truncated or belongs "
+            f"to another run; not analysed")
+
+
 def outcome(summary):
     """A one-word verdict: ``broke-through``, ``cracked`` or ``intact``.
 
@@ -109,13 +149,14 @@ def summarize_run(run_dir, write=True):
         are missing, empty, truncated or lack columns.
     """
     run_dir = Path(run_dir)
-    out = run_dir / "out"
+    out = run_folder_outdir(run_dir)
     params = read_json(run_dir / "params.json")
     runner = read_json(run_dir / "runner.json")
     if not (out / scenario.MARKER).is_file():
         why = last_error(out / scenario.LOG) or last_error(run_dir / "startup.log") or "no error in the log"
         raise LJBreakInputError(f"{out}: the run did not finish (no {scenario.MARKER}): {why}")
-    var = runner.get("variables", {})
+    # a hand-run deck folder has no runner.json: the deck's parameter line has what is needed
+    var = runner.get("variables") or scenario.logged_parameters(out / scenario.LOG)
     dt = _float(var, "dt")
     D, a, m = _float(var, "D"), _float(var, "a"), _float(var, "m")
     b = _float(var, "b", critical_distance(a))
@@ -125,12 +166,19 @@ def summarize_run(run_dir, write=True):
     log = read_log(out / scenario.LOG)
     th = stage2_thermo(log, dt)
     time, broken, intact, sag = th["time"], th["broken"], th["intact"], th["sag"]
+    t_end = _float(var, "t_end")
+    if time[-1] < t_end - 0.5 * dt:
+        raise LJBreakInputError(
+            f"{log.path}: the stage-2 thermo output ends at t = {time[-1]:g}, before "
+            f"t_end = {t_end:g}: the log is truncated or the run was cut short; not analysed "
+            f"(any summary.json already there is kept)")
     after = time >= t_remove - 1e-9
     first = np.nonzero(broken > 0)[0]
 
     u = open_dump(out / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,), mass=m,
                   required=("id", "type", "x", "y", "damage"), extra=("damage",))
     soil = u.atoms
+    check_dump_end(out / scenario.FRAMES, u.trajectory[-1].time, t_end, _float(var, "dump_dt"), dt)
     # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
     box = np.array([width, 1e6, 1e6, 90, 90, 90]) if width > 0 else None
     sag_dump = MidspanSag(soil, x_mid=_float(var, "xmid", width / 2), width=2 * a).run()

@@ -6,12 +6,12 @@ two report files, which refer to the figures by relative paths.
 """
 
 import html
-import json
 import time
 from pathlib import Path
 
 from . import figures
 from .errors import LJBreakInputError
+from .fileio import read_json
 from .postprocess import MIN_FRAGMENT
 from .sweep import read_table
 
@@ -24,7 +24,10 @@ def _runs(folder):
     manifest = folder / "sweep.json"
     if not manifest.is_file():
         raise LJBreakInputError(f"{folder}: no sweep.json: not a sweep folder")
-    return json.loads(manifest.read_text())["runs"]
+    runs = read_json(manifest).get("runs")
+    if not isinstance(runs, list):
+        raise LJBreakInputError(f"{manifest}: damaged sweep manifest (no list of runs)")
+    return runs
 
 
 def make_figures(folder, times=None, movie=True, log=print):
@@ -51,7 +54,7 @@ def make_figures(folder, times=None, movie=True, log=print):
     ok = []
     for r in _runs(folder):
         rd = folder / "runs" / r["run_id"]
-        s = json.loads((rd / "summary.json").read_text()) if (rd / "summary.json").is_file() else {}
+        s = read_json(rd / "summary.json", corrupt={})
         if s.get("status") == "ok":
             ok.append((r, rd, s))
     if not ok:
@@ -111,7 +114,7 @@ def write_report(folder, figs=None, title="ljbreak sweep report"):
     folder = Path(folder)
     figs = make_figures(folder) if figs is None else figs
     rows = read_table(folder / "results.csv")
-    manifest = json.loads((folder / "sweep.json").read_text())
+    manifest = read_json(folder / "sweep.json")
     params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS)
               and c not in ("lammps_version", "plugin_version")] if rows else []
     cols = ["name", *params, *COLUMNS[1:]]

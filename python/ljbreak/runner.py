@@ -30,18 +30,6 @@ from pathlib import Path
 
 from .fileio import write_atomic
 
-#: Environment variables that MPI launchers set to the process's rank.
-_RANK_VARS = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", "MPI_LOCALRANKID")
-
-
-def mpi_rank():
-    """This process's MPI rank, from the launcher's environment (0 without MPI)."""
-    for name in _RANK_VARS:
-        if name in os.environ:
-            return int(os.environ[name])
-    return 0
-
-
 def plugin_version(path=None):
     """Version and git revision of the ``lj/break`` plugin library.
 
@@ -111,6 +99,21 @@ def _write_json(path, data):
     write_atomic(path, json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
 
 
+def _meet():
+    """Wait for every rank: an MPI reduction in a throwaway, silent LAMMPS instance.
+
+    Under MPICH's launcher, once one rank's process exits the others are
+    killed: ranks other than 0 must outlive rank 0's files and analysis.
+    """
+    from lammps import lammps
+
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    for line in ("region meet block 0 1 0 1 -0.5 0.5 units box", "create_box 1 meet",
+                 "variable meet equal $(count(all))"):
+        lmp.command(line)
+    lmp.close()
+
+
 def run(deck, run_dir, variables, analyse=True):
     """Run ``deck`` once and write ``runner.json`` (and ``summary.json``).
 
@@ -135,15 +138,15 @@ def run(deck, run_dir, variables, analyse=True):
     import ljbreak
     deck = Path(deck).resolve()
     run_dir = Path(run_dir).resolve()
-    rank = mpi_rank()
     os.chdir(deck.parent)
     start = time.time()
     lmp = lammps(cmdargs=lammps_cmdargs(run_dir, variables))
+    rank, nranks = lmp.extract_setting("world_rank"), lmp.extract_setting("world_size")
     # MPI may catch SIGTERM for itself; the sweep's parent-death signal must end the run
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     info = {"deck": str(deck), "variables_set": variables, "rank0_pid": os.getpid(),
             "lammps_version": lmp.version(), "plugin_version": plugin_version(),
-            "flavor": os.environ.get("LJBREAK_FLAVOR", "unknown")}
+            "flavor": os.environ.get("LJBREAK_FLAVOR", "unknown"), "ranks": nranks}
     try:
         ljbreak.load(lmp)
         lmp.file(str(deck))
@@ -152,16 +155,25 @@ def run(deck, run_dir, variables, analyse=True):
                     wall_time=time.time() - start)
         if rank == 0:
             _write_json(run_dir / "runner.json", info)
-        return 1
-    # The deck's variables as LAMMPS holds them at the end (index, string and
-    # equal formulas): "info variables" works on both builds, where
-    # extract_variable() of Debian's 2021 module returns garbage for index ones.
-    info_file = run_dir / ".variables.txt"
-    lmp.command(f"info variables out overwrite {info_file}")
-    lmp.close()
-    info.update(status="ok", wall_time=time.time() - start)
-    if rank != 0:
-        return 0
+        rc = 1
+    else:
+        # The deck's variables as LAMMPS holds them at the end (index, string and
+        # equal formulas): "info variables" works on both builds, where
+        # extract_variable() of Debian's 2021 module returns garbage for index ones.
+        info_file = run_dir / ".variables.txt"
+        lmp.command(f"info variables out overwrite {info_file}")
+        info.update(status="ok", wall_time=time.time() - start)
+        rc = 0
+    lmp.close()  # LAMMPS ends the deck's log ("Total wall time") before anyone reads it
+    if rank == 0 and rc == 0:
+        rc = _record(run_dir, variables, info, info_file, analyse)
+    if nranks > 1:
+        _meet()
+    return rc
+
+
+def _record(run_dir, variables, info, info_file, analyse):
+    """Rank 0 after a finished deck: ``runner.json``, then ``summary.json``; the exit status."""
     info["variables"] = read_info_variables(info_file)
     info_file.unlink(missing_ok=True)
     _write_json(run_dir / "runner.json", info)

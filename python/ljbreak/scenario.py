@@ -55,6 +55,33 @@ _STAGE1_FALLBACK = ("size", "a", "m", "D_stack", "W", "H", "obstacle_rows", "loo
                     "seed", "g", "stack_factor", "drag", "dt", "ke_rest", "rest_window")
 
 
+def logged_parameters(log_path):
+    """The deck's variables from its ``soil_layer: parameters:`` log line.
+
+    For a run without ``runner.json`` (the deck run by hand). The line gives
+    the box width ``W`` and the effective thickness ``H`` (whole rows): they
+    are returned as ``Wb`` and ``Heff`` too, the deck's names for them.
+
+    Returns
+    -------
+    dict of str to str
+        Empty if the log has no such line.
+    """
+    try:
+        text = Path(log_path).read_text(errors="replace")
+    except OSError:
+        return {}
+    m = re.search(r"^soil_layer: parameters: (.*)$", text, re.M)
+    if not m:
+        return {}
+    found = dict(re.findall(r"(\w+)=(\S+)", m.group(1)))
+    if "W" in found:
+        found["Wb"] = found["W"]
+    if "H" in found:
+        found["Heff"] = found["H"]
+    return found
+
+
 def stage1_variables(deck=DECK):
     """Variables whose values decide a run's stage-1 restart.
 

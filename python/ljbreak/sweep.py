@@ -53,12 +53,13 @@ from .deckvars import check_names
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .logio import last_error
+from .mpirun import mpirun_prefix
 
 #: Columns of results.csv after the parameters.
 METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragments",
            "first_break_time", "outcome", "wall_time", "lammps_version", "plugin_version")
 
-_SPEC_KEYS = {"deck", "set", "grid", "runs", "jobs", "np"}
+_SPEC_KEYS = {"deck", "set", "grid", "runs", "jobs", "np", "run_timeout"}
 
 
 @dataclass
@@ -95,6 +96,20 @@ def _value(v):
     if isinstance(v, (int, float, str)):
         return str(v)
     raise LJBreakInputError(f"a deck variable's value must be a number or a string, not {v!r}")
+
+
+def _count(value, what, zero_ok=False):
+    """``value`` as a whole number > 0 (or >= 0), else a named error."""
+    try:
+        n = int(value)
+        if isinstance(value, bool) or n != float(value):
+            raise ValueError
+    except (TypeError, ValueError):
+        n = None
+    if n is None or n < 0 or (n == 0 and not zero_ok):
+        raise LJBreakInputError(f"{what} = {value!r}: must be a whole number "
+                                f"{'>= 0' if zero_ok else '> 0'}")
+    return n
 
 
 def make_run_id(variables, name=""):
@@ -157,8 +172,9 @@ def load_spec_file(path):
         raise
     except Exception as err:  # tomllib.TOMLDecodeError, yaml.YAMLError
         raise LJBreakInputError(f"{path}: malformed sweep file: {err}") from None
-    if spec is None:
-        spec = {}
+    if spec is None or spec == {}:
+        raise LJBreakInputError(f"{path}: the sweep file is empty: it defines no runs "
+                                f"(give set, grid or runs)")
     if not isinstance(spec, dict):
         raise LJBreakInputError(f"{path}: malformed sweep file: the top level must be a table "
                                 f"with keys {', '.join(sorted(_SPEC_KEYS))}")
@@ -177,6 +193,12 @@ def load_spec_file(path):
     for k, r in enumerate(spec.get("runs", [])):
         if not isinstance(r, dict):
             raise LJBreakInputError(f"{path}: malformed sweep file: runs[{k}] must be a table")
+    if not (spec.get("set") or spec.get("grid") or spec.get("runs")):
+        raise LJBreakInputError(f"{path}: the sweep file defines no runs (its set, grid and "
+                                f"runs are empty or missing)")
+    for key in ("jobs", "np", "run_timeout"):
+        if key in spec:
+            spec[key] = _count(spec[key], f"{path}: {key}", zero_ok=key == "run_timeout")
     if "deck" in spec:
         deck = Path(spec["deck"])
         spec["deck"] = str(deck if deck.is_absolute() else (path.parent / deck).resolve()
@@ -227,17 +249,6 @@ def build_runs(grid=None, runs=None, fixed=None):
 
 def deck_hash(deck):
     return hashlib.sha256(Path(deck).read_bytes()).hexdigest()
-
-
-def mpirun_prefix(nprocs):
-    """``mpirun`` words for ``nprocs`` ranks (Open MPI needs --oversubscribe on 2 cores)."""
-    if nprocs <= 1:
-        return []
-    launcher = os.environ.get("LJBREAK_MPIRUN")
-    if launcher:
-        return [*launcher.split(), "-np", str(nprocs)]
-    extra = ["--oversubscribe"] if os.environ.get("LJBREAK_FLAVOR") == "debian" else []
-    return ["mpirun", *extra, "-np", str(nprocs)]
 
 
 def _die_with_parent():
@@ -336,10 +347,7 @@ class Sweep:
             raise LJBreakInputError(
                 f"{f} is not empty and holds no sweep.json: it is not a sweep folder; "
                 f"give a new or empty folder")
-        try:
-            old = json.loads(self.manifest.read_text())
-        except ValueError:
-            raise LJBreakInputError(f"{self.manifest}: unreadable sweep manifest") from None
+        old = read_json(self.manifest)
         mine = self.identity
         theirs = {k: old.get(k) for k in mine}
         if mine != theirs:
@@ -350,18 +358,22 @@ class Sweep:
                 f"to resume it")
         self.resuming = True
 
-    def _lock(self):
+    def lock(self):
+        """Take the folder's lock (refuse a second sweep process in it)."""
         self.folder.mkdir(parents=True, exist_ok=True)
-        self._lock_file = open(self.folder / "sweep.lock", "w")
+        # "a": a refused second sweep must not truncate the running one's pid
+        self._lock_file = open(self.folder / "sweep.lock", "a")
         try:
             fcntl.flock(self._lock_file, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             raise LJBreakInputError(f"{self.folder}: another sweep process is running in this "
                                     f"folder") from None
+        self._lock_file.truncate(0)
         self._lock_file.write(f"{os.getpid()}\n")
         self._lock_file.flush()
 
-    def _write_manifest(self):
+    def write_manifest(self):
+        """Write ``sweep.json`` once (kept on resume)."""
         if self.manifest.is_file():
             return
         from . import __version__
@@ -372,14 +384,9 @@ class Sweep:
 
     # -- state of runs ----------------------------------------------------------
     def summary(self, run):
-        """A run's ``summary.json`` (None while unfinished)."""
-        path = self.run_dir(run) / "summary.json"
-        if not path.is_file():
-            return None
-        try:
-            return json.loads(path.read_text())
-        except ValueError:
-            return None
+        """A run's ``summary.json`` (None while unfinished, or when damaged: it is redone)."""
+        s = read_json(self.run_dir(run) / "summary.json", default=None, corrupt=None)
+        return s if isinstance(s, dict) and s.get("status") in ("ok", "failed") else None
 
     def finished(self, run, retry_failed=False):
         s = self.summary(run)
@@ -389,45 +396,59 @@ class Sweep:
         return tuple((k, run.vars.get(k)) for k in self.stage1_vars)
 
     # -- running ----------------------------------------------------------------
-    def _command(self, run):
+    def run_command(self, run, launcher=None):
+        """The argv of one run: ``launcher`` (default: mpirun for ``nprocs`` ranks) and the runner."""
         rd = self.run_dir(run)
         variables = {**run.vars, "outdir": str(rd / "out"), "cache": str(self.folder / "stage1-cache")}
-        cmd = [*mpirun_prefix(self.nprocs), sys.executable, "-m", "ljbreak.runner",
+        launcher = mpirun_prefix(self.nprocs) if launcher is None else list(launcher)
+        cmd = [*launcher, sys.executable, "-m", "ljbreak.runner",
                "--deck", str(self.deck), "--run-dir", str(rd)]
         for k, v in variables.items():
             cmd += ["--var", k, v]
         return cmd
 
-    def _start(self, run):
+    def prepare_run(self, run, launcher=None):
+        """Clear an unfinished attempt, write ``params.json`` and ``command.txt``; the argv."""
         rd = self.run_dir(run)
         if rd.exists():  # an unfinished attempt: clear it (nothing finished is in it)
             _stop_leftovers(rd)
             shutil.rmtree(rd)
         rd.mkdir(parents=True)
-        (rd / "params.json").write_text(json.dumps(
+        write_atomic(rd / "params.json", json.dumps(
             {"run_id": run.run_id, "name": run.name, "vars": run.vars,
              "deck": str(self.deck), "nprocs": self.nprocs}, indent=2) + "\n")
-        cmd = self._command(run)
-        (rd / "command.txt").write_text(" ".join(cmd) + "\n")
+        cmd = self.run_command(run, launcher)
+        write_atomic(rd / "command.txt", " ".join(cmd) + "\n")
+        return cmd
+
+    def _start(self, run):
+        rd = self.run_dir(run)
+        cmd = self.prepare_run(run)
         out = open(rd / "stdout.txt", "w")
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 start_new_session=True, preexec_fn=_die_with_parent)
         out.close()
         return proc
 
-    def _finish(self, run, rc, wall):
-        """Record a run whose process ended; returns its summary."""
+    def record(self, run, rc, wall, timed_out=None):
+        """Record a run whose process ended (or was stopped after ``timed_out`` s); its summary."""
         rd = self.run_dir(run)
         s = self.summary(run)
-        if rc == 0 and s is not None and s.get("status") == "ok":
+        if rc == 0 and s is not None and s.get("status") == "ok" and not timed_out:
             s["wall_time"] = wall
         else:
             reason = None
-            if s is not None and s.get("reason"):
+            if timed_out:
+                reason = (f"timed out: still running after {timed_out:g} s, stopped "
+                          f"(the sweep's --run-timeout)")
+            elif s is not None and s.get("reason"):
                 reason = s["reason"]
-            runner = read_json(rd / "runner.json")
+            runner = read_json(rd / "runner.json", corrupt={})
             reason = (reason or last_error(rd / "out" / scenario.LOG)
-                      or last_error(rd / "startup.log") or runner.get("reason") or _reason_from_output(rd / "stdout.txt"))
+                      or last_error(rd / "startup.log") or runner.get("reason")
+                      or _reason_from_output(rd / "stdout.txt"))
+            if not reason and rc == 0:
+                reason = "the runner exited without writing summary.json"
             code = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
             s = {"status": "failed", "reason": f"{reason} ({code})" if reason else code,
                  "exit_code": rc, "wall_time": wall, "run_id": run.run_id, "name": run.name,
@@ -436,13 +457,16 @@ class Sweep:
         write_atomic(rd / "summary.json", json.dumps(s, indent=2, sort_keys=True) + "\n")
         return s
 
-    def run(self, jobs=1, progress=True, retry_failed=False, stream=None):
+    def run(self, jobs=1, progress=True, retry_failed=False, stream=None, run_timeout=None):
         """Run every unfinished run; return the list of summaries (None: not run).
 
         Parameters
         ----------
         jobs : int
             Runs at the same time.
+        run_timeout : float, optional
+            Seconds a run may take; a run still going then is stopped and
+            recorded as failed (timed out). None or 0: no limit.
         progress : bool
             A tqdm bar (done, running, failed, ETA); else one line per run.
         retry_failed : bool
@@ -458,15 +482,17 @@ class Sweep:
         from tqdm import tqdm
 
         stream = stream or sys.stderr
-        self._lock()
-        self._write_manifest()
+        self.lock()
+        self.write_manifest()
         (self.folder / "stage1-cache").mkdir(exist_ok=True)
         pending = [r for r in self.runs if not self.finished(r, retry_failed)]
         done_before = len(self.runs) - len(pending)
         failed = sum(1 for r in self.runs if (self.summary(r) or {}).get("status") == "failed"
                      and r not in pending)
-        # A stage-1 group is seeded once one of its runs has finished: its restart exists.
-        seeded = {self.stage1_key(r) for r in self.runs if r not in pending}
+        # A stage-1 group is seeded once one of its runs has finished ok: its restart exists.
+        # (After a failed first run, the next run of the group computes it, again alone.)
+        seeded = {self.stage1_key(r) for r in self.runs
+                  if (self.summary(r) or {}).get("status") == "ok"}
         running = {}
         bar = tqdm(total=len(self.runs), initial=done_before, unit="run", file=stream,
                    disable=not progress, dynamic_ncols=True, desc="sweep")
@@ -488,12 +514,17 @@ class Sweep:
                     status()
                 for rid, (r, proc, t0) in list(running.items()):
                     rc = proc.poll()
-                    if rc is None:
+                    late = run_timeout and rc is None and time.time() - t0 > run_timeout
+                    if rc is None and not late:
                         continue
+                    if late:
+                        _stop(proc)
+                        rc = proc.returncode
                     del running[rid]
-                    s = self._finish(r, rc, time.time() - t0)
-                    seeded.add(self.stage1_key(r))
-                    if s["status"] != "ok":
+                    s = self.record(r, rc, time.time() - t0, timed_out=run_timeout if late else None)
+                    if s["status"] == "ok":
+                        seeded.add(self.stage1_key(r))
+                    else:
                         failed += 1
                     bar.update(1)
                     status()
@@ -506,7 +537,10 @@ class Sweep:
         except BaseException:
             for r, proc, _ in running.values():
                 _stop(proc)
-            self.write_table()
+            try:
+                self.write_table()
+            except OSError:
+                pass  # the error being raised (e.g. the disk is full) is the one to report
             raise
         finally:
             bar.close()
@@ -576,6 +610,23 @@ def _stop(proc):
 
 
 def read_table(path):
-    """``results.csv`` as a list of dicts."""
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    """``results.csv`` as a list of dicts.
+
+    Raises
+    ------
+    LJBreakInputError
+        No such file, or one that cannot be read as the table.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LJBreakInputError(f"{path}: no results table (has the sweep run?)")
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise LJBreakInputError(f"{path}: unreadable results table ({err}); rerun the sweep's "
+                                f"command, which rewrites it") from None
+    if rows and not {"run_id", "status"} <= set(rows[0]):
+        raise LJBreakInputError(f"{path}: not a results table of a sweep (no run_id and "
+                                f"status columns)")
+    return rows

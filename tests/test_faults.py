@@ -1,0 +1,374 @@
+"""Faults a user meets: damaged caches, truncated logs, hangs, a full disk, MPI launchers.
+
+Each test injects the fault into a real run folder or sweep (the TINY
+problem of ljbreak_sweeplib, seconds per run) and checks the named error,
+that nothing already written is lost, and that no half-written file stays.
+"""
+
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import threading
+import time
+
+import pytest
+
+from conftest import FLAVOR, child_env
+from ljbreak_sweeplib import DECK, TINY, ljbreak, table_without_timing, tiny_run
+
+SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
+
+
+def _lmp_tiny(outdir, cache, nprocs=1, **extra):
+    """The TINY deck run as ``lmp -in`` (optionally under mpirun); the CompletedProcess."""
+    from ljbreak.mpirun import mpirun_prefix
+    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", DECK.name, "-log", "none", "-nocite"]
+    for k, v in {**TINY, "preset": "weak", "outdir": outdir, "cache": cache, **extra}.items():
+        cmd += ["-var", k, str(v)]
+    return subprocess.run(cmd, cwd=DECK.parent, capture_output=True, text=True, timeout=120,
+                          stdin=subprocess.DEVNULL, env=child_env())
+
+
+@pytest.fixture(scope="module")
+def cached(tmp_path_factory):
+    """A cache folder holding the TINY problem's stage-1 restart and its checksum."""
+    root = tmp_path_factory.mktemp("cache")
+    p = _lmp_tiny(root / "first", root / "cache")
+    assert p.returncode == 0, p.stdout[-2000:]
+    (restart,) = (root / "cache").glob("stage1-*.restart")
+    return restart
+
+
+def _damaged_cache(cached, tmp_path, how):
+    cache = tmp_path / "cache"
+    shutil.copytree(cached.parent, cache)
+    restart = cache / cached.name
+    data = bytearray(restart.read_bytes())
+    if how == "flipped":      # 64 bytes in the middle, same size
+        mid = len(data) // 2
+        data[mid:mid + 64] = bytes(b ^ 0xFF for b in data[mid:mid + 64])
+        restart.write_bytes(data)
+    elif how == "truncated":
+        restart.write_bytes(data[: len(data) // 2])
+    elif how == "no checksum":
+        (cache / (cached.name + ".sha256")).unlink()
+    return cache, restart
+
+
+@pytest.mark.parametrize("how", ["flipped", "truncated", "no checksum"])
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_damaged_cache_entry_stops_with_its_name(cached, tmp_path, how, nprocs):
+    cache, restart = _damaged_cache(cached, tmp_path, how)
+    before = restart.read_bytes()
+    p = _lmp_tiny(tmp_path / "out", cache, nprocs=nprocs)
+    assert p.returncode != 0
+    errors = [line for line in p.stdout.splitlines() if line.startswith("ERROR")]
+    assert errors, p.stdout[-2000:]
+    assert errors[0].startswith(f"ERROR: soil_layer.in: cache: {restart}"), errors
+    assert ("damaged" if how != "no checksum" else "no checksum file") in errors[0]
+    assert "delete" in errors[0]
+    assert restart.read_bytes() == before               # the deck deletes nothing itself
+    assert not (tmp_path / "out" / ".stage1.sha256").exists()
+    # deleting the entry, as the message says, makes the next run recompute it
+    for f in cache.iterdir():
+        f.unlink()
+    p = _lmp_tiny(tmp_path / "again", cache, nprocs=nprocs)
+    assert p.returncode == 0, p.stdout[-2000:]
+    assert "soil_layer: stage 1: computing" in p.stdout
+
+
+def test_damaged_cache_fails_the_sweep_run_by_name(tmp_path):
+    out = tmp_path / "sweep"
+    args = ["sweep", out, *SET, "--set", "preset=weak", "--no-report", "--no-progress"]
+    p = ljbreak(*args)
+    assert p.returncode == 0, p.stderr[-2000:]
+    (restart,) = (out / "stage1-cache").glob("*.restart")
+    data = bytearray(restart.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    restart.write_bytes(data)
+    (summary,) = out.glob("runs/*/summary.json")
+    summary.unlink()                                  # the run is redone on resume
+    p = ljbreak(*args, "--run-timeout", "120")
+    assert p.returncode == 1, p.stderr[-2000:]
+    (row,) = table_without_timing(out / "results.csv")
+    assert row["status"] == "failed"
+    assert f"cache: {restart} is damaged" in row["reason"], row["reason"]
+
+
+HANG_DECK = """\
+variable pause index 600
+variable outdir index /tmp
+variable cache index /tmp
+shell sleep ${pause}
+"""
+
+
+def test_a_hanging_run_times_out_and_the_sweep_goes_on(tmp_path):
+    deck = tmp_path / "hang.in"
+    deck.write_text(HANG_DECK)
+    out = tmp_path / "s"
+    t0 = time.time()
+    p = ljbreak("sweep", out, "--deck", deck, "--grid", "pause=600,0", "--run-timeout", "3",
+                "--no-report", "--no-progress", "-j", "1")
+    assert time.time() - t0 < 60
+    assert p.returncode == 1, p.stderr[-2000:]
+    rows = table_without_timing(out / "results.csv")
+    assert [r["status"] for r in rows] == ["failed", "ok"]
+    assert "timed out" in rows[0]["reason"] and "--run-timeout" in rows[0]["reason"]
+
+
+# ---------------------------------------------------------------- truncated logs and dumps
+def _copy(run, tmp_path):
+    rd = tmp_path / "run"
+    shutil.copytree(run, rd)
+    return rd
+
+
+def _cut_between_runs(text):
+    """The log cut right after the stage-2 run to t_remove: a complete block, a short run."""
+    marker = "soil_layer: t_remove ="
+    return text[: text.index("\n", text.rindex(marker)) + 1]
+
+
+@pytest.mark.parametrize("fraction", [None, 0.75, 0.9])
+def test_truncated_log_is_refused_and_the_summary_kept(tiny_weak_run, tmp_path, fraction):
+    rd = _copy(tiny_weak_run, tmp_path)
+    log = rd / "out" / "log.lammps"
+    text = log.read_text()
+    log.write_text(_cut_between_runs(text) if fraction is None else text[: int(len(text) * fraction)])
+    before = (rd / "summary.json").read_bytes()
+    p = ljbreak("analyse", rd)
+    assert p.returncode == 2, p.stdout[-2000:]
+    assert str(log) in p.stderr and ("truncated" in p.stderr or "before t_end" in p.stderr)
+    assert (rd / "summary.json").read_bytes() == before
+    p = ljbreak("check", log)
+    assert p.returncode == 2 and "truncated" in p.stderr, p.stderr
+
+
+def test_dump_shorter_than_the_log_is_refused(tiny_weak_run, tmp_path):
+    rd = _copy(tiny_weak_run, tmp_path)
+    frames = rd / "out" / "frames.lammpstrj"
+    text = frames.read_text()
+    frames.write_text(text[: text.rindex("ITEM: TIMESTEP", 0, len(text) // 2)])  # whole frames
+    before = (rd / "summary.json").read_bytes()
+    p = ljbreak("analyse", rd)
+    assert p.returncode == 2 and "the last frame is at t =" in p.stderr, p.stderr[-2000:]
+    assert (rd / "summary.json").read_bytes() == before
+
+
+def test_check_names_the_decks_lammps_version(tiny_weak_run):
+    p = ljbreak("check", tiny_weak_run / "out" / "log.lammps")
+    assert p.returncode == 0, p.stderr
+    version = str(json.loads((tiny_weak_run / "runner.json").read_text())["lammps_version"])
+    assert f"LAMMPS {version}," in p.stdout and "None" not in p.stdout
+
+
+# ---------------------------------------------------------------- what analyse is given
+def test_analyse_says_what_a_folder_is(tiny_weak_run, tmp_path):
+    p = ljbreak("analyse", tmp_path / "missing")
+    assert p.returncode == 2 and "no such folder" in p.stderr
+    (tmp_path / "empty").mkdir()
+    p = ljbreak("analyse", tmp_path / "empty")
+    assert p.returncode == 2 and "is not a run folder" in p.stderr
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "sweep.json").write_text("{}")
+    p = ljbreak("analyse", sweep)
+    assert p.returncode == 2 and "is a sweep folder" in p.stderr and "ljbreak report" in p.stderr
+
+
+def test_a_hand_run_deck_folder_is_analysable(tiny_weak_run, tmp_path):
+    """The deck's outdir alone (no runner.json): the same numbers as the sweep run's."""
+    outdir = tmp_path / "by-hand"
+    shutil.copytree(tiny_weak_run / "out", outdir)
+    p = ljbreak("analyse", outdir)
+    assert p.returncode == 0, p.stderr[-2000:]
+    mine = json.loads((outdir / "summary.json").read_text())
+    theirs = json.loads((tiny_weak_run / "summary.json").read_text())
+    for key in ("t_end", "final_sag", "peak_sag", "broken_bonds", "broken_fraction", "fragments",
+                "first_break_time", "outcome", "N", "D", "a", "gap"):
+        assert mine[key] == theirs[key], key
+    assert mine["H"] == pytest.approx(theirs["H"], rel=1e-5)    # the log prints it with %.6g
+
+
+# ---------------------------------------------------------------- damaged files read back
+def test_damaged_summary_is_redone_and_damaged_manifest_named(tmp_path):
+    out = tmp_path / "s"
+    p = ljbreak("sweep", out, *SET, "--set", "preset=weak", "--no-report", "--no-progress")
+    assert p.returncode == 0, p.stderr[-2000:]
+    expected = table_without_timing(out / "results.csv")
+    (summary,) = out.glob("runs/*/summary.json")
+    summary.write_text('{"status": "ok", "final_')            # cut by a crash
+    p = ljbreak("sweep", out, *SET, "--set", "preset=weak", "--no-report", "--no-progress")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads(summary.read_text())["status"] == "ok"
+    assert table_without_timing(out / "results.csv") == expected
+    (out / "sweep.json").write_text("{not json")
+    p = ljbreak("sweep", out, *SET, "--set", "preset=weak", "--no-report")
+    assert p.returncode == 2 and f"{out / 'sweep.json'}: damaged" in p.stderr
+    assert "Traceback" not in p.stderr
+    (out / "results.csv").write_text("garbage\n1\n")
+    p = ljbreak("report", out)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+# ---------------------------------------------------------------- sweep values
+@pytest.mark.parametrize("args, words", [
+    (["presets", "{out}", "--size", "huge"], ["size = huge"]),
+    (["sweep", "{out}", *SET, "--grid", "D=abc,1"], ["D=abc", "ERROR"]),
+    (["sweep", "{out}", *SET, "--grid", "gap=12,0.5"], ["gap=0.5", "gap = 0.5"]),
+    (["sweep", "{out}", *SET, "--np", "0"], ["--np", "'0'"]),
+    (["sweep", "{out}", *SET, "-j", "0"], ["-j/--jobs", "'0'"]),
+    (["sweep", "{out}", *SET, "-j", "-3"], ["-j/--jobs", "'-3'"]),
+    (["sweep", "{out}", *SET, "--run-timeout", "soon"], ["--run-timeout", "'soon'"]),
+], ids=["size-huge", "D-abc", "gap-too-small", "np-0", "j-0", "j-negative", "timeout-word"])
+def test_bad_sweep_values_exit_2_before_anything_is_written(tmp_path, args, words):
+    out = tmp_path / "never"
+    p = ljbreak(*[a.format(out=out) for a in args])
+    assert p.returncode == 2, (p.stdout + p.stderr)[-2000:]
+    for w in words:
+        assert w in p.stderr, p.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("text", ["", "# nothing\n", "jobs = 2\n", "[grid]\n"])
+def test_empty_sweep_file_runs_nothing(tmp_path, text):
+    spec = tmp_path / "s.toml"
+    spec.write_text(text)
+    p = ljbreak("sweep", tmp_path / "never", "--file", spec)
+    assert p.returncode == 2 and "defines no runs" in p.stderr, p.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_toml_boolean_where_a_number_belongs(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text('[set]\nsize = "small"\n[grid]\nD = [0.5, true]\n')
+    p = ljbreak("sweep", tmp_path / "never", "--file", spec)
+    assert p.returncode == 2 and "D=yes" in p.stderr, p.stderr
+    assert not (tmp_path / "never").exists()
+
+
+def test_documented_variables_are_the_ones_a_sweep_takes():
+    from ljbreak.deckvars import check_names, deck_variables
+    from ljbreak.scenario import RESERVED
+    names = [n for n in deck_variables(DECK) if n not in RESERVED]
+    assert "scale" in names
+    check_names(names, DECK, reserved=RESERVED)     # raises for any it would refuse
+    p = ljbreak("variables")
+    lines = {line.split()[0]: line for line in p.stdout.splitlines()}
+    assert all("set by the sweep" in lines[n] for n in RESERVED)
+    assert "scale" in lines
+
+
+# ---------------------------------------------------------------- MPI
+def test_two_rank_sweep_of_the_soil_deck_writes_summaries(tmp_path):
+    out = tmp_path / "np2"
+    p = ljbreak("sweep", out, *SET, "--grid", "preset=weak,strong", "--np", "2", "-j", "1",
+                "--no-report", "--no-progress")
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = table_without_timing(out / "results.csv")
+    assert [r["status"] for r in rows] == ["ok", "ok"], rows
+    for r in rows:
+        rd = out / "runs" / r["run_id"]
+        summary = json.loads((rd / "summary.json").read_text())
+        runner = json.loads((rd / "runner.json").read_text())
+        assert runner["ranks"] == 2 and summary["status"] == "ok"
+        log = (rd / "out" / "log.lammps").read_text()
+        last = [line for line in log.splitlines() if line.startswith("result:")][-1]
+        assert f"broken={summary['broken_bonds']} " in last
+
+
+def test_runner_alone_under_mpirun_writes_its_summary(tmp_path):
+    rd = tiny_run(tmp_path / "run", nprocs=2)
+    assert json.loads((rd / "summary.json").read_text())["status"] == "ok"
+
+
+def test_launcher_adds_what_each_mpi_needs():
+    from ljbreak import mpirun
+    real = mpirun.real_mpirun()
+    flavor = mpirun.flavor_of(real)
+    assert flavor == ("openmpi" if FLAVOR == "debian" else "mpich")
+    env = {"PATH": os.environ["PATH"]}
+    few, few_env = mpirun.launch_plan(["-np", "2", "x"], real, env=env, ncores=2)
+    many, many_env = mpirun.launch_plan(["-np", "4", "--oversubscribe", "x"], real, env=env,
+                                        ncores=2)
+    if flavor == "openmpi":
+        assert few == [real, "-np", "2", "x"]
+        assert many == [real, "-np", "4", "--oversubscribe", "x"]
+        assert mpirun.launch_plan(["-np", "4", "x"], real, env=env, ncores=2)[0][1] == "--oversubscribe"
+    else:
+        assert few == [real, "-np", "2", "x"] and many == [real, "-np", "4", "x"]
+        assert not set(mpirun.MPICH_YIELD) & set(few_env)
+        assert mpirun.MPICH_YIELD.items() <= many_env.items()
+        mine = mpirun.launch_plan(["-np", "4", "x"], real, ncores=2,
+                                  env={**env, "MPIR_CVAR_POLLS_BEFORE_YIELD": "7"})[1]
+        assert mine["MPIR_CVAR_POLLS_BEFORE_YIELD"] == "7"      # the user's own setting wins
+
+
+def test_more_ranks_than_cores_runs_on_either_mpi():
+    """mpirun -np N > cores through scripts/bin/mpirun, with --oversubscribe or without."""
+    from ljbreak.mpirun import cores
+    n = cores() + 2
+    shim = str(DECK.parents[1] / "scripts" / "bin" / "mpirun")
+    env = {k: v for k, v in child_env().items() if not k.startswith("MPIR_CVAR")}
+    for extra in ([], ["--oversubscribe"]):
+        p = subprocess.run([shim, "-np", str(n), *extra, "lmp", "-log", "none", "-nocite"],
+                           input="units lj\nregion b block 0 4 0 4 0 4\ncreate_box 1 b\n",
+                           capture_output=True, text=True, timeout=120, env=env)
+        assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+        grid = re.search(r"(\d+) by (\d+) by (\d+) MPI processor grid", p.stdout)
+        assert grid and math.prod(map(int, grid.groups())) == n, p.stdout[-2000:]
+
+
+# ---------------------------------------------------------------- a full disk
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 4 MiB tmpfs (root only; skipped where mounting is not allowed)."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {p.stderr.strip() or p.returncode}")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def _fill_when(flag, disk):
+    """Fill ``disk`` as soon as ``flag`` exists (a thread)."""
+    def fill():
+        end = time.time() + 120
+        while not flag() and time.time() < end:
+            time.sleep(0.02)
+        with open(disk / "filler", "wb") as f:
+            try:
+                while True:
+                    f.write(b"\0" * 65536)
+                    f.flush()
+            except OSError:
+                pass
+    t = threading.Thread(target=fill, daemon=True)
+    t.start()
+    return t
+
+
+def test_full_disk_during_a_sweep(small_disk):
+    out = small_disk / "s"
+    args = ["sweep", out, *SET, "--grid", "preset=weak,strong", "-j", "1", "--no-report",
+            "--no-progress", "--set", "dump_bonds=no", "--set", "restart_dt=0"]
+    filler = _fill_when(lambda: any(out.glob("runs/*/summary.json")), small_disk)
+    p = ljbreak(*args)
+    filler.join(timeout=130)
+    assert p.returncode == 4, (p.stdout + p.stderr)[-3000:]
+    assert "Traceback" not in p.stderr, p.stderr[-3000:]
+    last = p.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"ljbreak: error: {out}") and "errno 28, ENOSPC" in last, last
+    assert not list(small_disk.rglob("*.tmp")), list(small_disk.rglob("*.tmp"))
+    # with space again, the same command resumes and finishes
+    (small_disk / "filler").unlink()
+    p = ljbreak(*args, "--retry-failed")
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert [r["status"] for r in table_without_timing(out / "results.csv")] == ["ok", "ok"]
