@@ -325,3 +325,18 @@ def tension_commands(spec, pull, gamma, ramp=True):
         "fix nve free nve",
         "fix 2d free enforce2d" if spec["dim"] == 2 else "",
     ])
+
+
+def gpu_deck_head():
+    """First lines of a deck that runs its pair style on the GPU package.
+
+    The style's /gpu variant, host-built neighbour lists, one lane (work item)
+    per atom and one device shared by all ranks: what PoCL computes right
+    (docs/gpu.md: device-built lists and several lanes per atom give wrong
+    forces there).
+    """
+    return "package gpu 1 neigh no tpa 1\nsuffix gpu"
+
+
+#: Command-line switches with the same effect, for decks run unchanged.
+GPU_ARGS = ("-sf", "gpu", "-pk", "gpu", "1", "neigh", "no")

@@ -1,0 +1,78 @@
+"""The soil-layer deck on the device: ``lmp -sf gpu -pk gpu 1 neigh no -in soil_layer.in``.
+
+Stage 1 runs on lj/cut/gpu, stage 2 on lj/break/gpu, each with its own
+stage-1 cache, against the same deck on the CPU styles of the same LAMMPS:
+the outcome line at t_end (intact and broken bonds, sag) must be the same
+for the three presets at ``-var size small``.
+"""
+
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from conftest import FLAVOR, child_env, mpirun_prefix
+from ljbreak_testlib import GPU_ARGS
+
+pytestmark = pytest.mark.skipif(
+    FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
+
+DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
+OUTCOME = re.compile(r"soil_layer: t_end = \S+: intact = (\d+), broken = (\d+), "
+                     r"broken fraction = (\S+), sag = (\S+), released = (\S+)")
+
+
+def run_soil_layer(folder, preset, device, nprocs=1):
+    """One run of the deck; returns (intact, broken, sag, released) and the screen output."""
+    args = [*mpirun_prefix(nprocs), "lmp", "-in", str(DECK), "-log", "none", "-nocite",
+            "-var", "size", "small", "-var", "preset", preset,
+            "-var", "outdir", str(folder / f"{device}-{preset}-np{nprocs}"),
+            "-var", "cache", str(folder / f"cache-{device}")]
+    if device == "gpu":
+        args += GPU_ARGS
+    proc = subprocess.run(args, cwd=folder, capture_output=True, text=True, timeout=900,
+                          stdin=subprocess.DEVNULL, env=child_env())
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 0, output[-3000:]
+    match = OUTCOME.search(output)
+    assert match, output[-3000:]
+    intact, broken, _, sag, released = match.groups()
+    return (int(intact), int(broken), float(sag), float(released)), output
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("gpu-deck")
+    return folder, {(device, preset): run_soil_layer(folder, preset, device)
+                    for device in ("cpu", "gpu") for preset in ("weak", "medium", "strong")}
+
+
+def test_stage1_on_the_device(runs):
+    """The first GPU run computes the GPU cache's packing, on lj/cut/gpu; the others reuse it."""
+    _, results = runs
+    first = results["gpu", "weak"][1]
+    assert "soil_layer: stage 1: computing" in first
+    assert "Using acceleration for lj/cut" in first
+    for preset in ("medium", "strong"):
+        assert "soil_layer: stage 1: reusing" in results["gpu", preset][1]
+
+
+@pytest.mark.parametrize("preset", ["weak", "medium", "strong"])
+def test_same_outcome_as_cpu(runs, preset):
+    _, results = runs
+    (gpu, gpu_out), (cpu, _) = results["gpu", preset], results["cpu", preset]
+    assert "Using acceleration for lj/break" in gpu_out
+    assert gpu[:2] == cpu[:2], f"intact, broken: gpu {gpu[:2]}, cpu {cpu[:2]}"
+    # the deck prints sag and released energy to 6 digits: equal up to the last one
+    assert gpu[2] == pytest.approx(cpu[2], rel=1e-5)
+    assert gpu[3] == pytest.approx(cpu[3], rel=1e-5)
+
+
+def test_two_ranks_share_the_device(runs):
+    """mpirun -np 2 with one device: the stage-1 cache of the 1-rank run, the same outcome."""
+    folder, results = runs
+    two, out = run_soil_layer(folder, "medium", "gpu", nprocs=2)
+    assert "with 2 proc(s) per device" in out
+    assert two[:2] == results["gpu", "medium"][0][:2]
+    assert two[2] == pytest.approx(results["gpu", "medium"][0][2], rel=1e-5)
