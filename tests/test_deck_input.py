@@ -1,0 +1,155 @@
+"""The soil-layer deck's checks of its -var values (docs/soil_layer.md, "Validation").
+
+Each case is one ``lmp -in inputs/soil_layer.in`` process at the small size that
+must stop with exit status 1 and the deck's own ``ERROR: soil_layer.in: ...``
+line, having written nothing: no outdir, no cache, nothing in its cwd and no
+leftover of the deck's temporary number-check folder. A control stops at a later
+error instead (stage 2 without a cached packing), which shows that the value in
+question passed. Expected numbers come from the problem's definition, not from
+the deck's prints.
+"""
+
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from conftest import child_env
+
+DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
+ERR = "ERROR: soil_layer.in: "
+
+#: Every numeric variable of the deck (its header, "PARAMETERS").
+NUMERIC = ["D", "a", "m", "scale", "W", "H", "gap", "pit", "obstacle_rows", "t_remove",
+           "t_end", "g", "stack_factor", "D_stack", "drag", "damping", "dt", "ke_rest",
+           "rest_window", "stack_tmax", "loose", "jitter", "seed", "skin", "thermo_dt",
+           "dump_dt", "restart_dt", "max_particles"]
+
+#: Text that is not a decimal number both LAMMPS builds read the same way.
+NOT_NUMBERS = ["abc", "", "nan", "inf", "1,5", "1e", "0x10", "--1", "1 5", " 1", "+1",
+               "1.5.2", "1e-", "it's", "$x", "1#2", "(1"]
+
+#: The small problem (scale 0.5), as the deck defines it.
+W_SMALL, H_SMALL, OBSTACLE_ROWS = 100.0, 10.0, 2
+
+
+def particles(W, H, a=1.0):
+    """Soil and obstacle particles of a request: whole rows of h = a sqrt(3)/2."""
+    return (round(H / (a * math.sqrt(3) / 2)) + OBSTACLE_ROWS) * round(W / a)
+
+
+def run_deck(tmp_path, **variables):
+    """Run the deck in an empty cwd; return (exit status, screen output).
+
+    Also checks that the run left no temporary number-check folder or verdict
+    (/tmp/ljbreak-numcheck-<process id>).
+    """
+    cwd = tmp_path / "cwd"
+    cwd.mkdir(parents=True)
+    cmd = ["lmp", "-in", str(DECK), "-log", "none", "-nocite", "-echo", "none"]
+    args = {"size": "small", "outdir": tmp_path / "out", "cache": tmp_path / "cache",
+            **variables}
+    for key, value in args.items():
+        cmd += ["-var", key, str(value)]
+    with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True, stdin=subprocess.DEVNULL, env=child_env()) as proc:
+        try:
+            output, _ = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise
+    scratch = Path(f"/tmp/ljbreak-numcheck-{proc.pid}")
+    assert not scratch.exists() and not scratch.with_suffix(".in").exists()
+    return proc.returncode, output
+
+
+def error_lines(output):
+    return [line for line in output.splitlines() if line.startswith("ERROR")]
+
+
+def assert_refused(tmp_path, message, **variables):
+    """The run stops with exactly this deck error and leaves nothing behind."""
+    rc, output = run_deck(tmp_path, **variables)
+    assert rc == 1, output[-2000:]
+    assert error_lines(output) == [ERR + message], output[-2000:]
+    assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
+    assert list((tmp_path / "cwd").iterdir()) == []
+
+
+def assert_passes(tmp_path, **variables):
+    """The values pass every check: the run stops only for the missing stage-1 packing."""
+    rc, output = run_deck(tmp_path, stage=2, **variables)
+    assert rc == 1, output[-2000:]
+    errors = error_lines(output)
+    assert len(errors) == 1 and errors[0].startswith(ERR + "stage = 2: no stage-1 restart"), \
+        output[-2000:]
+
+
+# ------------------------------------------------------------------ item 6: numbers
+
+@pytest.mark.parametrize("value", NOT_NUMBERS, ids=repr)
+def test_not_a_number(tmp_path, value):
+    assert_refused(tmp_path, f"D = {value}: not a number", D=value)
+
+
+@pytest.mark.parametrize("name", NUMERIC)
+def test_every_numeric_variable_is_checked(tmp_path, name):
+    """Each variable, also those whose defaults are formulas of others (W of scale)."""
+    value = NOT_NUMBERS[NUMERIC.index(name) % len(NOT_NUMBERS)]
+    assert_refused(tmp_path, f"{name} = {value}: not a number", **{name: value})
+
+
+def test_numbers_in_every_accepted_form_pass(tmp_path):
+    assert_passes(tmp_path, D="1.", D_stack=".5e1", a="1", m="1.0E0", gap="3e+1",
+                  damping="-0")
+
+
+# ------------------------------------------------------------------ item 7: dt, intervals, size
+
+def test_restart_interval_shorter_than_dt(tmp_path):
+    assert_refused(tmp_path, "restart_dt = 0.0001: must be 0 (no periodic restarts) or at "
+                   "least dt = 0.005", restart_dt=0.0001)
+
+
+def test_restart_interval_zero_passes(tmp_path):
+    assert_passes(tmp_path, restart_dt=0)
+
+
+def test_stability_bound_comes_before_the_intervals(tmp_path):
+    """dt = 5 is far beyond 2/omega_max = 2/sqrt(6*72) = 0.0962 (and beyond thermo_dt)."""
+    rc, output = run_deck(tmp_path, dt=5)
+    assert rc == 1
+    errors = error_lines(output)
+    assert len(errors) == 1 and errors[0].startswith(
+        ERR + "dt = 5: beyond the velocity-Verlet stability bound 2/omega_max = 0.09623"), errors
+
+
+@pytest.mark.parametrize("dt", [0.09, 0.07, 0.0531])
+def test_stage1_bound(tmp_path, dt):
+    """Below 2/omega_max, but beyond what stacking survives (measured: lost atoms from 0.068)."""
+    rc, output = run_deck(tmp_path, dt=dt)
+    assert rc == 1
+    errors = error_lines(output)
+    assert len(errors) == 1 and errors[0].startswith(ERR + f"dt = {dt}: beyond the stage-1 "
+                                                     "bound"), errors
+    assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
+
+
+def test_stage1_bound_admits_a_surviving_dt(tmp_path):
+    assert_passes(tmp_path, dt=0.05)
+
+
+def test_size_limit_names_the_particle_count(tmp_path):
+    n = particles(W_SMALL, 1e9)
+    assert_refused(tmp_path, f"W = 100, H = 1e9: that is {n} particles (soil and obstacle), "
+                   "more than max_particles = 1000000; raise -var max_particles if you mean it",
+                   H="1e9")
+
+
+def test_size_limit_is_a_variable(tmp_path):
+    n = particles(W_SMALL, H_SMALL)
+    assert_refused(tmp_path, f"W = 100, H = 10: that is {n} particles (soil and obstacle), "
+                   f"more than max_particles = {n - 1}; raise -var max_particles if you mean it",
+                   max_particles=n - 1)
+    assert_passes(tmp_path / "raised", max_particles=n)
