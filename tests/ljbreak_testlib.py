@@ -340,3 +340,12 @@ def gpu_deck_head():
 
 #: Command-line switches with the same effect, for decks run unchanged.
 GPU_ARGS = ("-sf", "gpu", "-pk", "gpu", "1", "neigh", "no")
+
+
+def hex_lattice_box(nx, ny):
+    """Deck lines of a periodic 2D triangular lattice of spacing 1: ``2 nx ny`` atoms of type 1."""
+    return "\n".join([
+        "units lj", "dimension 2", "boundary p p p", "atom_modify map array",
+        "lattice hex 1.1547005383792517",  # density 2/sqrt(3): spacing 1
+        f"region box block 0 {nx} 0 {ny} -0.5 0.5", "create_box 1 box", "create_atoms 1 box",
+        "mass 1 1.0"])

@@ -9,20 +9,12 @@ import subprocess
 import pytest
 
 from conftest import FLAVOR, LOAD_LINE, child_env
-from ljbreak_testlib import GPU_ARGS, all_thermo_rows
+from ljbreak_testlib import GPU_ARGS, all_thermo_rows, hex_lattice_box
 
 gpu_only = pytest.mark.skipif(
     FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
 
-LATTICE = """units lj
-dimension 2
-boundary p p p
-atom_modify map array
-lattice hex 1.1547005383792517
-region box block 0 10 0 6 -0.5 0.5
-create_box 1 box
-create_atoms 1 box
-mass 1 1.0
+LATTICE = hex_lattice_box(10, 6) + """
 pair_style lj/break
 pair_coeff 1 1 1.0 1.0
 thermo_style custom step pe
