@@ -200,6 +200,8 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
 
 
 def test_after_a_killed_stage1_run_the_next_computes_it_alone(tmp_path):
+    """One run at a time computes a packing, also after the first one died (found by the
+    stress: a failed run used to seed its group, and the rest computed stage 1 side by side)."""
     folder = tmp_path / "sweep"
     sweep = _start_sweep(folder, sweep_args("t_end=30,40,50"), tmp_path / "sweep.txt")
     assert wait_for(lambda: runner_processes(folder, parent=sweep.pid)
