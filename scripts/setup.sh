@@ -66,14 +66,21 @@ relocate_venv() {
     [[ -n $old && $old != "$repo" ]] || return 0
     say "venv $name: the checkout moved: it was made in $old;" \
         "repointing its scripts and editable install"
-    grep -rlIZF --exclude-dir=__pycache__ -- "$old/" "$venv" | xargs -0 -r "$py" -c '
-import os, sys
+    # each file replaced whole (same mode); pyvenv.cfg, which says where the venv
+    # is, last: a setup stopped half-way redoes the rest next time
+    local rewrite='
+import os, shutil, sys
 old, new = map(os.fsencode, sys.argv[1:3])
 for path in sys.argv[3:]:
     with open(path, "rb") as f:
         text = f.read()
-    with open(path, "wb") as f:
-        f.write(text.replace(old, new))' "$old/" "$repo/"
+    with open(path + ".relocating", "wb") as f:
+        f.write(text.replace(old, new))
+    shutil.copymode(path, path + ".relocating")
+    os.replace(path + ".relocating", path)'
+    { grep -rlIZF --exclude-dir=__pycache__ --exclude=pyvenv.cfg -- "$old/" "$venv" \
+          || (($? == 1)); } | xargs -0 -r "$py" -c "$rewrite" "$old/" "$repo/"
+    "$py" -c "$rewrite" "$old/" "$repo/" "$venv/pyvenv.cfg"
 }
 
 # make_venv NAME VENV_ARGS -- PIP_REQUIREMENTS...
@@ -95,7 +102,16 @@ make_venv() {
     fi
     say "venv $name: installing $*"
     [[ -x $venv/bin/python ]] || "$py" -m venv "${venv_args[@]}" "$venv"
-    "$venv/bin/python" -m pip install -q --disable-pip-version-check "$@" -e "$repo"
+    "$venv/bin/python" -m pip install -q --disable-pip-version-check "$@"
+    # The checkout's package, as an editable install would give it, but without
+    # building: pip install of pyproject.toml builds the plugin against the PyPI
+    # wheel (the install for users), and the plugins here are build/FLAVOR's.
+    local site
+    site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+    echo "$repo/python" > "$site/ljbreak-checkout.pth"
+    printf '#!%s\nimport sys\nfrom ljbreak.cli import main\nsys.exit(main())\n' \
+        "$venv/bin/python" > "$venv/bin/ljbreak"
+    chmod +x "$venv/bin/ljbreak"
     echo "$hash" > "$stamp"
 }
 
@@ -133,6 +149,17 @@ if [[ -f CMakeLists.txt ]]; then
         -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$repo/.venv/current/bin/mpicxx" \
         -DLJBREAK_LAMMPS=current -DCMAKE_PREFIX_PATH="$wheel_cmake" >/dev/null
     scripts/with-lammps current cmake --build build/current
+    # Installed for Debian's LAMMPS, so that a plain lmp -in soil_layer.in (whose first
+    # line imports ljbreak in LAMMPS's python) works in any shell: the package, the
+    # plugin and the deck into /usr/local/lib/python3/dist-packages/ljbreak (on Debian's
+    # sys.path). Without root: cmake --install build/debian --prefix DIR, and
+    # PYTHONPATH=DIR/lib/python3/dist-packages (README).
+    if ((EUID == 0)); then
+        say "install debian: ljbreak with its plugin into /usr/local/lib/python3/dist-packages"
+        cmake --install build/debian --prefix /usr/local >/dev/null
+    else
+        say "install debian: skipped (not root); see README, Installing"
+    fi
 else
     say "no CMakeLists.txt yet: plugin not built"
 fi
