@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The project's test command: set up (idempotent), then run the Python test
 # suite once against each LAMMPS build, and its GPU tests (tests/test_gpu*.py)
-# on the gpu flavour (LAMMPS with the GPU package on PoCL, built once by
-# `scripts/setup.sh gpu`, 5-8 min; LJBREAK_TEST_GPU=0 leaves it out).
+# on the gpu flavour (LAMMPS with the GPU package on PoCL, double and mixed
+# precision, built once by `scripts/setup.sh gpu [mixed]`, 5-8 min each;
+# LJBREAK_TEST_GPU=0 leaves it out).
 # Extra arguments go to pytest. Fails if any run fails, collects no tests, or
 # passes none.
 set -euo pipefail
@@ -14,6 +15,7 @@ flavors=(debian current)
 if [[ ${LJBREAK_TEST_GPU:-1} != 0 ]]; then
     flavors+=(gpu)
     bash scripts/setup.sh gpu
+    bash scripts/setup.sh gpu mixed
 else
     bash scripts/setup.sh
 fi
