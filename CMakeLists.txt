@@ -11,7 +11,11 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_BINARY_DIR)
   message(FATAL_ERROR "In-source builds are not allowed: use cmake -B build/<flavor>")
 endif()
 
-project(ljbreak VERSION 0.1.0 LANGUAGES CXX)
+# the version's one place is the Python package's _version.py
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/python/ljbreak/_version.py" ljbreak_version_line
+     REGEX "^__version__ = ")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" ljbreak_version "${ljbreak_version_line}")
+project(ljbreak VERSION ${ljbreak_version} LANGUAGES CXX)
 
 set(LJBREAK_LAMMPS "current" CACHE STRING "LAMMPS build to compile against: debian, current or gpu")
 set_property(CACHE LJBREAK_LAMMPS PROPERTY STRINGS debian current gpu)
@@ -131,3 +135,24 @@ if(git_dirty)
 endif()
 configure_file(plugin/ljbreak_version.h.in "${CMAKE_BINARY_DIR}/ljbreak_version.h" @ONLY)
 target_include_directories(ljbreakplugin PRIVATE "${CMAKE_BINARY_DIR}")
+
+# Installation: the Python package, with the plugin and the deck inside it, where the
+# LAMMPS it was built for finds them. A wheel (pip install ., scikit-build-core): its
+# platlib; the wheel's lmp finds the plugin through the package's "lammps.plugins" entry
+# point. Otherwise (cmake --install, e.g. --prefix /usr/local for Debian's LAMMPS):
+# <prefix>/lib/python3.X/dist-packages, which for /usr/local Debian's python3 and the python
+# command of its lmp have on sys.path (another prefix: PYTHONPATH=<that folder>).
+if(SKBUILD)
+  set(LJBREAK_PYTHON_DIR "${SKBUILD_PLATLIB_DIR}")
+else()
+  if(NOT LJBREAK_PYTHON_DIR)  # -DLJBREAK_PYTHON_DIR=... puts it elsewhere under the prefix
+    find_package(Python3 REQUIRED COMPONENTS Interpreter)
+    set(LJBREAK_PYTHON_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages")
+  endif()
+  install(DIRECTORY python/ljbreak DESTINATION "${LJBREAK_PYTHON_DIR}"
+          PATTERN "__pycache__" EXCLUDE PATTERN "*.in" EXCLUDE)
+endif()
+install(TARGETS ljbreakplugin LIBRARY DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/plugin")
+install(FILES inputs/soil_layer.in DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/data")
+configure_file(python/ljbreak/_build_info.py.in "${CMAKE_BINARY_DIR}/_build_info.py" @ONLY)
+install(FILES "${CMAKE_BINARY_DIR}/_build_info.py" DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak")

@@ -45,6 +45,7 @@ def bare_env():
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "VIRTUAL_ENV", "LAMMPS_PLUGIN_PATH", "LJBREAK_FLAVOR")}
     env["PATH"] = ":".join(p for p in env["PATH"].split(":") if not p.startswith(str(REPO)))
+    env["LJBREAK_NO_SYSTEM_INSTALL"] = "1"     # a test leaves /usr/local as it is
     return env
 
 

@@ -6,8 +6,7 @@ for two LAMMPS builds: Debian 12's LAMMPS (29 Sep 2021) and the PyPI
 LAMMPS instance of either.
 """
 
+from ._version import __version__
 from .loader import load, plugin_path
-
-__version__ = "0.1.0"
 
 __all__ = ["load", "plugin_path", "__version__"]
