@@ -1,0 +1,476 @@
+"""Sweeps on SLURM: each run one task of a job array, in the sweep's own folder.
+
+``ljbreak sweep OUT ... --scheduler slurm [--partition P] [--time T] [--np R]
+[--nodes N] [--account A] [--sbatch "OPTIONS"]`` plans the sweep as a local
+sweep does (same ``sweep.json``, ``runs/ID/``, ``stage1-cache/``), then submits
+the runs that are not finished and not already queued or running as at most
+two arrays of ``OUT/slurm/task.sh``, whose task ``I`` runs
+``python -m ljbreak.slurm task OUT I``: run ``I`` of the sweep, under ``srun``
+(or ``mpirun``) with R ranks, recorded exactly as the local sweep records it
+(``summary.json``, ``results.csv``).
+
+Stage 1 once per group: the first unfinished run of each stage-1 group whose
+packing is not yet computed goes into a first array; every other run goes into
+a second array with ``--dependency=afterany:FIRST``. ``afterany``, not
+``afterok``: a first run can fail for reasons of its own (a stage-2 value, a
+too small ``stack_tmax``) and ``afterok`` would then leave the whole second
+array pending for ever. Instead a task whose group has no successful run yet
+takes the group's lock (``flock`` on ``OUT/slurm/locks/``) for its whole run,
+so after a failed first run the group's next run computes stage 1 alone and
+the others wait for it and reuse it.
+
+Never twice: a run is submitted only when it has no ``summary.json`` (or a
+failed one, with ``--retry-failed``) and the scheduler (``squeue``, then
+``sacct`` where accounting is on) does not hold its last job as pending or
+running; a task also locks its run and does nothing when the run is finished.
+A task that the scheduler stops (``scancel``, its time limit) leaves its run
+unfinished, without a summary: the next submission runs it again.
+
+``OUT/slurm/``: ``task.sh``, ``jobs.json`` (run ID to its last job ``A_I``),
+``logs/A_I.out`` (each task's output), ``locks/``.
+"""
+
+import argparse
+import fcntl
+import hashlib
+import json
+import os
+import re
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import LJBreakInputError
+from .fileio import read_json, write_atomic
+
+#: Scheduler states of a job that will still run, or is running.
+ACTIVE = {"PENDING": "queued", "REQUEUED": "queued", "REQUEUE_HOLD": "queued",
+          "REQUEUE_FED": "queued", "RESV_DEL_HOLD": "queued", "SUSPENDED": "running",
+          "CONFIGURING": "running", "RUNNING": "running", "COMPLETING": "running",
+          "RESIZING": "running", "SIGNALING": "running", "STAGE_OUT": "running"}
+
+_TIME = re.compile(r"(?:(?P<d>\d+)-(?P<dh>\d+)(?::(?P<dm>\d+)(?::(?P<ds>\d+))?)?"
+                   r"|(?P<a>\d+)(?::(?P<b>\d+)(?::(?P<c>\d+))?)?)")
+
+
+def parse_time(text):
+    """A SLURM time limit (MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS) in seconds.
+
+    Raises
+    ------
+    LJBreakInputError
+        Any other text.
+    """
+    m = _TIME.fullmatch(str(text).strip())
+    if not m:
+        raise LJBreakInputError(
+            f"--time {text!r}: not a SLURM time limit; give MM, MM:SS, HH:MM:SS, D-HH, "
+            f"D-HH:MM or D-HH:MM:SS (e.g. 30, 2:00:00, 1-12)")
+    n = {k: int(v) for k, v in m.groupdict().items() if v is not None}
+    if "d" in n:
+        return ((n["d"] * 24 + n["dh"]) * 60 + n.get("dm", 0)) * 60 + n.get("ds", 0)
+    if "c" in n:
+        return (n["a"] * 60 + n["b"]) * 60 + n["c"]
+    return n["a"] * 60 + n.get("b", 0)
+
+
+@dataclass
+class Options:
+    """What ``sbatch`` gets for every task: one run with ``ranks`` MPI ranks."""
+
+    ranks: int = 1
+    partition: str = None
+    time: str = None
+    nodes: int = None
+    account: str = None
+    extra: list = field(default_factory=list)
+    launcher: str = "srun"
+    throttle: int = None
+
+    def sbatch_args(self):
+        args = [f"--ntasks={self.ranks}", "--cpus-per-task=1"]
+        for flag, value in (("--partition", self.partition), ("--time", self.time),
+                            ("--nodes", self.nodes), ("--account", self.account)):
+            if value is not None:
+                args.append(f"{flag}={value}")
+        return args + list(self.extra)
+
+
+def _tool(name):
+    path = shutil.which(name)
+    if not path:
+        raise LJBreakInputError(
+            f"--scheduler slurm: no {name} on PATH: run on a SLURM login node, or load the "
+            f"cluster's slurm module (module load slurm)")
+    return path
+
+
+def _query(cmd, what):
+    """stdout of a SLURM command, or a named error with its message."""
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired) as err:
+        raise LJBreakInputError(f"{what}: {' '.join(cmd)}: {err}") from None
+    if p.returncode != 0:
+        msg = (p.stderr.strip() or p.stdout.strip() or f"exit status {p.returncode}").splitlines()[-1]
+        raise LJBreakInputError(f"{what}: {' '.join(cmd[:2])} failed: {msg}")
+    return p.stdout
+
+
+def check(opts):
+    """Named errors for what ``sbatch`` would refuse later, before anything is written."""
+    _tool("sbatch")
+    if opts.time is not None:
+        parse_time(opts.time)
+    if opts.launcher not in ("srun", "mpirun"):
+        raise LJBreakInputError(f"--launcher {opts.launcher!r}: must be srun or mpirun")
+    if opts.partition is not None:
+        out = _query([_tool("sinfo"), "-h", "-o", "%P"], "--partition")
+        known = [p.rstrip("*") for p in out.split()]
+        if opts.partition not in known:
+            raise LJBreakInputError(f"--partition {opts.partition!r}: no such partition "
+                                    f"(sinfo lists: {', '.join(known) or 'none'})")
+
+
+def launcher_words(kind, ranks):
+    """Words before the runner for ``ranks`` ranks inside the allocation (none for 1)."""
+    from .mpirun import flavor_of, mpirun_prefix, real_mpirun
+
+    if ranks <= 1:
+        return []
+    if kind == "mpirun":
+        return mpirun_prefix(ranks)
+    words = ["srun", f"--ntasks={ranks}"]
+    if not os.environ.get("SLURM_MPI_TYPE"):
+        # the PMI each MPI speaks: Debian's Open MPI has PMIx only, MPICH's wheel PMI-2
+        try:
+            mpi = {"openmpi": "pmix", "mpich": "pmi2"}.get(flavor_of(real_mpirun()))
+        except FileNotFoundError:
+            mpi = None
+        if mpi:
+            words.append(f"--mpi={mpi}")
+    return words
+
+
+# -------------------------------------------------------------------- the scheduler's view
+def job_states(job_ids):
+    """``{job_id: STATE}`` the scheduler reports for these ``A_I`` ids (missing: unknown).
+
+    ``squeue`` knows pending, running and recently ended jobs; ``sacct`` (if
+    accounting is on) the older ones.
+
+    Raises
+    ------
+    LJBreakInputError
+        When ``squeue`` cannot answer: without it nothing can be resubmitted safely.
+    """
+    wanted = set(job_ids)
+    if not wanted:
+        return {}
+    out = _query([_tool("squeue"), "-h", "-r", "-t", "all", "--me", "-o", "%i|%T"],
+                 "the scheduler's queue")
+    states = {}
+    for line in out.splitlines():
+        jid, _, state = line.strip().partition("|")
+        if jid in wanted:
+            states[jid] = state.strip()
+    rest = sorted(wanted - set(states))
+    sacct = shutil.which("sacct")
+    if rest and sacct:
+        try:
+            p = subprocess.run([sacct, "-n", "-X", "-P", "-o", "JobID,State", "-j", ",".join(rest)],
+                               capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+        except (OSError, subprocess.TimeoutExpired):
+            p = None
+        if p is not None and p.returncode == 0:
+            for line in p.stdout.splitlines():
+                jid, _, state = line.partition("|")
+                if jid in wanted and jid not in states:
+                    states[jid] = state.split()[0] if state.split() else ""
+    return states
+
+
+# -------------------------------------------------------------------- the sweep's slurm folder
+def slurm_dir(folder):
+    return Path(folder) / "slurm"
+
+
+def read_jobs(folder):
+    """``{run_id: {"job": "A_I", "submitted": ...}}`` of a sweep folder ({} if none)."""
+    jobs = read_json(slurm_dir(folder) / "jobs.json", default={}, corrupt={})
+    return jobs if isinstance(jobs, dict) else {}
+
+
+def active_runs(folder):
+    """``{run_id: STATE}`` of the runs whose last job is queued or running."""
+    jobs = read_jobs(folder)
+    if not jobs:
+        return {}
+    states = job_states([j["job"] for j in jobs.values()])
+    return {rid: states[j["job"]] for rid, j in jobs.items() if states.get(j["job"]) in ACTIVE}
+
+
+def load_sweep(folder):
+    """The :class:`ljbreak.sweep.Sweep` that ``folder/sweep.json`` describes."""
+    from .sweep import Sweep, build_runs
+
+    manifest = Path(folder) / "sweep.json"
+    if not manifest.is_file():
+        raise LJBreakInputError(f"{folder}: no sweep.json: not a sweep folder")
+    data = read_json(manifest)
+    runs = build_runs(runs=[{"name": r["name"], **r["vars"]} for r in data["runs"]])
+    if [r.run_id for r in runs] != [r["run_id"] for r in data["runs"]]:
+        raise LJBreakInputError(f"{manifest}: its run IDs do not match its runs' variables")
+    return Sweep(folder, runs, deck=data["deck"], nprocs=data["nprocs"])
+
+
+@contextmanager
+def _flock(path, block=True):
+    """Hold an exclusive ``flock`` on ``path`` (yields False if taken and ``block`` is False)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | (0 if block else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        try:
+            yield True
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _group_name(sweep, run):
+    return hashlib.sha256(json.dumps(sweep.stage1_key(run)).encode()).hexdigest()[:16]
+
+
+def _seeded(sweep, run):
+    """Has a run of ``run``'s stage-1 group finished ok (so its packing is cached)?"""
+    key = sweep.stage1_key(run)
+    return any(sweep.stage1_key(r) == key and (sweep.summary(r) or {}).get("status") == "ok"
+               for r in sweep.runs)
+
+
+# -------------------------------------------------------------------- submission
+def _task_script(sweep):
+    path = slurm_dir(sweep.folder) / "task.sh"
+    text = ("#!/bin/bash\n"
+            "# One task of an ljbreak sweep's job array: run number $SLURM_ARRAY_TASK_ID of\n"
+            "# sweep.json (written by ljbreak sweep --scheduler slurm; arguments: its options).\n"
+            f"exec {shlex.quote(sys.executable)} -m ljbreak.slurm task "
+            f"{shlex.quote(str(sweep.folder))} \"$SLURM_ARRAY_TASK_ID\" \"$@\"\n")
+    write_atomic(path, text)
+    path.chmod(0o755)
+    return path
+
+
+def _max_array_size():
+    out = _query([_tool("scontrol"), "show", "config"], "the scheduler's configuration")
+    m = re.search(r"^MaxArraySize\s*=\s*(\d+)", out, re.M)
+    return int(m.group(1)) if m else 1001
+
+
+def _sbatch(sweep, opts, indices, task_args, dependency=None, label="runs"):
+    """Submit one array over ``indices`` of the sweep's runs; its job ID."""
+    spec = ",".join(map(str, indices)) + (f"%{opts.throttle}" if opts.throttle else "")
+    logs = slurm_dir(sweep.folder) / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    cmd = [_tool("sbatch"), "--parsable", f"--array={spec}",
+           f"--job-name=ljbreak-{label}-{sweep.folder.name}"[:60], f"--chdir={sweep.folder}",
+           f"--output={logs}/%A_%a.out", *opts.sbatch_args()]
+    if dependency:
+        cmd.append(f"--dependency=afterany:{':'.join(dependency)}")
+    cmd += [str(_task_script(sweep)), *task_args]
+    out = _query(cmd, "sbatch")
+    return out.strip().split(";")[0]
+
+
+def submit(sweep, opts, retry_failed=False, log=print):
+    """Submit every run of ``sweep`` that is neither finished nor queued nor running.
+
+    Returns
+    -------
+    dict
+        ``{"stage1": job or None, "runs": job or None, "submitted": [...run IDs],
+        "active": [...run IDs already queued or running], "finished": n}``.
+    """
+    sweep.lock()
+    sweep.write_manifest()
+    (sweep.folder / "stage1-cache").mkdir(exist_ok=True)
+    jobs = read_jobs(sweep.folder)
+    active = active_runs(sweep.folder)
+    todo = [i for i, r in enumerate(sweep.runs)
+            if not sweep.finished(r, retry_failed) and r.run_id not in active]
+    result = {"stage1": None, "runs": None, "submitted": [sweep.runs[i].run_id for i in todo],
+              "active": sorted(active), "finished": sum(1 for r in sweep.runs if sweep.finished(r))}
+    if not todo:
+        return result
+    if max(todo) >= _max_array_size():
+        raise LJBreakInputError(f"the sweep has {len(sweep.runs)} runs; the scheduler's "
+                                f"MaxArraySize ({_max_array_size()}) allows array indices "
+                                f"below it only: split the sweep")
+    # a group's first unfinished run computes its packing, unless one of its runs is ok
+    # (the packing is cached) or one is queued or running already (the others wait for it)
+    seeds, rest, waits = [], [], set()
+    groups = {}
+    for i in todo:
+        groups.setdefault(sweep.stage1_key(sweep.runs[i]), []).append(i)
+    for key, members in groups.items():
+        run0 = sweep.runs[members[0]]
+        pending_seed = [jobs[r.run_id]["job"] for r in sweep.runs
+                        if r.run_id in active and sweep.stage1_key(r) == key]
+        if _seeded(sweep, run0):
+            rest += members
+        elif pending_seed:
+            waits.update(pending_seed)
+            rest += members
+        else:
+            seeds.append(members[0])
+            rest += members[1:]
+    task_args = ["--launcher", opts.launcher] + (["--retry-failed"] if retry_failed else [])
+    stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+    if seeds:
+        result["stage1"] = _sbatch(sweep, opts, sorted(seeds), task_args, label="stage1")
+        jobs.update({sweep.runs[i].run_id: {"job": f"{result['stage1']}_{i}", "submitted": stamp}
+                     for i in seeds})
+        waits.add(result["stage1"])
+        _write_jobs(sweep.folder, jobs)
+        log(f"[slurm] job {result['stage1']}: {len(seeds)} run(s) that compute a stage-1 "
+            f"packing first")
+    if rest:
+        result["runs"] = _sbatch(sweep, opts, sorted(rest), task_args,
+                                 dependency=sorted(waits) or None, label="runs")
+        jobs.update({sweep.runs[i].run_id: {"job": f"{result['runs']}_{i}", "submitted": stamp}
+                     for i in rest})
+        _write_jobs(sweep.folder, jobs)
+        log(f"[slurm] job {result['runs']}: {len(rest)} run(s)"
+            + (f", after {', '.join(sorted(waits))}" if waits else ""))
+    return result
+
+
+def _write_jobs(folder, jobs):
+    write_atomic(slurm_dir(folder) / "jobs.json", json.dumps(jobs, indent=2, sort_keys=True) + "\n")
+
+
+def options_from_args(args, nprocs):
+    """:class:`Options` from the ``ljbreak sweep`` command line."""
+    return Options(ranks=nprocs, partition=args.partition, time=args.time, nodes=args.nodes,
+                   account=args.account, extra=shlex.split(args.sbatch or ""),
+                   launcher=args.launcher, throttle=args.jobs)
+
+
+def cli_submit(folder, runs, deck, nprocs, args):
+    """``ljbreak sweep|presets ... --scheduler slurm``: check, plan, submit; exit status."""
+    from .precheck import check_values
+    from .sweep import Sweep
+
+    opts = options_from_args(args, nprocs)
+    check(opts)
+    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs)
+    if not sweep.resuming:
+        check_values(sweep.deck, runs)
+    res = submit(sweep, opts, retry_failed=args.retry_failed,
+                 log=lambda line: print(line, file=sys.stderr))
+    print(f"[ljbreak] {len(res['submitted'])} run(s) submitted, {len(res['active'])} still "
+          f"queued or running, {res['finished']} finished, in {sweep.folder}", file=sys.stderr)
+    print(f"[ljbreak] follow: ljbreak status {sweep.folder}; when done: ljbreak report "
+          f"{sweep.folder}")
+    print(f"[ljbreak] output folder: {sweep.folder}")
+    return 0
+
+
+def refuse_local_while_queued(folder):
+    """A local sweep must not run runs that SLURM tasks hold."""
+    if not (slurm_dir(folder) / "jobs.json").is_file() or not shutil.which("squeue"):
+        return
+    active = active_runs(folder)
+    if active:
+        raise LJBreakInputError(f"{folder}: {len(active)} run(s) of this sweep are queued or "
+                                f"running on SLURM; wait for them (ljbreak status {folder}) or "
+                                f"scancel them before running it here")
+
+
+# -------------------------------------------------------------------- one task
+def run_task(folder, index, launcher="srun", retry_failed=False):
+    """Run run ``index`` of the sweep in ``folder`` and record it; the exit status.
+
+    0: done ok, or nothing to do (finished, or run by another task right now);
+    1: the run failed (recorded); 128 + signal: stopped by the scheduler, left
+    unfinished (no summary), so that the next submission runs it again.
+    """
+    sweep = load_sweep(folder)
+    if not 0 <= index < len(sweep.runs):
+        raise LJBreakInputError(f"task {index}: the sweep has runs 0..{len(sweep.runs) - 1}")
+    run = sweep.runs[index]
+    locks = slurm_dir(sweep.folder) / "locks"
+    with _flock(locks / f"{run.run_id}.lock", block=False) as mine:
+        if not mine:
+            print(f"[slurm] {run.run_id}: another task is running it; nothing to do", flush=True)
+            return 0
+        if sweep.finished(run, retry_failed):
+            print(f"[slurm] {run.run_id}: finished already; nothing to do", flush=True)
+            return 0
+        if _seeded(sweep, run):
+            return _run_and_record(sweep, run, launcher)
+        # no packing yet: compute it alone, or wait for the task of this group that does
+        with _flock(locks / f"stage1-{_group_name(sweep, run)}.lock"):
+            return _run_and_record(sweep, run, launcher)
+
+
+def _run_and_record(sweep, run, launcher):
+    stopped = []
+
+    def stop(signum, frame):
+        stopped.append(signum)
+        if proc.poll() is None:
+            proc.send_signal(signum)
+
+    cmd = sweep.prepare_run(run, launcher=launcher_words(launcher, sweep.nprocs))
+    print(f"[slurm] {run.run_id}: {' '.join(cmd)}", flush=True)
+    t0 = time.time()
+    with open(sweep.run_dir(run) / "stdout.txt", "w") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1):
+        signal.signal(sig, stop)
+    rc = proc.wait()
+    # the scheduler signals every process of the step at once; give ours a moment
+    if rc != 0 and not stopped:
+        time.sleep(0.5)
+    if stopped or rc in (-signal.SIGTERM, -signal.SIGKILL):
+        sig = stopped[0] if stopped else -rc
+        print(f"[slurm] {run.run_id}: stopped by signal {sig} (scancel or the time limit); "
+              f"left unfinished, the next submission runs it again", flush=True)
+        return 128 + sig
+    s = sweep.record(run, rc, time.time() - t0)
+    with _flock(slurm_dir(sweep.folder) / "locks" / "table.lock"):
+        sweep.write_table()
+    print(f"[slurm] {run.run_id}: {s['status']}"
+          + (f" ({s.get('reason')})" if s["status"] != "ok" else ""), flush=True)
+    return 0 if s["status"] == "ok" else 1
+
+
+def main(argv=None):
+    """``python -m ljbreak.slurm task SWEEP INDEX [--launcher srun|mpirun] [--retry-failed]``."""
+    p = argparse.ArgumentParser(prog="python -m ljbreak.slurm", description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    t = sub.add_parser("task", help="run one run of a sweep (a job array's task)")
+    t.add_argument("folder")
+    t.add_argument("index", type=int)
+    t.add_argument("--launcher", default="srun", choices=("srun", "mpirun"))
+    t.add_argument("--retry-failed", action="store_true")
+    a = p.parse_args(argv)
+    try:
+        return run_task(a.folder, a.index, a.launcher, a.retry_failed)
+    except LJBreakInputError as err:
+        print(f"ljbreak.slurm: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""``ljbreak status DIR``: where each run of a sweep stands, local or on SLURM.
+
+From the folder: ``done`` (``summary.json`` ok) and ``failed`` (failed, with its
+reason). For the others, from the scheduler (``squeue``/``sacct``) for a sweep
+submitted with ``--scheduler slurm``: ``queued`` (with SLURM's reason, e.g.
+waiting for the stage-1 runs) or ``running``; else ``running`` when a local
+sweep process holds the folder and has started the run; else ``unfinished``
+(never started, or stopped: cancelled, killed, its time limit; what a resume
+runs again), with the scheduler's last word on it where it has one.
+"""
+
+import fcntl
+import shutil
+
+from . import slurm
+from .errors import LJBreakInputError
+
+STATES = ("done", "failed", "running", "queued", "unfinished")
+
+
+def _local_sweep_running(folder):
+    """Does a local sweep process hold the folder's lock?"""
+    path = folder / "sweep.lock"
+    if not path.is_file():
+        return False
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(f, fcntl.LOCK_UN)
+    return False
+
+
+def sweep_status(folder):
+    """One dict per run: ``run_id``, ``label``, ``state`` (one of :data:`STATES`), ``detail``."""
+    sweep = slurm.load_sweep(folder)
+    jobs = slurm.read_jobs(sweep.folder)
+    states = {}
+    if jobs and shutil.which("squeue"):
+        try:
+            states = slurm.job_states([j["job"] for j in jobs.values()])
+        except LJBreakInputError:
+            states = {}  # scheduler unreachable: the folders still tell done and failed
+    local = _local_sweep_running(sweep.folder)
+    rows = []
+    for r in sweep.runs:
+        s = sweep.summary(r)
+        job = jobs.get(r.run_id, {}).get("job")
+        queue = states.get(job, "")
+        if s is not None:
+            state = "done" if s.get("status") == "ok" else "failed"
+            detail = s.get("reason", "") if state == "failed" else ""
+        elif queue in slurm.ACTIVE:
+            state, detail = slurm.ACTIVE[queue], f"job {job} {queue}"
+        elif local and (sweep.run_dir(r) / "params.json").is_file():
+            state, detail = "running", "local sweep"
+        else:
+            state = "unfinished"
+            detail = f"job {job} {queue or 'not known to the scheduler'}" if job else ""
+        rows.append({"run_id": r.run_id, "label": r.label, "state": state, "detail": detail,
+                     "job": job or ""})
+    return rows
+
+
+def cmd_status(args):
+    """Print the table and a count per state; exit status 0."""
+    rows = sweep_status(args.folder)
+    width = max(len(r["run_id"]) for r in rows)
+    for r in rows:
+        print(f"{r['run_id']:{width}s}  {r['state']:10s}  {r['label']}"
+              + (f"  ({r['detail']})" if r["detail"] else ""))
+    counts = {s: sum(1 for r in rows if r["state"] == s) for s in STATES}
+    print(", ".join(f"{n} {s}" for s, n in counts.items() if n) + f" of {len(rows)} runs")
+    return 0

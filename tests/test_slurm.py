@@ -1,0 +1,197 @@
+"""Sweeps on a real SLURM (tests/slurm_cluster.py: munged, slurmctld, slurmd on this machine).
+
+One small sweep of the TINY problem, 4 runs in 2 stage-1 groups: a group's first
+run fails at run time (stack_tmax = 20 passes the deck's checks, stage 1 does not
+settle in time), one run is cancelled with scancel while it runs; a resume runs
+only the cancelled run, one with --retry-failed only the failed one; the table
+then equals a local sweep's of the same runs. The cluster tests run on the
+current build only (CI time); the bad-input tests that need no cluster on both.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from conftest import FLAVOR, child_env
+from ljbreak_sweeplib import REPO, TINY, table_without_timing, wait_for
+from slurm_cluster import ClusterError, SlurmCluster
+
+SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
+# order matters: weakA and badB are their groups' first runs, so they compute stage 1
+RUNS = {"weakA": "preset=weak", "longA": "preset=weak t_end=100",
+        "badB": "stack_tmax=20 seed=12345", "weakB": "preset=weak seed=12345"}
+SWEEP = [*SET, *[a for n, v in RUNS.items() for a in ("--run", f"name={n} {v}")], "--no-progress"]
+
+
+def ljbreak(*args, env=None, timeout=300):
+    return subprocess.run([sys.executable, "-m", "ljbreak", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO,
+                          env=env or child_env())
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    if FLAVOR != "current":
+        pytest.skip("the SLURM tests run on the current build only (CI time)")
+    c = SlurmCluster(tmp_path_factory.mktemp("slurm"))
+    try:
+        c.start()
+    except ClusterError as err:
+        c.stop()
+        if os.environ.get("CI"):
+            pytest.fail(f"SLURM did not start (CI must run these tests): {err}")
+        pytest.skip(f"SLURM did not start: {err}")
+    yield c
+    c.stop()
+
+
+def _ids(folder):
+    runs = json.loads((folder / "sweep.json").read_text())["runs"]
+    return {r["name"]: r["run_id"] for r in runs}
+
+
+def _summary(folder, run_id):
+    path = folder / "runs" / run_id / "summary.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _wait_idle(cluster, timeout=150):
+    assert wait_for(lambda: not cluster.squeue(), timeout), (cluster.squeue(), cluster.logs())
+
+
+def _task_lines(folder, run_id):
+    """The outcome lines of every task that worked on ``run_id``."""
+    lines = []
+    for log in sorted((folder / "slurm" / "logs").glob("*.out")):
+        lines += [s for s in log.read_text().splitlines()
+                  if s.startswith(f"[slurm] {run_id}: ") and not s.startswith(f"[slurm] {run_id}: /")]
+    return lines
+
+
+def _status(folder, env):
+    p = ljbreak("status", folder, env=env)
+    assert p.returncode == 0, p.stderr
+    return {line.split()[0]: line for line in p.stdout.splitlines()[:-1]}, p.stdout
+
+
+def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
+    env = cluster.env(child_env())
+    out = tmp_path / "sweep"
+    p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", "--partition",
+                "debug", env=env)
+    assert p.returncode == 0, p.stderr
+    assert "2 run(s) that compute a stage-1 packing first" in p.stderr, p.stderr
+    ids = _ids(out)
+    jobs = json.loads((out / "slurm" / "jobs.json").read_text())
+    assert sorted(jobs) == sorted(ids.values())
+    first = jobs[ids["weakA"]]["job"].split("_")[0]
+    assert jobs[ids["badB"]]["job"] == f"{first}_2"            # the stage-1 array: runs 0 and 2
+    second = jobs[ids["longA"]]["job"].split("_")[0]
+    assert second != first and jobs[ids["weakB"]]["job"] == f"{second}_3"
+
+    # submitted again at once: everything is queued, running or finished, nothing goes twice
+    again = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
+    assert again.returncode == 0 and "0 run(s) submitted" in again.stderr, again.stderr
+    assert json.loads((out / "slurm" / "jobs.json").read_text()) == jobs
+
+    # cancel longA while its LAMMPS runs
+    long_dir = out / "runs" / ids["longA"]
+    job = jobs[ids["longA"]]["job"]
+    assert wait_for(lambda: f"{job}|RUNNING" in cluster.squeue()
+                    and (long_dir / "out" / "log.lammps").is_file(), 120), cluster.squeue()
+    subprocess.run(["scancel", job], env=env, check=True)
+    _wait_idle(cluster)
+    states, text = _status(out, env)
+    assert _summary(out, ids["longA"]) is None
+    assert "unfinished" in states[ids["longA"]] and "CANCELLED" in states[ids["longA"]], text
+    assert "failed" in states[ids["badB"]] and "stack_tmax = 20" in states[ids["badB"]], text
+    assert all("done" in states[ids[n]] for n in ("weakA", "weakB")), text
+    assert text.splitlines()[-1] == "2 done, 1 failed, 1 unfinished of 4 runs"
+    # stage 1 computed once per group: by weakA, and (badB failing) by weakB alone
+    logs = {n: (out / "runs" / rid / "out" / "log.lammps").read_text() for n, rid in ids.items()
+            if n != "longA"}
+    computing = [n for n, log in logs.items() if "\nsoil_layer: stage 1: computing" in log]
+    assert computing == ["weakA", "badB", "weakB"], computing
+    assert "\nsoil_layer: stage 1: reusing" in (long_dir / "out" / "log.lammps").read_text()
+    assert len(list((out / "stage1-cache").glob("*.restart"))) == 2
+
+    # resume: only the cancelled run; then --retry-failed: only the failed one
+    kept = {n: (out / "runs" / rid / "summary.json").stat().st_mtime_ns for n, rid in ids.items()
+            if n != "longA"}
+    p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
+    assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
+    _wait_idle(cluster)
+    assert _summary(out, ids["longA"])["status"] == "ok"
+    p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", "--retry-failed",
+                env=env)
+    assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
+    _wait_idle(cluster)
+    now = {n: (out / "runs" / ids[n] / "summary.json").stat().st_mtime_ns for n in kept}
+    assert [now[n] == kept[n] for n in ("weakA", "badB", "weakB")] == [True, False, True]
+    # badB now reuses the packing that weakB computed: stack_tmax only limits stage 1
+    assert _summary(out, ids["badB"])["status"] == "ok"
+    # every run ran once, badB twice (asked for), longA once after its cancelled attempt
+    outcomes = {n: _task_lines(out, rid) for n, rid in ids.items()}
+    assert [len(outcomes[n]) for n in RUNS] == [1, 2, 2, 1], outcomes
+    assert "stopped by signal" in outcomes["longA"][0] and outcomes["longA"][1].endswith(": ok")
+
+    # the same table as a local sweep of the same runs, also retried; status as for it
+    local = tmp_path / "local"
+    p = ljbreak("sweep", local, *SWEEP, "-j", "2", "--no-report")
+    assert p.returncode == 1, p.stderr[-2000:]
+    _, text = _status(local, env)
+    assert text.splitlines()[-1] == "3 done, 1 failed of 4 runs"
+    p = ljbreak("sweep", local, *SWEEP, "--no-report", "--retry-failed")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert table_without_timing(out / "results.csv") == table_without_timing(local / "results.csv")
+    p = ljbreak("report", out, "--no-movie", env=env)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert (out / "report.html").is_file()
+
+
+def test_unknown_partition(cluster, tmp_path):
+    out = tmp_path / "s"
+    p = ljbreak("sweep", out, *SET, "--scheduler", "slurm", "--partition", "gpu-huge",
+                env=cluster.env(child_env()))
+    assert p.returncode == 2, p.stderr
+    assert "--partition 'gpu-huge': no such partition (sinfo lists: debug)" in p.stderr
+    assert not out.exists()
+
+
+# ----------------------------------------------------------------- bad input, no cluster
+@pytest.mark.parametrize("text", ["", "abc", "1:2:3:4", "1-", "-5", "1-2:3:4:5", "10m", "1.5"])
+def test_time_limit_that_cannot_parse(tmp_path, text):
+    out = tmp_path / "s"
+    _fake_sbatch(tmp_path)
+    p = ljbreak("sweep", out, *SET, "--scheduler", "slurm", "--time", text,
+                env={**child_env(), "PATH": f"{tmp_path}:{os.environ['PATH']}"})
+    assert p.returncode == 2, p.stderr
+    assert f"--time {text!r}: not a SLURM time limit" in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists()
+
+
+def _fake_sbatch(folder):
+    """An ``sbatch`` on PATH that fails if called: the time is refused before it is."""
+    path = folder / "sbatch"
+    path.write_text("#!/bin/sh\necho called >&2\nexit 99\n")
+    path.chmod(0o755)
+
+
+def test_time_limit_formats():
+    from ljbreak.slurm import parse_time
+    # MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS (sbatch(1), --time)
+    assert [parse_time(t) for t in ("30", "30:15", "2:00:00", "1-12", "1-2:30", "1-02:03:04")] == \
+        [30 * 60, 30 * 60 + 15, 2 * 3600, 36 * 3600, 26 * 3600 + 30 * 60, 86400 + 7384]
+
+
+def test_no_sbatch_on_path(tmp_path):
+    out = tmp_path / "s"
+    (tmp_path / "bin").mkdir()
+    p = ljbreak("sweep", out, *SET, "--scheduler", "slurm",
+                env={**child_env(), "PATH": str(tmp_path / "bin")})
+    assert p.returncode == 2, p.stderr
+    assert "--scheduler slurm: no sbatch on PATH" in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists()
