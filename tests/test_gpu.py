@@ -17,8 +17,8 @@ import pytest
 
 from conftest import FLAVOR
 from ljbreak_testlib import (THERMO_EXACT, all_thermo_rows, fcc_lattice, gpu_deck_head,
-                             hex_lattice, read_dump, run_deck, tension_commands,
-                             tension_specimen, write_data)
+                             hex_lattice, hex_lattice_box, read_dump, run_deck,
+                             tension_commands, tension_specimen, write_data)
 
 pytestmark = pytest.mark.skipif(
     FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
@@ -228,3 +228,23 @@ def test_restart_across_devices(tmp_path, first, second, nprocs):
         assert_close([r[key] for r in moved], [r[key] for r in stayed], key, tol=1e-8)
     for key in ("x", "y", "vx", "vy"):
         assert_close(moved_dump[key], stayed_dump[key], key, tol=1e-8)
+
+
+def test_more_breaks_than_the_event_list_holds(tmp_path):
+    """Every bond of a 4,608-atom lattice breaks in one step: 27,648 bond ends, against a
+    first event list of 1,024: the device grows it and runs the step again."""
+    body = "\n".join([
+        "{head}", hex_lattice_box(48, 48), "pair_style lj/break", "pair_coeff 1 1 1.0 1.0",
+        "compute net all pair lj/break",
+        "thermo_style custom step pe c_net[1] c_net[2] c_net[3]", THERMO_EXACT, "thermo 1",
+        "fix 1 all nve", "fix 2 all enforce2d", "run 0",
+        "change_box all x scale 1.15 y scale 1.15 remap", "run 2"])
+    rows = {}
+    for device, head in (("gpu", gpu_deck_head()), ("cpu", "newton on")):
+        _, run = run_case(tmp_path, device, body.replace("{head}", head), 1, {})
+        rows[device] = all_thermo_rows(run.log)[-1]
+    assert rows["cpu"]["c_net[2]"] == 3 * 4608 and rows["cpu"]["c_net[1]"] == 0
+    for key in ("c_net[1]", "c_net[2]"):
+        assert rows["gpu"][key] == rows["cpu"][key], key
+    for key in ("PotEng", "c_net[3]"):
+        assert_close(rows["gpu"][key], rows["cpu"][key], key)
