@@ -39,7 +39,7 @@ def particles(W, H, a=1.0):
     return (round(H / (a * math.sqrt(3) / 2)) + OBSTACLE_ROWS) * round(W / a)
 
 
-def run_deck(tmp_path, **variables):
+def run_deck(tmp_path, env=None, **variables):
     """Run the deck in an empty cwd; return (exit status, screen output).
 
     Also checks that the run left no temporary number-check folder or verdict
@@ -50,10 +50,12 @@ def run_deck(tmp_path, **variables):
     cmd = ["lmp", "-in", str(DECK), "-log", "none", "-nocite", "-echo", "none"]
     args = {"size": "small", "outdir": tmp_path / "out", "cache": tmp_path / "cache",
             **variables}
+    args = {key: value for key, value in args.items() if value is not None}
     for key, value in args.items():
         cmd += ["-var", key, str(value)]
     with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, stdin=subprocess.DEVNULL, env=child_env()) as proc:
+                          text=True, stdin=subprocess.DEVNULL,
+                          env={**child_env(), **(env or {})}) as proc:
         try:
             output, _ = proc.communicate(timeout=120)
         except subprocess.TimeoutExpired:
@@ -153,3 +155,14 @@ def test_size_limit_is_a_variable(tmp_path):
                    f"more than max_particles = {n - 1}; raise -var max_particles if you mean it",
                    max_particles=n - 1)
     assert_passes(tmp_path / "raised", max_particles=n)
+
+
+def test_output_root_with_dash_and_dot(tmp_path):
+    """$LJBREAK_OUTPUT is a path: "-" and "." in it once stopped an "if" of the deck."""
+    root = tmp_path / "my-runs.d"
+    rc, output = run_deck(tmp_path, env={"LJBREAK_OUTPUT": str(root)}, outdir=None, cache=None,
+                          stage=2)
+    assert rc == 1
+    assert error_lines(output)[0].startswith(
+        f"{ERR}stage = 2: no stage-1 restart for these parameters: {root}/stage1-cache/"), output
+    assert not root.exists()
