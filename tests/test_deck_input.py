@@ -166,3 +166,25 @@ def test_output_root_with_dash_and_dot(tmp_path):
     assert error_lines(output)[0].startswith(
         f"{ERR}stage = 2: no stage-1 restart for these parameters: {root}/stage1-cache/"), output
     assert not root.exists()
+
+
+def test_leftovers_of_killed_runs_are_removed(tmp_path):
+    """A run killed between the number check and its clean-up leaves its scratch files;
+    the next run removes those whose process is gone, and keeps a live one's."""
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    live = subprocess.Popen(["sleep", "60"])
+    try:
+        stale = [Path(f"/tmp/ljbreak-numcheck-{pid}") for pid in (gone.pid, live.pid)]
+        for folder in stale:
+            folder.mkdir(exist_ok=True)
+            (folder / "D").write_text("1\n")
+            folder.with_suffix(".in").write_text("")
+        assert_passes(tmp_path)
+        assert not stale[0].exists() and not stale[0].with_suffix(".in").exists()
+        assert stale[1].is_dir() and stale[1].with_suffix(".in").is_file()
+    finally:
+        live.kill()
+        live.wait()
+        for folder in stale:
+            subprocess.run(["rm", "-rf", str(folder), str(folder.with_suffix(".in"))])
