@@ -1,0 +1,212 @@
+"""Stage 2 continued across a job's time limit: ``-var resume DIR`` (inputs/soil_layer.in).
+
+A TINY run (ljbreak_sweeplib) with a restart every time unit is killed (SIGKILL, its
+process group) once its first restart.<step> exists, and continued into a new outdir;
+its t_end results must equal an uninterrupted run's to the printed digits. The
+restart it continues from is the newest one its log shows whole, which the test
+works out from the files. A second case continues after the removal from a copy of
+a finished run cut back, with its newest restart half-written. What is bitwise equal
+at t_end (final.restart) is printed, not asserted: read_restart's setup rebuilds the
+neighbour lists, which changes the order of the force sums (tests/test_restart.py).
+"""
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import child_env, mpirun_prefix, new_lammps
+from ljbreak_sweeplib import DECK, TINY, wait_for
+
+VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
+RESULT = re.compile(r"^soil_layer: t_end = .*$", re.M)
+NUMBER = re.compile(r"(intact|broken|broken[ _]fraction|sag|released) ?= ?([-+.\de]+)")
+
+
+def deck(outdir, cache, nprocs=1, popen=False, **extra):
+    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", str(DECK), "-log", "none", "-nocite"]
+    for k, v in {**VARS, "outdir": outdir, "cache": cache, **extra}.items():
+        cmd += ["-var", k, str(v)]
+    kw = dict(cwd=outdir.parent, stdin=subprocess.DEVNULL, env=child_env(), text=True)
+    if popen:
+        return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True, **kw)
+    return subprocess.run(cmd, capture_output=True, timeout=300, **kw)
+
+
+def _working_in(outdir):
+    """Pids of the live processes whose command line names ``outdir`` (the run's ranks)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        try:
+            words = (entry / "cmdline").read_bytes().split(b"\0")
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            continue
+        if entry.name.isdigit() and state != "Z" and os.fsencode(outdir) in words:
+            pids.append(int(entry.name))
+    return pids
+
+
+def kill_all(proc, outdir):
+    """SIGKILL the run as a scheduler would: its launcher's process group, then every rank
+    (Open MPI's mpirun starts its ranks in process groups of their own)."""
+    os.killpg(proc.pid, signal.SIGKILL)
+    for pid in _working_in(outdir):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert wait_for(lambda: not _working_in(outdir), 30)
+
+
+def result(outdir):
+    """The numbers of the deck's t_end line as printed: intact, broken, broken fraction, sag,
+    released (the continued run words them as its COMPLETED line does)."""
+    found = RESULT.findall((outdir / "log.lammps").read_text())
+    assert len(found) == 1, found
+    numbers = {k.replace(" ", "_"): v for k, v in NUMBER.findall(found[0])}
+    assert len(numbers) == 5, found
+    return numbers
+
+
+def whole_restart(outdir):
+    """The newest restart.<step> whose step the log's last thermo block reached."""
+    last, ncols = -1, None
+    for line in (outdir / "log.lammps").read_text().splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            ncols = len(words)
+        elif ncols and len(words) == ncols and words[0].isdigit():
+            last = int(words[0])
+    steps = [int(p.name.split(".")[1]) for p in outdir.glob("restart.*")]
+    return max(s for s in steps if s <= last)
+
+
+def final_state(outdir):
+    """Atom ids, positions and velocities in final.restart, by id (rank 0 holds all)."""
+    lmp = new_lammps()
+    lmp.command("atom_modify map array")
+    lmp.command(f"read_restart {outdir / 'final.restart'}")
+    n = lmp.extract_setting("nlocal")
+    ids, x, v = (np.array(lmp.numpy.extract_atom(k)[:n]) for k in ("id", "x", "v"))
+    lmp.close()
+    order = np.argsort(ids)
+    return ids[order], x[order], v[order]
+
+
+def compare_final(full, cont):
+    a, b = final_state(full), final_state(cont)
+    assert np.array_equal(a[0], b[0])
+    dx, dv = np.abs(a[1] - b[1]).max(), np.abs(a[2] - b[2]).max()
+    print(f"final.restart, continued against uninterrupted: max |dx| = {dx:.3g}, "
+          f"max |dv| = {dv:.3g} ({'bitwise equal' if dx == dv == 0 else 'not bitwise'})")
+    assert dx < 1e-6 and dv < 1e-6
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("resume-cache")
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory, cache):
+    made = {}
+
+    def get(nprocs):
+        if nprocs not in made:
+            out = tmp_path_factory.mktemp(f"full{nprocs}") / "out"
+            p = deck(out, cache, nprocs)
+            assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+            made[nprocs] = out
+        return made[nprocs]
+    return get
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted, nprocs):
+    full = uninterrupted(nprocs)
+    cut = tmp_path / "cut"
+    proc = deck(cut, cache, nprocs, popen=True)
+    try:
+        assert wait_for(lambda: (cut / "restart.200").is_file() or proc.poll() is not None, 120)
+        kill_all(proc, cut)
+    finally:
+        proc.wait()
+    assert not (cut / "COMPLETED").exists(), "the run ended before it was killed"
+    step = whole_restart(cut)
+    cont = tmp_path / "cont"
+    p = deck(cont, cache, nprocs, resume=cut)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    log = (cont / "log.lammps").read_text()
+    assert f"\nsoil_layer: stage 2: continuing {cut} from {cut}/restart.{step} " in log
+    assert result(cont) == result(full)
+    done = (cont / "COMPLETED").read_text()
+    assert done.startswith("soil_layer: completed (continued from")
+    assert [s for s in done.splitlines() if s.startswith("result:")] == \
+        [s for s in (full / "COMPLETED").read_text().splitlines() if s.startswith("result:")]
+    compare_final(full, cont)
+
+
+def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cache, uninterrupted):
+    full = uninterrupted(1)
+    cut = tmp_path / "cut"
+    shutil.copytree(full, cut)
+    for name in ("COMPLETED", "final.restart"):
+        (cut / name).unlink()
+    for p in cut.glob("restart.*"):
+        if int(p.suffix[1:]) > 1600:
+            p.unlink()
+    # killed while writing restart.1600 (t = 8): half a file, and the log ends at t = 7.5
+    data = (cut / "restart.1600").read_bytes()
+    (cut / "restart.1600").write_bytes(data[:len(data) // 2])
+    log = (cut / "log.lammps").read_text().splitlines(keepends=True)
+    end = next(k for k, s in enumerate(log) if s.split()[:1] == ["1600"])
+    (cut / "log.lammps").write_text("".join(log[:end]))
+    assert whole_restart(cut) == 1400
+    cont = tmp_path / "cont"
+    p = deck(cont, cache, resume=cut)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    text = (cont / "log.lammps").read_text()
+    assert f"from {cut}/restart.1400 (t = 7)" in text and "\nsoil_layer: removing" not in text
+    assert result(cont) == result(full)
+    compare_final(full, cont)
+    # continued again (it copied t0.restart): from its own restarts
+    (cont / "COMPLETED").unlink()
+    again = tmp_path / "again"
+    p = deck(again, cache, resume=cont)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    assert result(again) == result(full)
+
+
+@pytest.mark.parametrize("case,words", [
+    ("complete", "that run is complete (it holds COMPLETED): nothing to continue"),
+    ("empty", "no t0.restart or log.lammps there"),
+    ("no_restarts", "no restart.<step> there that its log shows whole"),
+    ("same", "already holds a run"),
+])
+def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
+    full = uninterrupted(1)
+    src = tmp_path / "src"
+    if case == "complete":
+        src = full
+    elif case == "empty":
+        src.mkdir()
+    else:
+        shutil.copytree(full, src)
+        (src / "COMPLETED").unlink()
+        if case == "no_restarts":
+            for p in src.glob("restart.*"):
+                p.unlink()
+    out = src if case == "same" else tmp_path / "cont"
+    before = sorted(p.name for p in src.iterdir())
+    p = deck(out, cache, resume=src)
+    assert p.returncode != 0
+    assert f"ERROR: soil_layer.in:" in p.stdout + p.stderr and words in p.stdout + p.stderr, \
+        (p.stdout + p.stderr)[-1500:]
+    assert sorted(q.name for q in src.iterdir()) == before
