@@ -19,8 +19,10 @@ pytestmark = pytest.mark.skipif(
     FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
 
 DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
-OUTCOME = re.compile(r"soil_layer: t_end = \S+: intact = (\d+), broken = (\d+), "
-                     r"broken fraction = (\S+), sag = (\S+), released = (\S+)")
+# "intact = N, broken = N, broken fraction = F, ..." or "intact=N broken=N broken_fraction=F ..."
+OUTCOME = re.compile(r"soil_layer: t_end = \S+: intact ?= ?(\d+),? broken ?= ?(\d+),? "
+                     r"broken[ _]fraction ?= ?([^,\s]+),? sag ?= ?([^,\s]+),? "
+                     r"released ?= ?([^,\s]+)")
 
 
 def run_soil_layer(folder, preset, device, nprocs=1):
