@@ -10,14 +10,16 @@ current build only (CI time); the bad-input tests that need no cluster on both.
 
 import json
 import os
+import re
 import subprocess
 import sys
 
 import pytest
 
 from conftest import FLAVOR, child_env
-from ljbreak_sweeplib import REPO, TINY, table_without_timing, wait_for
+from ljbreak_sweeplib import DECK, REPO, TINY, table_without_timing, wait_for
 from slurm_cluster import ClusterError, SlurmCluster
+from test_stage2_resume import result
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 # order matters: weakA and badB are their groups' first runs, so they compute stage 1
@@ -150,6 +152,38 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     p = ljbreak("report", out, "--no-movie", env=env)
     assert p.returncode == 0, p.stderr[-2000:]
     assert (out / "report.html").is_file()
+
+
+def chain_script():
+    """docs/cluster.md's soil_layer_chain.sh, its #SBATCH resources set for one core here."""
+    text = (REPO / "docs" / "cluster.md").read_text()
+    script = re.search(r"```bash\n(#!/bin/bash\n# soil_layer_chain\.sh.*?)```", text, re.S).group(1)
+    return re.sub(r"(?m)^#SBATCH .*$", "#SBATCH --job-name=soil-chain --ntasks=1 --time=5", script)
+
+
+def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
+    env = cluster.env(child_env())
+    (tmp_path / "soil_layer_chain.sh").write_text(chain_script())
+    run = tmp_path / "chain"
+    variables = [a for k, v in {**TINY, "preset": "weak", "t_end": "60", "restart_dt": "1"}.items()
+                 for a in ("-var", k, v)]
+    env.update(DECK=str(DECK), RUN=str(run), VARS=" ".join(variables))
+    full = tmp_path / "full"
+    p = subprocess.run(["lmp", "-in", DECK, *variables, "-var", "outdir", full, "-var", "cache",
+                        tmp_path / "cache", "-log", "none", "-nocite"], capture_output=True,
+                       text=True, env=env, cwd=tmp_path, timeout=300)
+    assert p.returncode == 0, p.stdout[-2000:]
+    first = subprocess.run(["sbatch", "--parsable", "soil_layer_chain.sh"], capture_output=True,
+                           text=True, env=env, cwd=tmp_path, check=True).stdout.strip()
+    # the first job ends after its first restart, as at its time limit (SIGTERM, then SIGKILL)
+    assert wait_for(lambda: (run / "part-1" / "restart.200").is_file(), 120), cluster.squeue()
+    subprocess.run(["scancel", first], env=env, check=True)
+    _wait_idle(cluster)
+    assert not (run / "part-1" / "COMPLETED").exists()
+    log = (run / "part-2" / "log.lammps").read_text()
+    assert f"\nsoil_layer: stage 2: continuing {run}/part-1 from {run}/part-1/restart." in log
+    assert (run / "part-2" / "COMPLETED").is_file() and not (run / "part-3").exists()
+    assert result(run / "part-2") == result(full)
 
 
 def test_unknown_partition(cluster, tmp_path):
