@@ -94,6 +94,13 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     second = jobs[ids["longA"]]["job"].split("_")[0]
     assert second != first and jobs[ids["weakB"]]["job"] == f"{second}_3"
 
+    # at once: a local sweep in the folder refuses; status names the jobs
+    local_here = ljbreak("sweep", out, *SWEEP, "--no-report", env=env)
+    assert local_here.returncode == 2 and "queued or running on SLURM" in local_here.stderr
+    states, text = _status(out, env)
+    assert all(re.search(rf"  (queued|running)  .*\(job {jobs[rid]['job']} [A-Z]+\)$|  done  ",
+                         states[rid]) for rid in ids.values()), text
+    assert re.search(r"\d+ (queued|running)", text.splitlines()[-1]), text
     # submitted again at once: everything is queued, running or finished, nothing goes twice
     again = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
     assert again.returncode == 0 and "0 run(s) submitted" in again.stderr, again.stderr
