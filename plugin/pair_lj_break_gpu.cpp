@@ -16,7 +16,7 @@
 #include "neighbor.h"
 #include "suffix.h"
 
-#include <cmath>
+#include <algorithm>
 #include <type_traits>
 
 using namespace LAMMPS_NS;
@@ -123,7 +123,7 @@ void PairLJBreakGPU::init_style()
                                        gamma, force->special_lj, atom->nlocal,
                                        atom->nlocal + atom->nghost, max_nbors, maxspecial,
                                        cell_size, gpu_mode, screen);
-  int worst = success;
+  int worst;
   MPI_Allreduce(&success, &worst, 1, MPI_INT, MPI_MIN, world);
   if (worst == LJBREAK_GPU_UNSAFE_LANES)
     error->all(FLERR,
