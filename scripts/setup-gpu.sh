@@ -67,6 +67,17 @@ say "LAMMPS ($prec): building in $build (5-8 min on 2 cores; log $build/build.lo
 mkdir -p "$build"
 start=$SECONDS
 cmake -S "$src/cmake" -B "$build" -G Ninja "${flags[@]}" > "$build/build.log" 2>&1
-ninja -C "$build" -j2 >> "$build/build.log" 2>&1 || { tail -30 "$build/build.log" >&2; exit 1; }
+# a progress line every minute: ninja's [done/total] from the log
+ninja -C "$build" -j2 >> "$build/build.log" 2>&1 &
+ninja_pid=$!
+next=60
+while kill -0 "$ninja_pid" 2>/dev/null; do
+    sleep 1
+    if ((SECONDS - start >= next)); then
+        say "LAMMPS ($prec): $(grep -o '^\[[0-9]*/[0-9]*\]' "$build/build.log" | tail -1) after $((SECONDS - start)) s"
+        next=$((next + 60))
+    fi
+done
+wait "$ninja_pid" || { tail -30 "$build/build.log" >&2; exit 1; }
 echo "$stamp" > "$build/.ljbreak-stamp"
 say "LAMMPS ($prec): built in $((SECONDS - start)) s"
