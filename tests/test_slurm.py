@@ -172,7 +172,7 @@ def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
     env = cluster.env(child_env())
     (tmp_path / "soil_layer_chain.sh").write_text(chain_script())
     run = tmp_path / "chain"
-    variables = [a for k, v in {**TINY, "preset": "weak", "t_end": "60", "restart_dt": "1"}.items()
+    variables = [a for k, v in {**TINY, "preset": "weak", "t_end": "200", "restart_dt": "1"}.items()
                  for a in ("-var", k, v)]
     env.update(DECK=str(DECK), RUN=str(run), VARS=" ".join(variables))
     full = tmp_path / "full"
@@ -191,6 +191,22 @@ def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
     assert f"\nsoil_layer: stage 2: continuing {run}/part-1 from {run}/part-1/restart." in log
     assert (run / "part-2" / "COMPLETED").is_file() and not (run / "part-3").exists()
     assert result(run / "part-2") == result(full)
+
+
+def test_task_runs_its_ranks_under_srun(cluster, tmp_path):
+    # (--launcher mpirun is python -m ljbreak.mpirun, as in local sweeps; 2 ranks of TINY take
+    # ~25 s with the suite's MPICH yield settings, so only t = 4 and only srun here)
+    env = cluster.env(child_env())
+    out = tmp_path / "sweep"
+    p = ljbreak("sweep", out, *SET, "--run", "name=w preset=weak t_end=4", "--np", "2",
+                "--scheduler", "slurm", env=env)
+    assert p.returncode == 0, p.stderr
+    _wait_idle(cluster)
+    rid = _ids(out)["w"]
+    assert _summary(out, rid)["status"] == "ok", (out / "runs" / rid / "stdout.txt").read_text()
+    assert json.loads((out / "runs" / rid / "runner.json").read_text())["ranks"] == 2
+    command = (out / "runs" / rid / "command.txt").read_text().split()
+    assert command[:3] == ["srun", "--ntasks=2", "--mpi=pmi2"]     # the wheel's MPICH
 
 
 def test_unknown_partition(cluster, tmp_path):

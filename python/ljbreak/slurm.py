@@ -32,6 +32,7 @@ unfinished, without a summary: the next submission runs it again.
 
 import argparse
 import fcntl
+import getpass
 import hashlib
 import json
 import os
@@ -173,8 +174,8 @@ def job_states(job_ids):
     wanted = set(job_ids)
     if not wanted:
         return {}
-    out = _query([_tool("squeue"), "-h", "-r", "-t", "all", "--me", "-o", "%i|%T"],
-                 "the scheduler's queue")
+    out = _query([_tool("squeue"), "-h", "-r", "-t", "all", f"--user={getpass.getuser()}",
+                  "-o", "%i|%T"], "the scheduler's queue")
     states = {}
     for line in out.splitlines():
         jid, _, state = line.strip().partition("|")
@@ -311,10 +312,11 @@ def submit(sweep, opts, retry_failed=False, log=print):
               "active": sorted(active), "finished": sum(1 for r in sweep.runs if sweep.finished(r))}
     if not todo:
         return result
-    if max(todo) >= _max_array_size():
+    limit = _max_array_size()
+    if max(todo) >= limit:
         raise LJBreakInputError(f"the sweep has {len(sweep.runs)} runs; the scheduler's "
-                                f"MaxArraySize ({_max_array_size()}) allows array indices "
-                                f"below it only: split the sweep")
+                                f"MaxArraySize ({limit}) allows array indices below it only: "
+                                f"split the sweep")
     # a group's first unfinished run computes its packing, unless one of its runs is ok
     # (the packing is cached) or one is queued or running already (the others wait for it)
     seeds, rest, waits = [], [], set()
