@@ -244,6 +244,12 @@ def test_time_limit_formats():
         [30 * 60, 30 * 60 + 15, 2 * 3600, 36 * 3600, 26 * 3600 + 30 * 60, 86400 + 7384]
 
 
+def test_slurm_options_without_the_scheduler(tmp_path):
+    p = ljbreak("sweep", tmp_path / "s", *SET, "--partition", "debug", "--time", "10")
+    assert p.returncode == 2 and "--partition, --time: only with --scheduler slurm" in p.stderr
+    assert not (tmp_path / "s").exists()
+
+
 def test_no_sbatch_on_path(tmp_path):
     out = tmp_path / "s"
     (tmp_path / "bin").mkdir()

@@ -387,8 +387,13 @@ def cli_submit(folder, runs, deck, nprocs, args):
     return 0
 
 
-def refuse_local_while_queued(folder):
-    """A local sweep must not run runs that SLURM tasks hold."""
+def refuse_local(folder, args):
+    """A local sweep takes no SLURM options, and must not run runs that SLURM tasks hold."""
+    given = [f"--{k}" for k in ("partition", "time", "nodes", "account", "sbatch")
+             if getattr(args, k, None) is not None]
+    if given:
+        raise LJBreakInputError(f"{', '.join(given)}: only with --scheduler slurm (this sweep "
+                                f"would run here)")
     if not (slurm_dir(folder) / "jobs.json").is_file() or not shutil.which("squeue"):
         return
     active = active_runs(folder)
