@@ -23,7 +23,7 @@ fi
 
 # --- a. Debian packages ------------------------------------------------------
 apt_packages=(lammps liblammps-dev python3-lammps openmpi-bin libopenmpi-dev
-              python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils)
+              python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils munge slurm-wlm)
 # the gpu flavour: OpenCL's loader and headers, PoCL (a CPU OpenCL device), Python headers
 [[ ${1:-} != gpu ]] || apt_packages+=(ocl-icd-opencl-dev opencl-headers pocl-opencl-icd
                                       clinfo python3-dev)
