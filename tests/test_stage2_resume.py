@@ -189,6 +189,7 @@ def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cac
     ("empty", "no t0.restart or log.lammps there"),
     ("no_restarts", "no restart.<step> there that its log shows whole"),
     ("same", "already holds a run"),
+    ("other", "soil_layer: parameters: differs from this one in 1 value(s)"),
 ])
 def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
     full = uninterrupted(1)
@@ -205,7 +206,7 @@ def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
                 p.unlink()
     out = src if case == "same" else tmp_path / "cont"
     before = sorted(p.name for p in src.iterdir())
-    p = deck(out, cache, resume=src)
+    p = deck(out, cache, resume=src, **({"gap": 10} if case == "other" else {}))
     assert p.returncode != 0
     assert f"ERROR: soil_layer.in:" in p.stdout + p.stderr and words in p.stdout + p.stderr, \
         (p.stdout + p.stderr)[-1500:]
