@@ -1,0 +1,141 @@
+"""Direct tension test of the deck's stacked packing, against the ideal lattice.
+
+    scripts/with-lammps FLAVOR python bench/tension.py [--size small|default] [--seeds 3]
+                                                        [--D 1] [--out DIR]
+
+The packing is the deck's stage-1 restart (inputs/soil_layer.in -var stage 1, one per
+jitter seed). The obstacle is deleted and gravity is off; lj/break (D, a = 1) bonds every
+pair within b of the packing at rest, and the periodic window is stretched along x (the
+layer's axis, the direction the supports pull in when the span bends) at a constant strain
+rate, `fix deform ... erate remap x`, with the pair damping gamma (relative velocities: no
+drag on the affine stretching itself). The tensile stress is the force through a vertical
+section over the layer's thickness: sigma = -pxx L_y / H with H the height of the highest
+particle above the obstacle's top row, the same thickness as the deck's density line
+(sigma of a perfect n-row layer is then the lattice stress). The strength is the peak.
+
+Reference: the ideal triangular lattice under uniaxial strain along a bond direction fails
+at sigma = 4.052 D/a^2 (docs/validation.md, from f(b)); the packing has vacancies, grain
+boundaries and a third of the lattice's stiffness (docs/beam.md), so it is weaker.
+Writes DIR/tension-<lammps version>.{json,md} (default DIR = build/tension).
+"""
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from benchlib import DECK, REPO, new_lmp, run_lmp
+from validate import ideal_strength_theory
+
+SEEDS = (2718281, 1618033, 1414213, 1732050, 2236067)
+
+
+def stacked_packing(work, size, seed, extra=()):
+    """The deck's stage-1 restart for a size and seed (computed once into work/cache)."""
+    tag = f"{size}-seed{seed}" + "".join(f"-{v}" for v in extra[1::2])
+    cache = work / "cache" / tag
+    found = sorted(cache.glob("stage1-*.restart"))
+    if found:
+        return found[-1], None
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    log = work / f"stage1-{tag}.log"
+    rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "stage", "1", "-var", "size", size,
+                          "-var", "seed", str(seed), "-var", "outdir", str(work / f"s1-{tag}"),
+                          "-var", "cache", str(cache), *extra], log, timeout=3600)
+    found = sorted(cache.glob("stage1-*.restart"))
+    if rc != 0 or not found:
+        sys.exit(f"tension: stage 1 of the deck failed (rc {rc}), see {log}:\n{out[-500:]}")
+    return found[-1], log
+
+
+def tension(restart, log, D=1.0, rate=3e-4, gamma=0.5, dt=0.005, strain_max=0.06, every=100):
+    """Stretch the packing of ``restart`` along x; return the peak stress and its strain."""
+    lmp = new_lmp(str(log))
+    lmp.commands_string(f"""
+atom_modify map array
+read_restart {restart}
+group obstacle type 2
+delete_atoms group obstacle compress no
+group soil type 1
+variable height equal $(bound(soil,ymax))
+neighbor 0.3 bin
+neigh_modify every 1 delay 0 check yes
+pair_style lj/break
+pair_coeff * * {D!r} 1.0 gamma {gamma!r}
+comm_modify vel yes
+compute net all pair lj/break
+fix nve all nve
+fix e2d all enforce2d
+timestep {dt!r}
+variable strain equal lx/$(lx)-1
+variable sigma equal -pxx*ly/v_height
+thermo_style custom step v_strain v_sigma c_net[2] pxx
+thermo_modify norm no lost ignore
+thermo {every}
+fix pull all deform 1 x erate {rate!r} remap x
+run {int(round(strain_max / rate / dt))}
+""")
+    height = lmp.extract_variable("height", None, 0)
+    lmp.close()
+    curve = thermo_rows(Path(log).read_text(), "v_sigma")
+    peak = max(curve, key=lambda c: c[2])
+    return dict(sigma_peak=peak[2], strain_peak=peak[1], broken_at_peak=peak[3], height=height,
+                curve=[c[1:] for c in curve])
+
+
+def thermo_rows(text, column):
+    """Rows (floats) of the thermo blocks whose header has ``column``."""
+    rows, header = [], None
+    for line in text.splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            header = words if column in words else None
+        elif header and line.startswith("Loop time"):
+            header = None
+        elif header and len(words) == len(header):
+            try:
+                rows.append([float(w) for w in words])
+            except ValueError:
+                pass
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--size", default="small", choices=["small", "default"])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--D", type=float, default=1.0)
+    ap.add_argument("--rate", type=float, default=3e-4)
+    ap.add_argument("--out", default=str(REPO / "build" / "tension"))
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    theory = ideal_strength_theory("x", D=args.D)[0]["sigma_peak"]
+    rows = []
+    for seed in SEEDS[:args.seeds]:
+        t = time.time()
+        restart, _ = stacked_packing(out, args.size, seed)
+        r = tension(restart, out / f"tension-{args.size}-{seed}.log", D=args.D, rate=args.rate)
+        rows.append(dict(seed=seed, **{k: v for k, v in r.items() if k != "curve"}, curve=r["curve"]))
+        print(f"tension: seed {seed}: peak {r['sigma_peak']:.4f} D/a^2 at strain {r['strain_peak']:.4f} "
+              f"({time.time() - t:.0f} s)", flush=True)
+    peaks = [r["sigma_peak"] for r in rows]
+    mean, sd = statistics.mean(peaks), statistics.stdev(peaks) if len(peaks) > 1 else 0.0
+    import lammps
+    version = lammps.lammps(cmdargs=["-log", "none", "-screen", "none"]).version()
+    res = dict(size=args.size, D=args.D, rate=args.rate, lattice_strength=theory, runs=rows,
+               mean=mean, sd=sd, lammps=version)
+    (out / f"tension-{version}.json").write_text(json.dumps(res, indent=1))
+    md = [f"size {args.size}, D = {args.D}, strain rate {args.rate}, LAMMPS {version}", "",
+          "| seed | peak stress (D/a²) | strain at peak | broken bonds at peak |", "|---|---|---|---|"]
+    md += [f"| {r['seed']} | {r['sigma_peak']:.4f} | {r['strain_peak']:.4f} | {r['broken_at_peak']:.0f} |" for r in rows]
+    md += ["", f"mean {mean:.4f} ± {sd:.4f} (sd); ideal lattice (uniaxial strain along a bond): "
+           f"{theory:.4f}; packing / lattice = {mean / theory:.3f}"]
+    (out / f"tension-{version}.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
