@@ -39,7 +39,7 @@ ComputeLJBreakAtom::~ComputeLJBreakAtom()
 
 void ComputeLJBreakAtom::init()
 {
-  const int ifix = modify->find_fix(PairLJBreak::FIX_ID);
+  const int ifix = modify->find_fix(FixLJBreakBonds::ID);
   bonds = (ifix >= 0) ? dynamic_cast<FixLJBreakBonds *>(modify->fix[ifix]) : nullptr;
   if (!bonds) error->all(FLERR, "compute {} needs pair style lj/break", style);
 }

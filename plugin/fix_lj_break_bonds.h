@@ -21,6 +21,9 @@ namespace LAMMPS_NS {
 
 class FixLJBreakBonds : public Fix {
  public:
+  static constexpr const char *ID = "LJ_BREAK_BONDS";       // the one instance, made by lj/break
+  static constexpr const char *STYLE = "LJ_BREAK_BONDS";
+
   FixLJBreakBonds(class LAMMPS *, int, char **);
   ~FixLJBreakBonds() override;
   int setmask() override;

@@ -73,7 +73,7 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
 #endif
 
   plugin.style = "fix";
-  plugin.name = PairLJBreak::FIX_STYLE;
+  plugin.name = FixLJBreakBonds::STYLE;
   plugin.info = LJBREAK_INFO("internal fix of lj/break: the per-atom bond network");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &fix_creator;
   (*register_plugin)(&plugin, lmp);
@@ -97,7 +97,7 @@ extern "C" int ljbreak_register(void *ptr)
 #ifdef LJBREAK_GPU
   (*lmp->force->pair_map)["lj/break/gpu"] = &pair_gpu_creator;
 #endif
-  (*lmp->modify->fix_map)[PairLJBreak::FIX_STYLE] = &fix_creator;
+  (*lmp->modify->fix_map)[FixLJBreakBonds::STYLE] = &fix_creator;
   (*lmp->modify->compute_map)["lj/break/atom"] = &compute_creator;
   return 0;
 }

@@ -57,7 +57,7 @@ PairLJBreak::PairLJBreak(LAMMPS *lmp) :
 PairLJBreak::~PairLJBreak()
 {
   if (copymode) return;
-  if (modify->find_fix(FIX_ID) >= 0) modify->delete_fix(FIX_ID);
+  if (modify->find_fix(FixLJBreakBonds::ID) >= 0) modify->delete_fix(FixLJBreakBonds::ID);
   delete[] pvector;
 
   if (allocated) {
@@ -468,8 +468,13 @@ void PairLJBreak::settings(int narg, char **arg)
     }
   }
 
-  if (modify->find_fix(FIX_ID) >= 0) modify->delete_fix(FIX_ID);
+  if (modify->find_fix(FixLJBreakBonds::ID) >= 0) modify->delete_fix(FixLJBreakBonds::ID);
   bonds = nullptr;
+  // which build made these results: the log says it, on every LAMMPS
+  if (comm->me == 0)
+    utils::logmesg(lmp, std::string("lj/break v") + LJBREAK_VERSION + " (git " +
+                            LJBREAK_GIT_REVISION + "), built for LAMMPS " +
+                            LJBREAK_LAMMPS_VERSION_STRING + "\n");
 }
 
 /* ----------------------------------------------------------------------
@@ -541,13 +546,16 @@ void PairLJBreak::init_style()
   check_damping();
   request_neighbors();
 
-  const int ifix = modify->find_fix(FIX_ID);
+  const int ifix = modify->find_fix(FixLJBreakBonds::ID);
   if (ifix >= 0)
     bonds = dynamic_cast<FixLJBreakBonds *>(modify->fix[ifix]);
   else
     bonds = dynamic_cast<FixLJBreakBonds *>(
-        modify->add_fix(fmt::format("{} all {} {}", FIX_ID, FIX_STYLE, maxbond)));
-  if (!bonds) error->all(FLERR, "Pair style lj/break: fix {} is not of style {}", FIX_ID, FIX_STYLE);
+        modify->add_fix(fmt::format("{} all {} {}", FixLJBreakBonds::ID,
+                                    FixLJBreakBonds::STYLE, maxbond)));
+  if (!bonds)
+    error->all(FLERR, "Pair style lj/break: fix {} is not of style {}", FixLJBreakBonds::ID,
+               FixLJBreakBonds::STYLE);
 }
 
 /* ----------------------------------------------------------------------
@@ -580,11 +588,20 @@ void PairLJBreak::check_damping()
   any_damping = false;
   for (int i = 1; i <= atom->ntypes; i++)
     for (int j = i; j <= atom->ntypes; j++) {
-      const double g = setflag[i][j] ? gamma[i][j] : std::sqrt(gamma[i][i] * gamma[j][j]);
+      const double g = setflag[i][j] ? gamma[i][j] : mixed_gamma(i, j);
       if (g > 0.0) any_damping = true;
     }
   if (any_damping && !comm->ghost_velocity)
     error->all(FLERR, "Pair style lj/break: gamma > 0 needs ghost velocities (comm_modify vel yes)");
+}
+
+/* ----------------------------------------------------------------------
+   gamma of an unset type pair: the geometric mean, like an energy
+------------------------------------------------------------------------- */
+
+double PairLJBreak::mixed_gamma(int i, int j) const
+{
+  return std::sqrt(gamma[i][i] * gamma[j][j]);
 }
 
 /* ----------------------------------------------------------------------
@@ -597,7 +614,7 @@ double PairLJBreak::init_one(int i, int j)
     D[i][j] = mix_energy(D[i][i], D[j][j], a[i][i], a[j][j]);
     a[i][j] = mix_distance(a[i][i], a[j][j]);
     b[i][j] = mix_distance(b[i][i], b[j][j]);
-    gamma[i][j] = std::sqrt(gamma[i][i] * gamma[j][j]);
+    gamma[i][j] = mixed_gamma(i, j);
   }
   if (cut_global > 0.0 && cut_global < b[i][j])
     error->all(FLERR, "pair_style lj/break: cutoff {} is shorter than b = {} of types {} {}",
@@ -709,7 +726,7 @@ void PairLJBreak::read_restart_settings(FILE *fp)
 void PairLJBreak::write_data(FILE *fp)
 {
   for (int i = 1; i <= atom->ntypes; i++)
-    fprintf(fp, "%d %g %g %g gamma %g\n", i, D[i][i], a[i][i], b[i][i], gamma[i][i]);
+    fprintf(fp, "%d %.17g %.17g %.17g gamma %.17g\n", i, D[i][i], a[i][i], b[i][i], gamma[i][i]);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -718,7 +735,7 @@ void PairLJBreak::write_data_all(FILE *fp)
 {
   for (int i = 1; i <= atom->ntypes; i++)
     for (int j = i; j <= atom->ntypes; j++)
-      fprintf(fp, "%d %d %g %g %g gamma %g\n", i, j, D[i][j], a[i][j], b[i][j], gamma[i][j]);
+      fprintf(fp, "%d %d %.17g %.17g %.17g gamma %.17g\n", i, j, D[i][j], a[i][j], b[i][j], gamma[i][j]);
 }
 
 /* ----------------------------------------------------------------------

@@ -18,9 +18,6 @@ namespace LAMMPS_NS {
 
 class PairLJBreak : public Pair {
  public:
-  static constexpr const char *FIX_ID = "LJ_BREAK_BONDS";
-  static constexpr const char *FIX_STYLE = "LJ_BREAK_BONDS";
-
   PairLJBreak(class LAMMPS *);
   ~PairLJBreak() override;
   void compute(int, int) override;
@@ -62,6 +59,7 @@ class PairLJBreak : public Pair {
   void tally_network();
   void check_box();
   void check_damping();
+  double mixed_gamma(int, int) const;
 };
 
 }    // namespace LAMMPS_NS
