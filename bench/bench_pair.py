@@ -50,6 +50,8 @@ from pathlib import Path
 
 try:
     from ljbreak.deck import LOAD_LINE
+    from ljbreak.logio import parse_log
+    from ljbreak.potential import bond_energy, bond_force, critical_distance
 except ImportError:  # outside scripts/with-lammps: only --combine works
     LOAD_LINE = None
 
@@ -57,7 +59,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 # Model constants (a = D = 1, LJ units).
 A = 1.0
-B = A * (13.0 / 7.0) ** (1.0 / 6.0)          # 1.1086834...: inflection, critical distance
+B = critical_distance(A) if LOAD_LINE else None   # 1.1086834...: inflection, critical distance
 B_STR = "1.1086834"                          # the value written into the decks
 SIGMA = 2.0 ** (-1.0 / 6.0)                  # LJ sigma with its minimum at a
 SIGMA_STR = "0.8908987181403393"
@@ -67,7 +69,8 @@ STRAIN_C = (float(B_STR) - A) / A            # 0.1086834
 SKIN = 0.3
 DT = 0.005
 TEMP = 0.01
-assert abs(float(B_STR) - B) < 1e-7 and abs(float(SIGMA_STR) - SIGMA) < 1e-15
+assert B is None or abs(float(B_STR) - B) < 1e-7
+assert abs(float(SIGMA_STR) - SIGMA) < 1e-15
 
 SIZES = {
     # name: lattice cells nx, ny (2 atoms per cell), warm-up and timed steps, thermo interval
@@ -220,9 +223,7 @@ def write_bond_table(path, n, rlo, rhi):
     ]
     for i in range(n):
         r = rlo + (rhi - rlo) * i / (n - 1)
-        s6 = (A / r) ** 6
-        e = s6 * s6 - 2.0 * s6
-        f = 12.0 / A * ((A / r) ** 13 - (A / r) ** 7)
+        e, f = bond_energy(r, 1.0, A), bond_force(r, 1.0, A)
         lines.append(f"{i + 1} {r:.10f} {e:.12e} {f:.12e}")
     Path(path).write_text("\n".join(lines) + "\n")
 
@@ -310,51 +311,24 @@ def parse_log(text):
     idx = text.rfind("BENCH_TIMED_RUN")
     if idx < 0:
         raise RuntimeError("the timed run did not start")
-    t = text[idx:]
-    res = {}
-    m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", t)
-    if not m:
-        raise RuntimeError("no 'Loop time' line in the timed run")
-    res["loop_s"] = float(m.group(1))
-    res["steps"] = int(m.group(3))
-    res["atoms"] = int(m.group(4))
-    m = re.search(r"Performance: .*?([0-9.]+) timesteps/s", t)
-    if not m:
+    log = parse_log(text[idx:])
+    if not log.timings:
+        raise RuntimeError("the timed run did not end (no timing breakdown in its log)")
+    t = log.timings[0]
+    if t.steps_per_s is None:
         raise RuntimeError("no 'Performance:' line in the timed run")
-    res["steps_per_s"] = float(m.group(1))
-    m = re.search(r"([0-9.]+)% CPU use", t)
-    res["cpu_percent"] = float(m.group(1)) if m else None
+    res = {"loop_s": t.loop, "steps": t.steps, "atoms": t.atoms, "steps_per_s": t.steps_per_s,
+           "cpu_percent": t.cpu, "mem_mb": t.memory_mb, "neigh_builds": t.neigh_builds}
     # steps per second of CPU time: less sensitive to a busy machine than wall time
-    res["steps_per_cpu_s"] = (res["steps_per_s"] * 100.0 / res["cpu_percent"]
-                              if res["cpu_percent"] else None)
-    m = re.search(r"Per MPI rank memory allocation \(min/avg/max\) = ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) Mbytes", t)
-    res["mem_mb"] = float(m.group(3)) if m else None
-    sections = {}
-    for mm in re.finditer(r"^(Pair|Bond|Neigh|Comm|Output|Modify|Other)\s*\|(.*)$", t, re.M):
-        fields = [f.strip() for f in mm.group(2).split("|")]
-        try:
-            sections[mm.group(1)] = {"time_s": float(fields[1] if fields[1] else fields[0]),
-                                     "percent": float(fields[-1])}
-        except (ValueError, IndexError):
-            pass
-    res["sections"] = sections
-    res["pair_percent"] = sections.get("Pair", {}).get("percent")
-    m = re.search(r"Neighbor list builds = (\d+)", t)
-    res["neigh_builds"] = int(m.group(1)) if m else None
-    # thermo rows of the timed run: "Step ..." header then numbers until "Loop time"
-    m = re.search(r"^\s*Step\s+(.*?)\n(.*?)^Loop time", t, re.M | re.S)
-    rows = []
-    if m:
-        header = m.group(1).split()
-        for line in m.group(2).splitlines():
-            parts = line.split()
-            if len(parts) == len(header) + 1:
-                try:
-                    rows.append([float(x) for x in parts])
-                except ValueError:
-                    pass
-        res["thermo_header"] = ["Step"] + header
-    res["thermo_rows"] = rows
+    res["steps_per_cpu_s"] = t.steps_per_s * 100.0 / t.cpu if t.cpu else None
+    res["sections"] = {name: {"time_s": v["avg"], "percent": v["pct"]}
+                       for name, v in t.sections.items()}
+    res["pair_percent"] = res["sections"].get("Pair", {}).get("percent")
+    # thermo rows of the timed run
+    block = log.blocks[0] if log.blocks else None
+    if block is not None:
+        res["thermo_header"] = block.columns
+    res["thermo_rows"] = block.data.tolist() if block is not None else []
     return res
 
 

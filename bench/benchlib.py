@@ -5,13 +5,13 @@ Import it from a script run as ``scripts/with-lammps FLAVOR python bench/SCRIPT.
 """
 
 import os
-import re
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from ljbreak.logio import timings
 from ljbreak.mpirun import mpirun_prefix
 
 REPO = Path(__file__).resolve().parent.parent
@@ -50,23 +50,13 @@ def run_lmp(args, log, timeout, cwd=None, nprocs=1):
 
 
 def parse_runs(text):
-    """Every run of a LAMMPS log: loop time, procs, steps, atoms, % CPU, section shares."""
-    runs = []
-    for m in re.finditer(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text):
-        seg = text[m.end():m.end() + 3000]
-        r = dict(loop=float(m.group(1)), procs=int(m.group(2)), steps=int(m.group(3)),
-                 atoms=int(m.group(4)))
-        c = re.search(r"([0-9.]+)% CPU use", seg)
-        r["cpu"] = float(c.group(1)) if c else None
-        for s in SECTIONS:
-            c = re.search(rf"^{s}\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)\s*\|\s*(\S+)", seg, re.M)
-            if c:
-                r[s] = dict(min=float(c.group(1)), avg=float(c.group(2)), max=float(c.group(3)),
-                            pct=float(c.group(5)))
-        c = re.search(r"Ave neighs/atom = (\S+)", seg)
-        r["neighs"] = float(c.group(1)) if c else None
-        runs.append(r)
-    return runs
+    """Every run of a LAMMPS log (:func:`ljbreak.logio.timings`): loop time, procs, steps,
+    atoms, % CPU, neighbours per atom, and each section of SECTIONS that has a min and max
+    (not Other, of which LAMMPS prints the average only) as dict(min, avg, max, pct)."""
+    return [dict(loop=t.loop, procs=t.procs, steps=t.steps, atoms=t.atoms, cpu=t.cpu,
+                 neighs=t.neighs, **{s: v for s, v in t.sections.items()
+                                     if s in SECTIONS and v["min"] is not None})
+            for t in timings(text)]
 
 
 def med(values):

@@ -42,6 +42,7 @@ import time
 from pathlib import Path
 
 from benchlib import DECK, LOAD_LINE, REPO, mpirun_prefix
+from ljbreak.logio import timings
 from ljbreak.mpirun import MPICH_YIELD
 from scaling import B, SKIN, model, run_case
 
@@ -89,15 +90,7 @@ def log(msg):
 
 def parse(text):
     """Per run block: Nlocal/Nghost/Neighs (ave, max, min, hist); balance lines; grid."""
-    blocks = []
-    for part in re.split(r"^Loop time of ", text, flags=re.M)[1:]:
-        b = {}
-        for name in ("Nlocal", "Nghost", "Neighs"):
-            m = re.search(rf"^{name}:\s+(\S+) ave\s+(\S+) max\s+(\S+) min\s*\nHistogram:([\d ]+)", part, re.M)
-            if m:
-                b[name] = dict(ave=float(m[1]), max=float(m[2]), min=float(m[3]),
-                               hist=[int(x) for x in m[4].split()])
-        blocks.append(b)
+    blocks = [t.histograms for t in timings(text)]
     bal = [dict(initial=float(m[1]), final=float(m[2]), xcuts=[float(x) for x in m[3].split()])
            for m in re.finditer(r"initial/final [\w ]*?imbalance factor\s*=\s*(\S+)\s+(\S+)\s*\n"
                                 r"\s*x cuts:([^\n]*)", text)]

@@ -32,25 +32,14 @@ import time
 import numpy as np
 
 from benchlib import new_lmp
+from ljbreak.potential import B_OVER_A, bond_energy as Pi, bond_force as force
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 SQ3 = math.sqrt(3.0)
-B_OVER_A = (13.0 / 7.0) ** (1.0 / 6.0)
 
 
 # ----------------------------------------------------------------------------- theory
-def Pi(r, D=1.0, a=1.0):
-    s6 = (a / r) ** 6
-    return D * (s6 * s6 - 2 * s6)
-
-
-def force(r, D=1.0, a=1.0):
-    """f = -Pi'(r); positive = repulsive."""
-    s = a / r
-    return 12 * D / a * (s ** 13 - s ** 7)
-
-
 def Pi2(r, D=1.0, a=1.0):
     s = a / r
     return D / a ** 2 * (156 * s ** 14 - 84 * s ** 8)

@@ -5,17 +5,32 @@ which puts that build's ``lmp``, ``mpirun`` and Python module first.
 """
 
 import os
-import re
 import subprocess
 
 import pytest
 
 from ljbreak.deck import LOAD_LINE
+from ljbreak.logio import parse_log
 from ljbreak.mpirun import MPICH_YIELD, mpirun_prefix  # noqa: F401  (re-exported for the tests)
 import ljbreak
 
 FLAVOR = os.environ.get("LJBREAK_FLAVOR", "unknown")
 QUIET = ["-log", "none", "-screen", "none", "-nocite"]
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "python_only: needs no LAMMPS; runs once, on the current "
+                                       "build (skipped on the others)")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``python_only`` test no LAMMPS build: run them once, not once per build."""
+    if FLAVOR == "current":
+        return
+    skip = pytest.mark.skip(reason="pure Python, no LAMMPS: runs once, on the current build")
+    for item in items:
+        if item.get_closest_marker("python_only"):
+            item.add_marker(skip)
 
 
 def new_lammps(*cmdargs):
@@ -68,18 +83,9 @@ class LammpsRun:
 
 
 def thermo_blocks(log):
-    """Thermo rows of every run in a log, as a list (per run) of lists of dicts."""
-    blocks, header = [], None
-    for line in log.splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            header = words
-            blocks.append([])
-        elif header and words and re.fullmatch(r"-?\d+", words[0]) and len(words) == len(header):
-            blocks[-1].append(dict(zip(header, map(float, words))))
-        elif line.startswith("Loop time"):
-            header = None
-    return blocks
+    """Thermo rows of every run in a log text (:func:`ljbreak.logio.parse_log`), as a list
+    (per run) of lists of dicts."""
+    return [[dict(zip(b.columns, row)) for row in b.data.tolist()] for b in parse_log(log).blocks]
 
 
 @pytest.fixture(scope="session")

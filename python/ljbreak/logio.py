@@ -1,10 +1,12 @@
-"""Read thermo data, the LAMMPS version and errors from a LAMMPS log file.
+"""Read a LAMMPS log: thermo data, timing breakdowns, the version and errors.
 
+The one parser of the log format for the package, the tests and bench/.
 Both supported builds write the same layout: after ``Per MPI rank memory``
 comes a header line of thermo column names, then one row per thermo step,
-then ``Loop time of ...``. Warnings may interleave with the rows; they are
-skipped. A log whose last block has no ``Loop time`` line and whose run did
-not print ``Total wall time`` is truncated: the run died or is still going.
+then ``Loop time of ...`` and the run's timing breakdown (sections, the
+atom and neighbour histograms). Warnings may interleave with the rows; they
+are skipped. A log whose last block has no ``Loop time`` line and whose run
+did not print ``Total wall time`` is truncated: the run died or is still going.
 """
 
 import re
@@ -16,6 +18,85 @@ import numpy as np
 from .errors import LJBreakInputError
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(nan|inf)$", re.I)
+_LOOP = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.M)
+_SECTION = re.compile(r"^(Pair|Bond|Kspace|Neigh|Comm|Output|Modify|Other)\s*\|(.*)$", re.M)
+_HISTOGRAM = re.compile(r"^(Nlocal|Nghost|Neighs):\s+(\S+) ave\s+(\S+) max\s+(\S+) min\s*\n"
+                        r"Histogram:([\d ]+)", re.M)
+_MEMORY = re.compile(r"Per MPI rank memory allocation \(min/avg/max\) = (\S+) \| (\S+) \| (\S+) Mbytes")
+
+
+@dataclass
+class RunTiming:
+    """The timing breakdown that LAMMPS prints after one ``run``.
+
+    Attributes
+    ----------
+    loop : float
+        Seconds (``Loop time``).
+    procs, steps, atoms : int
+    steps_per_s : float or None
+        From the ``Performance:`` line.
+    cpu : float or None
+        ``% CPU use``.
+    sections : dict
+        ``Pair``, ``Neigh``, ... to ``dict(min, avg, max, pct)`` (seconds,
+        percent of the loop; ``min``/``max`` None for ``Other``).
+    histograms : dict
+        ``Nlocal``, ``Nghost``, ``Neighs`` to ``dict(ave, max, min, hist)``.
+    neighs : float or None
+        ``Ave neighs/atom``.
+    neigh_builds : int or None
+    memory_mb : float or None
+        Largest per-rank memory of the run (the line before its thermo header).
+    """
+
+    loop: float
+    procs: int
+    steps: int
+    atoms: int
+    steps_per_s: float = None
+    cpu: float = None
+    sections: dict = field(default_factory=dict)
+    histograms: dict = field(default_factory=dict)
+    neighs: float = None
+    neigh_builds: int = None
+    memory_mb: float = None
+
+
+def _float_or_none(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def timings(text):
+    """Every run's :class:`RunTiming` in a log text, in order."""
+    out = []
+    matches = list(_LOOP.finditer(text))
+    for k, m in enumerate(matches):
+        seg = text[m.end():matches[k + 1].start() if k + 1 < len(matches) else len(text)]
+        seg = seg[:seg.find("Per MPI rank memory")] if "Per MPI rank memory" in seg else seg
+        t = RunTiming(float(m[1]), int(m[2]), int(m[3]), int(m[4]))
+        mem = _MEMORY.findall(text[matches[k - 1].end() if k else 0:m.start()])
+        t.memory_mb = float(mem[-1][2]) if mem else None
+        c = re.search(r"Performance: .*?([0-9.]+) timesteps/s", seg)
+        t.steps_per_s = float(c[1]) if c else None
+        c = re.search(r"([0-9.]+)% CPU use", seg)
+        t.cpu = float(c[1]) if c else None
+        for c in _SECTION.finditer(seg):
+            f = [_float_or_none(v.strip()) for v in c[2].split("|")]
+            if len(f) == 5 and f[1] is not None:
+                t.sections[c[1]] = dict(min=f[0], avg=f[1], max=f[2], pct=f[4])
+        for c in _HISTOGRAM.finditer(seg):
+            t.histograms[c[1]] = dict(ave=float(c[2]), max=float(c[3]), min=float(c[4]),
+                                      hist=[int(x) for x in c[5].split()])
+        c = re.search(r"Ave neighs/atom = (\S+)", seg)
+        t.neighs = float(c[1]) if c else None
+        c = re.search(r"Neighbor list builds = (\d+)", seg)
+        t.neigh_builds = int(c[1]) if c else None
+        out.append(t)
+    return out
 
 
 @dataclass
@@ -58,6 +139,8 @@ class LogData:
         LAMMPS printed ``Total wall time`` (it reached the end of the input).
     wall_time : float or None
         Seconds, from ``Total wall time``.
+    timings : list of RunTiming
+        One per ``Loop time`` line.
     """
 
     path: Path
@@ -67,6 +150,7 @@ class LogData:
     warnings: list = field(default_factory=list)
     finished: bool = False
     wall_time: float = None
+    timings: list = field(default_factory=list)
 
     @property
     def truncated(self):
@@ -134,8 +218,25 @@ def read_log(path, require_thermo=True, allow_truncated=False):
     text = path.read_text(errors="replace")
     if not text.strip():
         raise LJBreakInputError(f"{path}: the log file is empty")
-    log = LogData(path)
-    lines = text.splitlines()
+    log = parse_log(text, path)
+    if require_thermo and not any(len(b.data) for b in log.blocks):
+        why = f" (last error: {log.errors[-1]})" if log.errors else ""
+        raise LJBreakInputError(f"{path}: the log holds no thermo output{why}")
+    if log.truncated and not allow_truncated and not log.errors:
+        raise LJBreakInputError(
+            f"{path}: the log is truncated: its last run has no 'Loop time' line and "
+            f"LAMMPS never printed 'Total wall time' (the run was killed or is still going)")
+    return log
+
+
+def parse_log(text, path=None):
+    """A log's text as :class:`LogData`, as far as it goes (no check that it is whole).
+
+    For a log held as text (a test's or a benchmark's); :func:`read_log`
+    reads a file and checks it.
+    """
+    log = LogData(Path(path) if path is not None else None)
+    lines = text.splitlines() or [""]
     m = re.match(r"LAMMPS \((.+)\)", lines[0].strip())
     if m:
         log.version = m.group(1)
@@ -178,13 +279,7 @@ def read_log(path, require_thermo=True, allow_truncated=False):
             log.wall_time = 3600.0 * h + 60.0 * mi + se
             log.finished = True
     close(False)
-    if require_thermo and not any(len(b.data) for b in log.blocks):
-        why = f" (last error: {log.errors[-1]})" if log.errors else ""
-        raise LJBreakInputError(f"{path}: the log holds no thermo output{why}")
-    if log.truncated and not allow_truncated and not log.errors:
-        raise LJBreakInputError(
-            f"{path}: the log is truncated: its last run has no 'Loop time' line and "
-            f"LAMMPS never printed 'Total wall time' (the run was killed or is still going)")
+    log.timings = timings(text)
     return log
 
 

@@ -28,3 +28,9 @@ def bond_energy(r, D=1.0, a=1.0):
     """``Pi(r) = D [(a/r)^12 - 2 (a/r)^6]``."""
     s6 = (a / np.asarray(r, dtype=float)) ** 6
     return D * (s6 * s6 - 2.0 * s6)
+
+
+def bond_force(r, D=1.0, a=1.0):
+    """``f(r) = -Pi'(r) = (12 D/a) [(a/r)^13 - (a/r)^7]`` (positive: repulsion)."""
+    s = a / np.asarray(r, dtype=float)
+    return 12.0 * D / a * (s ** 13 - s ** 7)
