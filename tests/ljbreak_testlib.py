@@ -9,6 +9,7 @@ values in the tests are derived from these, never from LAMMPS output.
 import numpy as np
 
 import conftest
+from ljbreak.dumpio import read_frames
 
 #: Default critical distance over equilibrium distance: the inflection point of Pi.
 B_OVER_A = (13.0 / 7.0) ** (1.0 / 6.0)
@@ -167,13 +168,49 @@ def read_dump(path):
     dict of str to numpy.ndarray
         One entry per column named in the ``ITEM: ATOMS`` line.
     """
-    lines = path.read_text().splitlines()
-    start = max(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
-    names = lines[start].split()[2:]
-    n = int(lines[start - 5])  # "ITEM: NUMBER OF ATOMS" value comes 5 lines before
-    rows = np.array([line.split() for line in lines[start + 1:start + 1 + n]], dtype=float)
-    rows = rows[np.argsort(rows[:, names.index("id")])]
-    return {name: rows[:, k] for k, name in enumerate(names)}
+    return read_frames(path, item="ATOMS")[-1].by_id()
+
+
+def write_dump(path, steps, positions, bounds, columns=None, velocities=None):
+    """Write a LAMMPS ``dump custom`` text file: ``id type x y z [vx vy vz] [columns]``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    steps : sequence of int
+    positions : array_like
+        ``(n_frames, n_atoms, 2 or 3)`` (z = 0 for 2D points).
+    bounds : array_like
+        ``(3, 2)`` box bounds used for every frame, or ``(n_frames, 3, 2)``.
+    columns : dict of str to array_like, optional
+        Extra per-atom columns, ``(n_frames, n_atoms)`` each, by header name.
+    velocities : array_like, optional
+        Same shape as ``positions``.
+    """
+    positions = np.asarray(positions, dtype=float)
+    n_frames, n_atoms = positions.shape[:2]
+    bounds = np.broadcast_to(np.asarray(bounds, dtype=float), (n_frames, 3, 2))
+    columns = columns or {}
+    names = ["id", "type", "x", "y", "z"] + (["vx", "vy", "vz"] if velocities is not None else [])
+    names += list(columns)
+
+    def xyz(a):
+        return np.hstack([a, np.zeros((len(a), 3 - a.shape[1]))]) if a.shape[1] < 3 else a
+
+    with open(path, "w") as f:
+        for k in range(n_frames):
+            f.write(f"ITEM: TIMESTEP\n{int(steps[k])}\nITEM: NUMBER OF ATOMS\n{n_atoms}\n")
+            f.write("ITEM: BOX BOUNDS pp ff pp\n")
+            for lo, hi in bounds[k]:
+                f.write(f"{lo:.16g} {hi:.16g}\n")
+            f.write("ITEM: ATOMS " + " ".join(names) + "\n")
+            table = [xyz(positions[k])]
+            if velocities is not None:
+                table.append(xyz(np.asarray(velocities, dtype=float)[k]))
+            table += [np.asarray(c, dtype=float)[k][:, None] for c in columns.values()]
+            table = np.hstack(table)
+            for i, row in enumerate(table):
+                f.write(f"{i + 1} 1 " + " ".join(f"{v:.10g}" for v in row) + "\n")
 
 
 def all_thermo_rows(log):

@@ -10,9 +10,14 @@ import numpy as np
 import pytest
 
 from ljbreak import analysis as A
-from ljbreak.dumpio import open_dump, write_dump
+from ljbreak.dumpio import open_dump
+from ljbreak.energy import EnergyBudget, thermo_energy_budget
+from ljbreak_testlib import write_dump
 
 B = A.critical_distance(1.0)
+
+#: The synthetic-lattice tests need no LAMMPS: once, not once per build.
+python_only = pytest.mark.python_only
 
 
 def lattice(nx=30, ny=6, a=1.0):
@@ -26,8 +31,9 @@ def box_for(p, pad=5.0):
             [p[..., 1].min() - pad - 10, p[..., 1].max() + pad], [-0.5, 0.5]]
 
 
-def make_dump(tmp_path, frames, with_z=True, columns=None, velocities=None, name="t.dump",
-              shrink_wrap=False, **kw):
+def make_dump(tmp_path, frames, columns=None, velocities=None, name="t.dump", shrink_wrap=False,
+              **kw):
+    """The frames as a dump read back through ``open_dump``: (universe, its extra columns)."""
     frames = np.asarray(frames)
     if shrink_wrap:  # per-frame bounds, as LAMMPS writes for a shrink-wrapped box
         bounds = np.array([box_for(f, pad=0.1 + k) for k, f in enumerate(frames)])
@@ -35,16 +41,16 @@ def make_dump(tmp_path, frames, with_z=True, columns=None, velocities=None, name
         bounds = box_for(frames)
     path = tmp_path / name
     write_dump(path, np.arange(len(frames)) * 100, frames, bounds, columns=columns,
-               velocities=velocities, with_z=with_z)
+               velocities=velocities)
     return open_dump(path, dt=0.01, **kw)
 
 
-@pytest.mark.parametrize("with_z", [True, False], ids=["xyz", "xy-only"])
-def test_rigid_shift_gives_zero_damage(tmp_path, with_z):
+@python_only
+def test_rigid_shift_gives_zero_damage(tmp_path):
     p = lattice()
     rng = np.random.default_rng(7)
     frames = [p + rng.uniform(-20, 20, 2) for _ in range(4)]  # random rigid shifts
-    u = make_dump(tmp_path, frames, with_z=with_z, shrink_wrap=True)
+    u, _ = make_dump(tmp_path, frames, shrink_wrap=True)
     dmg = A.DamageMap(u.atoms, cutoff=B, method="geometry").run()
     assert dmg.results.method == "geometry"
     assert np.all(dmg.results.damage == 0.0)
@@ -60,11 +66,12 @@ def test_rigid_shift_gives_zero_damage(tmp_path, with_z):
         assert ts.time == pytest.approx(k * 100 * 0.01)
 
 
+@python_only
 def test_rotation_gives_zero_damage(tmp_path):
     p = lattice()
     c, s = np.cos(0.7), np.sin(0.7)
     frames = [p, p @ np.array([[c, s], [-s, c]])]
-    u = make_dump(tmp_path, frames)
+    u, _ = make_dump(tmp_path, frames)
     dmg = A.DamageMap(u.atoms, cutoff=B).run()
     assert dmg.results.damage.max() == 0.0
 
@@ -76,10 +83,11 @@ def cut_strip(p, cut_x=14.7, opening=0.6):
     return q
 
 
+@python_only
 @pytest.mark.parametrize("method", ["bonds", "distance"])
 def test_cut_strip_gives_two_fragments(tmp_path, method):
     p = lattice()
-    u = make_dump(tmp_path, [p, cut_strip(p)])
+    u, _ = make_dump(tmp_path, [p, cut_strip(p)])
     fr = A.Fragments(u.atoms, cutoff=B, method=method).run()
     assert list(fr.results.n_fragments) == [1, 2]
     left = p[:, 0] < 14.7
@@ -89,19 +97,21 @@ def test_cut_strip_gives_two_fragments(tmp_path, method):
     assert fr.results.largest[1] == max(left.sum(), (~left).sum())
 
 
+@python_only
 def test_cut_strip_that_closes_again_stays_cut(tmp_path):
     """Bonds break for good: closing the cut does not rejoin the bond network."""
     p = lattice()
-    u = make_dump(tmp_path, [p, cut_strip(p), p])
+    u, _ = make_dump(tmp_path, [p, cut_strip(p), p])
     assert list(A.Fragments(u.atoms, cutoff=B, method="bonds").run().results.n_fragments) == [1, 2, 2]
     assert list(A.Fragments(u.atoms, cutoff=B, method="distance").run().results.n_fragments) == [1, 2, 1]
     bb = A.BrokenBonds(u.atoms, cutoff=B).run()
     assert bb.results.broken[1] == bb.results.broken[2] > 0
 
 
+@python_only
 def test_cut_strip_damage_is_at_the_cut(tmp_path):
     p = lattice()
-    u = make_dump(tmp_path, [p, cut_strip(p)])
+    u, _ = make_dump(tmp_path, [p, cut_strip(p)])
     dmg = A.DamageMap(u.atoms, cutoff=B, grid=(10, 2)).run()
     d = dmg.results.damage[1]
     near = np.abs(p[:, 0] - 14.7) < 1.0
@@ -115,6 +125,7 @@ def test_cut_strip_damage_is_at_the_cut(tmp_path):
     assert np.nanmax(grid) > 0 and np.nanmin(grid) == 0
 
 
+@python_only
 def test_damage_column_and_counts_from_dump(tmp_path):
     """With the lj/break/atom columns in the dump, the column methods read them."""
     p = lattice(10, 3)
@@ -124,18 +135,20 @@ def test_damage_column_and_counts_from_dump(tmp_path):
     broken[1, :6] = 1.0  # three broken bonds, counted on both atoms
     intact[1, :6] = 3.0
     damage = broken / (intact + broken)
-    u = make_dump(tmp_path, [p, p], columns={"c_dmg[1]": intact, "c_dmg[2]": broken,
-                                             "c_dmg[3]": damage},
-                  extra=("damage", "intact", "broken"))
-    assert u.ljb_columns == {"damage": "c_dmg[3]", "intact": "c_dmg[1]", "broken": "c_dmg[2]"}
-    bb = A.BrokenBonds(u.atoms).run()
+    u, cols = make_dump(tmp_path, [p, p], columns={"c_dmg[1]": intact, "c_dmg[2]": broken,
+                                                   "c_dmg[3]": damage},
+                        extra=("damage", "intact", "broken"))
+    assert cols == {"damage": "c_dmg[3]", "intact": "c_dmg[1]", "broken": "c_dmg[2]"}
+    bb = A.BrokenBonds(u.atoms, columns=cols).run()
     assert bb.results.method == "columns"
     assert list(bb.results.broken) == [0, 3]
-    dm = A.DamageMap(u.atoms).run()
-    assert dm.results.method == "column"
+    assert A.BrokenBonds(u.atoms, cutoff=B).run().results.method == "geometry"  # no columns
+    dm = A.DamageMap(u.atoms, columns=cols).run()
+    assert dm.results.method == "columns"
     np.testing.assert_allclose(dm.results.damage, damage)
 
 
+@python_only
 def test_known_sag_profile_is_recovered(tmp_path):
     p = lattice(60, 5)
     L = p[:, 0].max() - p[:, 0].min()
@@ -146,7 +159,7 @@ def test_known_sag_profile_is_recovered(tmp_path):
         q = p.copy()
         q[:, 1] -= s * amp * np.sin(np.pi * (p[:, 0] - x0) / L)
         frames.append(q)
-    u = make_dump(tmp_path, frames)
+    u, _ = make_dump(tmp_path, frames)
     sag = A.MidspanSag(u.atoms, width=1.0).run()
     np.testing.assert_allclose(sag.results.sag, [0.0, 0.5 * amp, amp], atol=2e-3)
     assert sag.results.peak_sag == pytest.approx(amp, abs=2e-3)
@@ -163,22 +176,24 @@ def test_known_sag_profile_is_recovered(tmp_path):
     assert A.BrokenBonds(u.atoms, cutoff=B).run().results.broken.max() == 0
 
 
+@python_only
 def test_sag_reference_time(tmp_path):
     p = lattice(20, 3)
     frames = [p, p, p - [0, 0.3], p - [0, 0.9]]
-    u = make_dump(tmp_path, frames)  # times 0, 1, 2, 3
+    u, _ = make_dump(tmp_path, frames)  # times 0, 1, 2, 3
     sag = A.MidspanSag(u.atoms, ref_time=2.0).run()
     assert sag.results.ref_frame == 2
     np.testing.assert_allclose(sag.results.sag, [-0.3, -0.3, 0.0, 0.6], atol=1e-5)
 
 
+@python_only
 def test_energy_budget_of_a_moving_lattice(tmp_path):
     p = lattice(12, 4)
     n = len(p)
     v = np.tile([0.3, -0.4], (n, 1))  # |v| = 0.5
     frames = [p, p + [1.0, -2.0]]
-    u = make_dump(tmp_path, frames, velocities=[v, v], mass=2.0)
-    eb = A.EnergyBudget(u.atoms, D=1.5, a=1.0, g=0.1).run()
+    u, _ = make_dump(tmp_path, frames, velocities=[v, v], mass=2.0)
+    eb = EnergyBudget(u.atoms, D=1.5, a=1.0, g=0.1).run()
     nb = len(A.ReferenceNetwork(p, B).pairs)
     np.testing.assert_allclose(eb.results.kinetic, 0.5 * 2.0 * 0.25 * n)
     np.testing.assert_allclose(eb.results.pair, -1.5 * nb, rtol=1e-5)
@@ -188,17 +203,18 @@ def test_energy_budget_of_a_moving_lattice(tmp_path):
     # pairs jump from r = a to 1.6 a, a gain of D each), so "conserved" rises by
     # (1 - 133/169) D per bond: what a real run would have to take from KE.
     q = cut_strip(p, cut_x=5.7)
-    u = make_dump(tmp_path, [p, q], velocities=[v * 0, v * 0], name="cut.dump")
-    eb = A.EnergyBudget(u.atoms, D=1.0, a=1.0).run()
+    u, _ = make_dump(tmp_path, [p, q], velocities=[v * 0, v * 0], name="cut.dump")
+    eb = EnergyBudget(u.atoms, D=1.0, a=1.0).run()
     broken = A.BrokenBonds(u.atoms, cutoff=B).run().results.broken[1]
     assert eb.results.released[1] == pytest.approx(broken * 133.0 / 169.0)
     assert eb.results.dissipated[1] == pytest.approx(-(1 - 133.0 / 169.0) * broken)
 
 
+@python_only
 def test_thermo_energy_budget():
     thermo = {"Time": np.array([0.0, 1.0, 2.0]), "KinEng": np.array([0.0, 1.0, 2.0]),
               "PotEng": np.array([-10.0, -11.0, -11.5]), "c_net[3]": np.array([0.0, 0.0, 0.5])}
-    out = A.thermo_energy_budget(thermo, {"time": "Time", "kinetic": "KinEng",
+    out = thermo_energy_budget(thermo, {"time": "Time", "kinetic": "KinEng",
                                           "potential": "PotEng", "released": "c_net[3]"})
     np.testing.assert_allclose(out["conserved"], [-10.0, -10.0, -10.0])
     np.testing.assert_allclose(out["drift"], 0.0)
@@ -210,6 +226,8 @@ import json  # noqa: E402
 from ljbreak import scenario  # noqa: E402
 from ljbreak.dumpio import read_bond_dump  # noqa: E402
 from ljbreak.logio import read_log  # noqa: E402
+from ljbreak.params import RunParams  # noqa: E402
+from ljbreak_testlib import B_OVER_A  # noqa: E402
 from ljbreak.postprocess import stage2_thermo  # noqa: E402
 
 
@@ -226,12 +244,11 @@ def test_real_run_summary(tiny_weak_run):
 
 def test_real_run_dump_agrees_with_thermo(tiny_weak_run):
     """The reader and MidspanSag reproduce the deck's own v_sag at the dump steps."""
-    var = json.loads((tiny_weak_run / "runner.json").read_text())["variables"]
-    dt, a = float(var["dt"]), float(var["a"])
-    u = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,))
-    assert u.atoms.n_atoms == int(float(var["N"]))
-    sag = A.MidspanSag(u.atoms, x_mid=float(var["xmid"]), width=2 * a).run()
-    th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), dt)
+    p = RunParams.from_run_dir(tiny_weak_run)
+    u, _ = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=p.dt)
+    assert u.atoms.n_atoms == p.N
+    sag = A.MidspanSag(u.atoms, x_mid=p.xmid, width=2 * p.a).run()
+    th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), p.dt)
     at = {int(s): v for s, v in zip(th["step"], th["sag"])}
     pairs = [(sag.results.sag[k], at[int(st)]) for k, st in enumerate(sag.results.step) if int(st) in at]
     assert len(pairs) >= 10
@@ -240,26 +257,25 @@ def test_real_run_dump_agrees_with_thermo(tiny_weak_run):
 
 
 def test_real_run_fragments_and_breaks(tiny_weak_run):
-    var = json.loads((tiny_weak_run / "runner.json").read_text())["variables"]
-    D, a, dt = float(var["D"]), float(var["a"]), float(var["dt"])
-    width = float(var["Wb"])
-    box = [width, 1e6, 1e6, 90, 90, 90]
-    u = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,))
-    bonds = read_bond_dump(tiny_weak_run / "out" / scenario.BONDS, D=D, a=a)
+    p = RunParams.from_run_dir(tiny_weak_run)
+    box = [p.W, 1e6, 1e6, 90, 90, 90]
+    u, cols = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=p.dt)
+    assert set(u.atoms.types) == {str(scenario.SOIL_TYPE)}      # the soil alone
+    bonds = read_bond_dump(tiny_weak_run / "out" / scenario.BONDS, D=p.D, a=p.a)
     dumped = A.Fragments(u.atoms, method="dumped", bonds=bonds).run()
-    rebuilt = A.Fragments(u.atoms, method="bonds", box=box).run()
+    rebuilt = A.Fragments(u.atoms, cutoff=p.b, method="bonds", box=box).run()
     assert dumped.results.n_fragments[0] == rebuilt.results.n_fragments[0] == 1
     # the geometric rebuild may miss a break between frames: never more fragments
     assert np.all(rebuilt.results.n_fragments <= dumped.results.n_fragments + 1)
     # broken soil-soil bonds seen in the frames never exceed the plugin's count
-    th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), dt)
-    geo = A.BrokenBonds(u.atoms, box=box).run()
+    th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), p.dt)
+    geo = A.BrokenBonds(u.atoms, cutoff=p.b, box=box).run()
     assert geo.results.broken[-1] <= th["broken"][-1]
     assert geo.results.broken[-1] > 0
     # the intact soil-soil bonds at t = 0 are the pairs within b (the plugin's rule)
     ids = set(u.atoms.ids)
     soil0 = sum(1 for i, j in bonds[0] if i in ids and j in ids)
-    assert soil0 == len(A.ReferenceNetwork(u.atoms.positions[:, :2], A.critical_distance(a), box).pairs)
+    assert soil0 == len(A.ReferenceNetwork(u.atoms.positions[:, :2], B_OVER_A * p.a, box).pairs)
     # damage from the dump's column is where the geometry says bonds broke
-    col = A.DamageMap(u.atoms, method="column").run().results.damage[-1]
+    col = A.DamageMap(u.atoms, method="columns", columns=cols).run().results.damage[-1]
     assert np.all(col[geo.net.damage() > 0] > 0)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import run_deck
+from ljbreak.dumpio import read_frames
 
 # 2D triangular lattice, nearest-neighbour distance 1, periodic box 4 x 5.196;
 # in 2D the z extent (1) is shorter than 2 b and must not matter.
@@ -223,19 +224,11 @@ FAILURES = {
 
 
 def read_dump(path):
-    """Snapshots of a ``dump custom`` text file: list of (timestep, rows by id)."""
-    lines = path.read_text().splitlines()
-    snaps, k = [], 0
-    while k < len(lines):
-        assert lines[k] == "ITEM: TIMESTEP", f"line {k + 1}: {lines[k]!r}"
-        step = int(lines[k + 1])
-        assert lines[k + 2] == "ITEM: NUMBER OF ATOMS"
-        n = int(lines[k + 3])
-        assert lines[k + 8].startswith("ITEM: ATOMS")
-        rows = np.array([line.split() for line in lines[k + 9:k + 9 + n]], float)
-        assert rows.shape == (n, 5), f"truncated snapshot at step {step}"
-        snaps.append((step, rows[np.argsort(rows[:, 0])]))
-        k += 9 + n
+    """Snapshots of a ``dump custom`` text file (checked whole): list of (timestep, rows by id)."""
+    snaps = []
+    for frame in read_frames(path, item="ATOMS"):
+        assert frame.data.shape == (frame.n, 5), f"snapshot at step {frame.step}"
+        snaps.append((frame.step, frame.data[np.argsort(frame["id"])]))
     return snaps
 
 

@@ -37,10 +37,10 @@ def test_snapshot_panels(tiny_weak_run, tmp_path, color):
 
 def test_snapshots_show_the_layer_falling(tiny_weak_run, tmp_path):
     """The lowest soil particle is lower at the end than at t = 0 (sagging layer)."""
-    frames = figures.RunFrames(tiny_weak_run)
-    first, last = frames.frame(0)[0], frames.frame(len(frames.times) - 1)[0]
+    res = figures.Run(tiny_weak_run).results
+    (first, obstacle0), (last, obstacle1) = res.snapshot(0), res.snapshot(len(res.frame_time) - 1)
     assert last["y"].min() < first["y"].min() - 1.0
-    assert len(frames.frame(len(frames.times) - 1)[1]["x"]) < len(frames.frame(0)[1]["x"])  # gap
+    assert len(obstacle1["x"]) < len(obstacle0["x"])  # the gap
 
 
 def test_sweep_panels_and_curves(tiny_weak_run, tmp_path):
@@ -71,11 +71,13 @@ def test_report_of_a_sweep(tmp_path):
     from ljbreak_sweeplib import TINY
     out = tmp_path / "s"
     sets = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
-    p = ljbreak("sweep", out, *sets, "--run", "name=weak preset=weak", "--run", "name=bad gap=100",
-                "--no-progress")
+    # "bad" passes the deck's value checks but cannot come to rest in stage 1 (its own seed:
+    # no stage-1 restart to reuse), so it fails at run time
+    p = ljbreak("sweep", out, *sets, "--run", "name=weak preset=weak",
+                "--run", "name=bad stack_tmax=5 seed=7", "--no-progress")
     assert p.returncode == 1, p.stderr[-2000:]   # one run failed: reported, not fatal
     md = (out / "report.md").read_text()
-    assert "| weak |" in md and "Runs that did not finish" in md and "gap" in md
+    assert "| weak |" in md and "Runs that did not finish" in md and "stack_tmax" in md
     images = re.findall(r"^!\[[^\]]*\]\(([^)]+)\)$", md, re.M)
     assert len(images) >= 8
     for rel in images:

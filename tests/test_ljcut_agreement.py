@@ -19,7 +19,7 @@ import pytest
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
 
 from conftest import run_deck
-from ljbreak_testlib import fmt
+from ljbreak_testlib import fmt, read_dump
 
 RTOL = 1e-10
 TWO_M16 = 2.0 ** (-1.0 / 6.0)
@@ -199,11 +199,8 @@ def test_agrees_with_lj_cut(make_lmp, case):
 
 def read_forces(path):
     """Forces of a ``write_dump ... id fx fy fz`` file, by atom ID."""
-    lines = path.read_text().splitlines()
-    start = lines.index(next(line for line in lines if line.startswith("ITEM: ATOMS")))
-    rows = np.array([line.split() for line in lines[start + 1:]], float)
-    rows = rows[np.argsort(rows[:, 0])]
-    return rows[:, 1:4]
+    cols = read_dump(path)
+    return np.column_stack([cols["fx"], cols["fy"], cols["fz"]])
 
 
 @pytest.mark.parametrize("newton", ["on", "off"])

@@ -20,7 +20,8 @@ from lammps import (LMP_SIZE_ROWS, LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_STYLE_L
                     LMP_TYPE_ARRAY, LMP_TYPE_SCALAR, LMP_TYPE_VECTOR)
 
 from conftest import run_deck, thermo_blocks
-from ljbreak_testlib import fmt
+from ljbreak.dumpio import read_frames
+from ljbreak_testlib import B_OVER_A, fmt
 
 B = (13.0 / 7.0) ** (1.0 / 6.0)  # default b for D = a = 1
 NX, NY = 10, 12  # atoms per row, rows
@@ -199,12 +200,10 @@ def test_per_atom_columns(hot, tmp_path):
     np.testing.assert_allclose(reduced, pa.sum(axis=0), rtol=1e-12, atol=0)
 
     # the dump written at the last step, by ID
-    lines = (tmp_path / "pa.dump").read_text().splitlines()
-    start = max(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
-    assert int(lines[start - 7]) == HOT_STEPS  # the ITEM: TIMESTEP value
-    assert lines[start].split()[2:] == ["id", "c_pa[1]", "c_pa[2]", "c_pa[3]", "c_pa[4]"]
-    rows = np.array([line.split() for line in lines[start + 1:start + 1 + NX * NY]], float)
-    rows = rows[np.argsort(rows[:, 0])]
+    last = read_frames(tmp_path / "pa.dump", item="ATOMS")[-1]
+    assert last.step == HOT_STEPS
+    assert last.columns == ["id", "c_pa[1]", "c_pa[2]", "c_pa[3]", "c_pa[4]"]
+    rows = last.data[np.argsort(last["id"])]
     np.testing.assert_array_equal(rows[:, 1:], pa)
 
 
@@ -278,9 +277,8 @@ def read_per_atom(path):
     by_position : dict of tuple to numpy.ndarray
         The same, keyed by the exact ``(x, y)`` (for renumbered atoms).
     """
-    lines = path.read_text().splitlines()
-    start = next(k for k, line in enumerate(lines) if line.startswith("ITEM: ATOMS"))
-    rows = np.array([line.split() for line in lines[start + 1:]], float)
+    (frame,) = read_frames(path, item="ATOMS")
+    rows = frame.data
     by_id = {int(row[0]): row[3:] for row in rows}
     by_position = {(row[1], row[2]): row[3:] for row in rows}
     return by_id, by_position
@@ -405,3 +403,18 @@ def test_atom_moved_between_runs(tmp_path, far):
         assert out["warnings"] == [12]
         assert net(out["after"]) == [total - 6, 0, 0, total - 6]
         assert list(out["dump_after"][atom]) == [0, 0, 0, 0]
+
+
+def test_write_data_keeps_full_precision(make_lmp, tmp_path):
+    """write_data prints the coefficients exactly: b = a (13/7)^(1/6) reads back to the last bit."""
+    lmp = make_lmp()
+    for line in ("units lj", "atom_style atomic", "comm_modify vel yes",
+                 "region box block 0 4 0 4 0 4", "create_box 2 box", "mass * 1.0", "pair_style lj/break",
+                 "pair_coeff 1 1 1.0 1.0", f"pair_coeff 2 2 0.7 {fmt(0.97)} gamma 0.3",
+                 f"write_data {tmp_path / 'coeffs.data'} pair ij"):
+        lmp.command(line)
+    text = (tmp_path / "coeffs.data").read_text()
+    rows = re.findall(r"^(\d+) (\d+) (\S+) (\S+) (\S+) gamma (\S+)$", text, re.M)
+    got = {(int(i), int(j)): tuple(map(float, v)) for i, j, *v in rows}
+    assert got[1, 1] == (1.0, 1.0, B_OVER_A, 0.0)
+    assert got[2, 2] == (0.7, 0.97, 0.97 * B_OVER_A, 0.3)

@@ -22,6 +22,8 @@ import numpy as np
 import pytest
 
 from conftest import FLAVOR, child_env, mpirun_prefix
+from ljbreak.dumpio import read_frames
+from ljbreak.logio import parse_log
 
 REPO = Path(__file__).resolve().parents[1]
 INPUTS = REPO / "inputs"
@@ -75,21 +77,8 @@ class Run:
         return float(text.split(",")[0].split()[0])
 
     def blocks(self):
-        """Thermo blocks as (header, rows as float arrays)."""
-        out, header, rows = [], None, []
-        for line in self.log.splitlines():
-            words = line.split()
-            if words[:2] == ["Step", "Time"]:
-                header, rows = words, []
-            elif header and line.startswith("Loop time"):
-                out.append((header, np.array(rows)))
-                header = None
-            elif header and len(words) == len(header):
-                try:
-                    rows.append([float(w) for w in words])
-                except ValueError:
-                    pass
-        return out
+        """Thermo blocks of the runs that ended, as (header, rows as float arrays)."""
+        return [(b.columns, b.data) for b in parse_log(self.log).blocks if b.complete]
 
     def stage2(self):
         """Stage-2 thermo rows as a dict of columns, t = 0 .. t_end.
@@ -107,28 +96,17 @@ class Run:
         return cols
 
     def frames(self):
-        """Frames of frames.lammpstrj: list of (step, array id type x y vx vy damage)."""
-        return read_dump(self.outdir / "frames.lammpstrj")
+        """Frames of frames.lammpstrj (the soil): list of (step, array id type x y z ...)."""
+        return [(f.step, f.data) for f in read_frames(self.outdir / "frames.lammpstrj", item="ATOMS")]
+
+    def obstacle(self):
+        """obstacle.lammpstrj, the obstacle at t = 0: array id type x y z."""
+        (frame,) = read_frames(self.outdir / "obstacle.lammpstrj", item="ATOMS")
+        return frame.data
 
     def bonds(self):
         """Frames of bonds.lammpstrj: list of (step, array index id1 id2 dist eng)."""
-        return read_dump(self.outdir / "bonds.lammpstrj")
-
-
-def read_dump(path):
-    frames = []
-    with open(path) as f:
-        lines = f.read().splitlines()
-    k = 0
-    while k < len(lines):
-        assert lines[k] == "ITEM: TIMESTEP", lines[k]
-        step = int(lines[k + 1])
-        n = int(lines[k + 3])
-        body = lines[k + 9:k + 9 + n]
-        data = np.array([[float(w) for w in l.split()] for l in body]) if n else np.zeros((0, 5))
-        frames.append((step, data))
-        k += 9 + n
-    return frames
+        return [(f.step, f.data) for f in read_frames(self.outdir / "bonds.lammpstrj", item="ENTRIES")]
 
 
 def deck_run(tmp_path_factory, name, args, nprocs=1, cwd=None):
@@ -227,6 +205,7 @@ def test_dense_packing(strong, record_property):
     step, bonds = strong.bonds()[0]
     _, atoms = strong.frames()[0]
     assert step == 0
+    atoms = np.vstack([atoms[:, :5], strong.obstacle()])
     types = dict(zip(atoms[:, 0].astype(int), atoms[:, 1].astype(int)))
     intact = bonds[bonds[:, 4] < 0]
     soil_soil = sum(types[int(i)] == 1 and types[int(j)] == 1 for i, j in intact[:, 1:3])
@@ -393,7 +372,7 @@ def test_stage2_from_cache_equals_uninterrupted_run(strong, staged):
 def test_outputs_and_marker(strong):
     """Everything goes to outdir; the marker is written last and records the result."""
     assert strong.inputs_before == strong.inputs_after        # nothing new in inputs/
-    for name in ("log.lammps", "frames.lammpstrj", "bonds.lammpstrj", "t0.restart",
+    for name in ("log.lammps", "frames.lammpstrj", "obstacle.lammpstrj", "bonds.lammpstrj", "t0.restart",
                  "t_remove.restart", "final.restart", "COMPLETED"):
         assert (strong.outdir / name).is_file(), name
     marker = (strong.outdir / "COMPLETED").read_text()

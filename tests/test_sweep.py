@@ -191,7 +191,7 @@ def test_sweep_file_toml_and_yaml_give_the_same_runs(tmp_path):
 def test_folder_holding_another_sweep(tmp_path):
     from ljbreak.sweep import Sweep, build_runs
     out = tmp_path / "s"
-    Sweep(out, build_runs({"D": ["0.1"]}))._write_manifest()
+    Sweep(out, build_runs({"D": ["0.1"]})).write_manifest()
     manifest = (out / "sweep.json").read_bytes()
     _error(ljbreak("sweep", out, "--grid", "D=0.2"), "holds another sweep")
     assert (out / "sweep.json").read_bytes() == manifest
@@ -223,7 +223,7 @@ def test_dump_without_needed_columns(tiny_weak_run, tmp_path):
     lines = []
     for line in frames.read_text().splitlines():  # drop the damage values too
         words = line.split()
-        lines.append(" ".join(words[:-1]) if len(words) == 7 and not line.startswith("ITEM") else line)
+        lines.append(" ".join(words[:-1]) if len(words) == 9 and not line.startswith("ITEM") else line)
     frames.write_text("\n".join(lines) + "\n")
     _untouched(rd, ljbreak("analyse", rd), "no 'damage' column")
     _error(ljbreak("check", frames, "--require", "damage"), "no 'damage' column")

@@ -4,7 +4,9 @@ Every class takes an ``AtomGroup`` (the layer: leave out fixed obstacle
 particles), runs over frames with ``.run()`` and leaves its numbers in
 ``self.results``. Coordinates are the deck's (see :mod:`ljbreak.dumpio`),
 in the paper's dimensionless units; ``y`` points up, so a positive sag is a
-downward deflection.
+downward deflection. Extra per-atom dump columns are named by the caller
+(``columns``: meaning to ``ts.data`` key, as :func:`ljbreak.dumpio.open_dump`
+returns it), never looked up on the universe.
 
 The bond network is not in the dumps (``compute lj/break/atom`` gives
 per-atom counts, not partners). Where an analysis needs bonds it rebuilds
@@ -25,7 +27,8 @@ import numpy as np
 from MDAnalysis.analysis.base import AnalysisBase
 from MDAnalysis.lib.distances import calc_bonds, self_capped_distance
 
-from .potential import B_OVER_A, bond_energy, critical_distance  # noqa: F401  (part of this API)
+from .potential import critical_distance  # noqa: F401  (part of this API)
+
 
 def _xy(ag):
     return ag.positions[:, :2].astype(float)
@@ -43,9 +46,7 @@ def _resolve_ref(universe, ref_frame, ref_time):
     """Frame index of the reference: ``ref_frame``, or the last frame at or before ``ref_time``."""
     if ref_time is None:
         return int(ref_frame) % universe.trajectory.n_frames
-    times = getattr(universe, "ljb_times", None)
-    if times is None:  # a universe not opened by ljbreak.dumpio: read the times
-        times = np.array([ts.time for ts in universe.trajectory])
+    times = np.array([ts.time for ts in universe.trajectory])
     before = np.nonzero(np.asarray(times) <= ref_time + 1e-9)[0]
     return int(before[-1]) if len(before) else 0
 
@@ -64,6 +65,9 @@ class ReferenceNetwork:
     """
 
     def __init__(self, positions, cutoff, box=None):
+        if cutoff is None:
+            raise ValueError("the bond network needs cutoff= (the run's critical distance b, "
+                             "ljbreak.params.RunParams.b)")
         self.cutoff = float(cutoff)
         self.box = box
         pairs, _ = self_capped_distance(_xyz(positions),
@@ -98,19 +102,23 @@ class ReferenceNetwork:
         return np.where(self.per_atom > 0, d, 0.0)
 
 
-def _data(universe, meaning):
-    """``ts.data`` key of an extra dump column, or None."""
-    return getattr(universe, "ljb_columns", {}).get(meaning)
-
-
 class _LayerAnalysis(AnalysisBase):
-    """Shared set-up: the atom group, the reference frame and its positions."""
+    """Shared set-up: the atom group, the reference frame and its positions.
 
-    def __init__(self, atomgroup, ref_frame=0, ref_time=None, verbose=False):
+    ``columns``: meaning (``"damage"``, ``"intact"``, ``"broken"``) to the
+    ``ts.data`` key of that per-atom column, for the analyses that can use it.
+    """
+
+    def __init__(self, atomgroup, ref_frame=0, ref_time=None, columns=None, verbose=False):
         super().__init__(atomgroup.universe.trajectory, verbose=verbose)
         self.ag = atomgroup
         self.u = atomgroup.universe
         self._ref_frame_arg, self._ref_time = ref_frame, ref_time
+        self.columns = dict(columns or {})
+
+    def _column(self, meaning):
+        """This frame's values of the column with ``meaning``, for the group's atoms."""
+        return np.asarray(self._ts.data[self.columns[meaning]])[self.ag.indices]
 
     def _load_reference(self):
         self.ref_frame = _resolve_ref(self.u, self._ref_frame_arg, self._ref_time)
@@ -204,6 +212,8 @@ class BrokenBonds(_LayerAnalysis):
     method : {"auto", "columns", "geometry"}
     ref_frame, ref_time, box
         Reference frame and periodic box for the geometry method.
+    columns : dict, optional
+        ``intact`` and ``broken`` column keys, for the columns method.
 
     Attributes
     ----------
@@ -213,13 +223,13 @@ class BrokenBonds(_LayerAnalysis):
     results.method : str
     """
 
-    def __init__(self, atomgroup, cutoff=B_OVER_A, method="auto", ref_frame=0,
+    def __init__(self, atomgroup, cutoff=None, method="auto", ref_frame=0,
                  ref_time=None, box=None, **kw):
         super().__init__(atomgroup, ref_frame, ref_time, **kw)
         self.cutoff, self.method, self.box = cutoff, method, box
 
     def _prepare(self):
-        has = _data(self.u, "broken") and _data(self.u, "intact")
+        has = {"broken", "intact"} <= set(self.columns)
         method = self.method
         if method == "auto":
             method = "columns" if has else "geometry"
@@ -238,9 +248,8 @@ class BrokenBonds(_LayerAnalysis):
         self._record_time()
         i = self._frame_index
         if self.results.method == "columns":
-            idx = self.ag.indices
-            broken = self._ts.data[_data(self.u, "broken")][idx].sum() / 2.0
-            intact = self._ts.data[_data(self.u, "intact")][idx].sum() / 2.0
+            broken = self._column("broken").sum() / 2.0
+            intact = self._column("intact").sum() / 2.0
         else:
             self.net.update(_xy(self.ag))
             intact = float(self.net.intact.sum())
@@ -320,7 +329,7 @@ class LayerProfile(_LayerAnalysis):
 class DamageMap(_LayerAnalysis):
     """Per-atom damage per frame, and damage binned on a grid over the reference layer.
 
-    ``method="column"`` takes the damage column of ``compute lj/break/atom``;
+    ``method="columns"`` takes the damage column of ``compute lj/break/atom``;
     ``method="geometry"`` computes broken/initial bonds with
     :class:`ReferenceNetwork` (so a rigid motion gives exactly zero).
     ``"auto"``: the column if the dump has it.
@@ -330,11 +339,13 @@ class DamageMap(_LayerAnalysis):
     atomgroup : MDAnalysis.AtomGroup
     cutoff : float
         ``b``, for the geometry method.
-    method : {"auto", "column", "geometry"}
+    method : {"auto", "columns", "geometry"}
     grid : tuple of int
         ``(nx, ny)`` cells of the map over the reference layer's bounding box.
     ref_frame, ref_time, box
         Reference frame; periodic box for the geometry method.
+    columns : dict, optional
+        The ``damage`` column key, for the columns method.
 
     Attributes
     ----------
@@ -350,7 +361,7 @@ class DamageMap(_LayerAnalysis):
     results.method : str
     """
 
-    def __init__(self, atomgroup, cutoff=B_OVER_A, method="auto", grid=(40, 8),
+    def __init__(self, atomgroup, cutoff=None, method="auto", grid=(40, 8),
                  ref_frame=0, ref_time=None, box=None, **kw):
         super().__init__(atomgroup, ref_frame, ref_time, **kw)
         self.cutoff, self.method, self.grid_shape, self.box = cutoff, method, grid, box
@@ -358,9 +369,9 @@ class DamageMap(_LayerAnalysis):
     def _prepare(self):
         method = self.method
         if method == "auto":
-            method = "column" if _data(self.u, "damage") else "geometry"
-        if method == "column" and not _data(self.u, "damage"):
-            raise ValueError("method='column' needs a damage column in the dump")
+            method = "columns" if "damage" in self.columns else "geometry"
+        if method == "columns" and "damage" not in self.columns:
+            raise ValueError("method='columns' needs the damage column (columns={'damage': ...})")
         self.results.method = method
         self._load_reference()
         if method == "geometry":
@@ -381,8 +392,8 @@ class DamageMap(_LayerAnalysis):
     def _single_frame(self):
         self._record_time()
         i = self._frame_index
-        if self.results.method == "column":
-            d = np.asarray(self._ts.data[_data(self.u, "damage")])[self.ag.indices]
+        if self.results.method == "columns":
+            d = self._column("damage")
         else:
             self.net.update(_xy(self.ag))
             d = self.net.damage()
@@ -437,13 +448,15 @@ class Fragments(_LayerAnalysis):
         decreasing size (0 = largest).
     """
 
-    def __init__(self, atomgroup, cutoff=B_OVER_A, method="bonds", min_size=3,
+    def __init__(self, atomgroup, cutoff=None, method="bonds", min_size=3,
                  ref_frame=0, ref_time=None, box=None, bonds=None, **kw):
         super().__init__(atomgroup, ref_frame, ref_time, **kw)
         if method not in ("bonds", "distance", "dumped"):
             raise ValueError(f"method must be 'bonds', 'distance' or 'dumped', not {method!r}")
         if method == "dumped" and bonds is None:
             raise ValueError("method='dumped' needs bonds= (step to intact atom-ID pairs)")
+        if method == "distance" and cutoff is None:
+            raise ValueError("method='distance' needs cutoff= (the run's critical distance b)")
         self.cutoff, self.method, self.min_size, self.box = cutoff, method, int(min_size), box
         self.bonds = bonds
 
@@ -474,9 +487,8 @@ class Fragments(_LayerAnalysis):
         if self.method == "bonds":
             self.net.update(p)
             edges = self.net.pairs[self.net.intact]
-            key = _data(self.u, "intact")
-            if key is not None:
-                alone = np.asarray(self._ts.data[key])[self.ag.indices] == 0
+            if "intact" in self.columns:
+                alone = self._column("intact") == 0
                 edges = edges[~(alone[edges[:, 0]] | alone[edges[:, 1]])]
         elif self.method == "dumped":
             step = int(self._ts.data.get("step", self._ts.frame))
@@ -501,7 +513,6 @@ class Fragments(_LayerAnalysis):
         self.results.n_debris[i] = int(sizes[~big].sum())
         self.results.largest[i] = int(sizes.max()) if n else 0
 
-
     def _id_pairs_to_indices(self, pairs):
         """Atom-ID pairs to index pairs in the group, dropping pairs that leave it."""
         pos = np.searchsorted(self._ids_sorted, pairs)
@@ -510,121 +521,48 @@ class Fragments(_LayerAnalysis):
         return self._id_order[pos[ok]]
 
 
-class EnergyBudget(_LayerAnalysis):
-    """Energy budget of the layer per frame, rebuilt from the dump.
-
-    Kinetic energy ``sum m v^2 / 2``; gravitational energy ``m g sum (y -
-    y_ref)`` relative to the reference frame; pair energy of the bonds still
-    intact in a :class:`ReferenceNetwork` (``Pi(r)``) plus contact repulsion
-    of the other close pairs (``Pi(r) + D`` for ``r < a``); energy released
-    by breaking, ``-Pi(b)`` per broken bond (a bond breaks at ``r = b``, to
-    within one step). ``conserved = kinetic + pair + gravity - released`` is
-    constant without damping; its loss is what damping dissipated. Pairs
-    with particles outside the group (a fixed obstacle) are not counted:
-    the log's thermo columns (:func:`thermo_energy_budget`) are exact.
+class Snapshots(_LayerAnalysis):
+    """The layer of every frame, for pictures: positions, damage and displacement.
 
     Parameters
     ----------
     atomgroup : MDAnalysis.AtomGroup
-        Needs velocities in the dump.
-    D, a : float
-        ``pair_coeff`` parameters.
-    g : float
-        Gravitational acceleration (magnitude, pointing to -y).
-    cutoff : float, optional
-        ``b`` (default ``a (13/7)^(1/6)``).
-    ref_frame, ref_time, box
-        Reference frame and periodic box.
+    width : float, optional
+        Box width of a box periodic in x: displacements are unwrapped across it.
+    ref_frame, ref_time
+        Reference of the displacement.
+    columns : dict, optional
+        The ``damage`` column key (else the damage is not recorded).
 
     Attributes
     ----------
-    results.time, results.kinetic, results.gravity, results.pair,
-    results.released, results.conserved, results.dissipated : numpy.ndarray
+    results.time : numpy.ndarray
+    results.x, results.y, results.displacement : numpy.ndarray
+        ``(n_frames, n_atoms)`` float32: positions and ``|r - r_ref|``.
+    results.damage : numpy.ndarray or None
+        ``(n_frames, n_atoms)`` float32, from the damage column.
     """
 
-    def __init__(self, atomgroup, D=1.0, a=1.0, g=0.0, cutoff=None, ref_frame=0,
-                 ref_time=None, box=None, **kw):
+    def __init__(self, atomgroup, width=None, ref_frame=0, ref_time=None, **kw):
         super().__init__(atomgroup, ref_frame, ref_time, **kw)
-        self.D, self.a, self.g, self.box = float(D), float(a), float(g), box
-        self.cutoff = critical_distance(a) if cutoff is None else float(cutoff)
+        self.width = width
 
     def _prepare(self):
-        if not self.u.trajectory.ts.has_velocities:
-            raise ValueError("EnergyBudget needs velocities (vx vy) in the dump")
         self._load_reference()
-        self.net = ReferenceNetwork(self.ref_positions, self.cutoff, self.box)
-        self._released_each = -float(bond_energy(self.cutoff, self.D, self.a))
         self._start_times()
-        for k in ("kinetic", "gravity", "pair", "released", "conserved", "dissipated"):
-            self.results[k] = np.zeros(self.n_frames)
+        shape = (self.n_frames, self.ag.n_atoms)
+        for k in ("x", "y", "displacement"):
+            self.results[k] = np.zeros(shape, dtype=np.float32)
+        self.results.damage = np.zeros(shape, dtype=np.float32) if "damage" in self.columns else None
 
     def _single_frame(self):
         self._record_time()
         i = self._frame_index
         p = _xy(self.ag)
-        m = self.ag.masses.astype(float)
-        v = self.ag.velocities[:, :2].astype(float)
-        kinetic = 0.5 * float((m * (v * v).sum(axis=1)).sum())
-        gravity = self.g * float((m * (p[:, 1] - self.ref_positions[:, 1])).sum())
-        r = self.net.update(p)
-        bonded = float(bond_energy(r[self.net.intact], self.D, self.a).sum())
-        # Contacts: every close pair that is not an intact bond repels for r < a.
-        close, dist = self_capped_distance(_xyz(p), max_cutoff=self.a,
-                                           box=self.box)
-        close = np.asarray(close, dtype=np.intp).reshape(-1, 2)
-        dist = np.asarray(dist, dtype=float)
-        if len(close):
-            lo, hi = np.minimum(close[:, 0], close[:, 1]), np.maximum(close[:, 0], close[:, 1])
-            bp = self.net.pairs[self.net.intact]
-            bond_keys = np.minimum(bp[:, 0], bp[:, 1]) * self.net.n_atoms + np.maximum(bp[:, 0], bp[:, 1])
-            not_bond = ~np.isin(lo * self.net.n_atoms + hi, bond_keys)
-            contact = float((bond_energy(dist[not_bond], self.D, self.a) + self.D).sum())
-        else:
-            contact = 0.0
-        released = self._released_each * float((~self.net.intact).sum())
-        res = self.results
-        res.kinetic[i], res.gravity[i], res.pair[i] = kinetic, gravity, bonded + contact
-        res.released[i] = released
-        res.conserved[i] = kinetic + gravity + bonded + contact - released
-
-    def _conclude(self):
-        res = self.results
-        if self.n_frames:
-            res.dissipated = res.conserved[0] - res.conserved
-
-
-def thermo_energy_budget(thermo, columns):
-    """The energy budget from the log's thermo columns.
-
-    Parameters
-    ----------
-    thermo : dict of str to numpy.ndarray
-        :meth:`ljbreak.logio.LogData.thermo` output.
-    columns : dict
-        Meaning to thermo column name: ``time`` (or ``step`` and a ``dt``
-        float entry), ``kinetic``, ``potential``, ``released`` and,
-        optionally, ``budget`` (the deck's conserved-energy column).
-
-    Returns
-    -------
-    dict of str to numpy.ndarray
-        ``time``, ``kinetic``, ``potential``, ``released``, ``conserved``
-        (``kinetic + potential - released``, or the deck's own column) and
-        ``drift`` (``conserved - conserved[0]``).
-    """
-    def col(name):
-        key = columns.get(name)
-        return None if key is None or key not in thermo else np.asarray(thermo[key], dtype=float)
-
-    time = col("time")
-    if time is None:
-        time = col("step") * float(columns.get("dt", 1.0))
-    out = {"time": time}
-    for name in ("kinetic", "potential", "released"):
-        v = col(name)
-        out[name] = v if v is not None else np.full(len(time), np.nan)
-    budget = col("budget")
-    out["conserved"] = budget if budget is not None else (
-        out["kinetic"] + out["potential"] - np.nan_to_num(out["released"]))
-    out["drift"] = out["conserved"] - out["conserved"][0] if len(time) else out["conserved"]
-    return out
+        d = p - self.ref_positions
+        if self.width:
+            d[:, 0] -= self.width * np.round(d[:, 0] / self.width)
+        self.results.x[i], self.results.y[i] = p[:, 0], p[:, 1]
+        self.results.displacement[i] = np.hypot(d[:, 0], d[:, 1])
+        if self.results.damage is not None:
+            self.results.damage[i] = self._column("damage")

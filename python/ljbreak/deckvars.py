@@ -102,6 +102,31 @@ def deck_variables(deck):
     return found
 
 
+def string_variable(deck, name):
+    """The value of the deck's ``variable NAME string VALUE`` line ('' if it has none).
+
+    Parameters
+    ----------
+    deck : str or os.PathLike
+    name : str
+
+    Returns
+    -------
+    str
+        Without the quotes; ``${...}`` left as written.
+    """
+    try:
+        text = Path(deck).read_text(errors="replace")
+    except OSError:
+        return ""
+    for line in _logical_lines(text):
+        code = line.partition("#")[0].split(None, 3)
+        if code[:3] == ["variable", name, "string"] and len(code) == 4:
+            words = shlex.split(code[3])
+            return words[0] if len(words) == 1 else " ".join(words)
+    return ""
+
+
 def check_names(names, deck, reserved=()):
     """Raise if a name is not an index variable of the deck.
 

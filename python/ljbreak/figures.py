@@ -7,10 +7,11 @@ of the bond length scale, time dimensionless, t = 0 at the start of stage 2).
 
 The snapshots follow the paper's Figs. 2 and 3: the layer at several times,
 one row per time, coloured by damage (``compute lj/break/atom``) or by
-displacement since t = 0; the remaining obstacle is drawn in grey.
+displacement since t = 0; the remaining obstacle is drawn in grey. Every
+figure draws a run's analysis results (:class:`ljbreak.results.RunResults`,
+its ``series.npz``), never its dumps.
 """
 
-import functools
 from pathlib import Path
 
 import matplotlib
@@ -21,9 +22,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
-from . import scenario  # noqa: E402
-from .dumpio import read_block, scan_dump  # noqa: E402
+from . import layout  # noqa: E402
 from .fileio import read_json  # noqa: E402
+from .results import RunResults  # noqa: E402
 
 X_LABEL = "x (length, LJ units)"
 Y_LABEL = "y (length, LJ units)"
@@ -31,81 +32,37 @@ T_LABEL = "t (dimensionless time)"
 DPI = 110
 
 
-class RunFrames:
-    """Positions, damage and displacement of a run's dumped frames.
+class Run:
+    """A finished run for the figures: its analysis results and its label.
 
     Parameters
     ----------
     run_dir : str or os.PathLike
-        A run folder (``out/frames.lammpstrj``, ``runner.json``).
+        A run folder with ``series.npz`` and ``params.json``.
 
     Attributes
     ----------
-    times : numpy.ndarray
-        Time of each frame.
-    a : float
-    width : float
-        Box width (periodic in x).
+    results : ljbreak.results.RunResults
     label : str
     """
 
     def __init__(self, run_dir):
-        run_dir = Path(run_dir)
-        self.run_dir = run_dir
-        var = read_json(run_dir / "runner.json").get("variables", {})
-        self.dt = float(var["dt"])
-        self.a = float(var.get("a", 1.0))
-        self.t_remove = float(var.get("t_remove", np.nan))
-        self.label = _label(run_dir)
-        self.index = scan_dump(run_dir / "out" / scenario.FRAMES,
-                               required=("id", "type", "x", "y", "damage"), constant_count=False)
-        self.width = float(self.index.bounds[0, 0, 1] - self.index.bounds[0, 0, 0])
-        self.times = self.index.steps * self.dt
-        self._dmg = self.index.column("damage")
-        self._cols = {c: i for i, c in enumerate(self.index.columns)}
-        self._ref = None
-        self.frame = functools.lru_cache(maxsize=8)(self._read_frame)
-
-    def _read_frame(self, k):
-        """``(soil, obstacle)`` of frame ``k``: dicts of ``id``, ``x``, ``y``, ``damage``.
-
-        Read through :meth:`frame`, which keeps the last few frames: a figure asks for
-        the same frame for its limits, its colour scale and its panel."""
-        with open(self.index.path, "rb") as f:
-            block = read_block(f, self.index, k)
-        c = self._cols
-        parts = []
-        for t in (scenario.SOIL_TYPE, scenario.OBSTACLE_TYPE):
-            b = block[block[:, c["type"]] == t]
-            b = b[np.argsort(b[:, c["id"]])]
-            parts.append({"id": b[:, c["id"]].astype(int), "x": b[:, c["x"]], "y": b[:, c["y"]],
-                          "damage": b[:, c[self._dmg]]})
-        return parts
-
-    def displacement(self, soil):
-        """|r - r(t=0)| of each soil particle, with x unwrapped across the periodic box."""
-        if self._ref is None:
-            self._ref = self.frame(0)[0]
-        dx = soil["x"] - self._ref["x"]
-        dx -= self.width * np.round(dx / self.width)
-        dy = soil["y"] - self._ref["y"]
-        return np.hypot(dx, dy)
-
-    def nearest_frames(self, times):
-        """Frame indices nearest to the given times."""
-        return [int(np.argmin(np.abs(self.times - t))) for t in times]
+        self.run_dir = Path(run_dir)
+        self.results = RunResults.load(self.run_dir / layout.SERIES)
+        self.label = _label(self.run_dir)
 
 
-def _frames(run):
-    """``run`` itself if it is a :class:`RunFrames`, else the frames of that run folder."""
-    return run if isinstance(run, RunFrames) else RunFrames(run)
+def _run(run):
+    """``run`` itself if it is a :class:`Run`, else the run of that folder."""
+    return run if isinstance(run, Run) else Run(run)
 
 
-def default_times(frames, n=4):
+def default_times(results, n=4):
     """``n`` snapshot times: just before the removal, then evenly to the end."""
-    before = frames.times[frames.times <= frames.t_remove + 1e-9] if np.isfinite(frames.t_remove) else []
-    t0 = before[-1] if len(before) else frames.times[0]
-    return [t0, *np.linspace(t0, frames.times[-1], n)[1:]]
+    times = results.frame_time
+    before = times[times <= results.t_remove + 1e-9]
+    t0 = before[-1] if len(before) else times[0]
+    return [t0, *np.linspace(t0, times[-1], n)[1:]]
 
 
 def _discs(ax, x, y, d, values, cmap, vmin, vmax):
@@ -121,33 +78,32 @@ def _discs(ax, x, y, d, values, cmap, vmin, vmax):
     return coll
 
 
-def _panel(ax, frames, k, color, ylim, vmax):
-    soil, obstacle = frames.frame(k)
-    _discs(ax, obstacle["x"], obstacle["y"], frames.a, None, None, 0, 1)
+def _panel(ax, res, k, color, ylim, vmax):
+    soil, obstacle = res.snapshot(k)
+    _discs(ax, obstacle["x"], obstacle["y"], res.a, None, None, 0, 1)
     if color == "damage":
         values, cmap, vmax = soil["damage"], "inferno_r", 1.0
     else:
-        values, cmap = frames.displacement(soil), "viridis"
-    coll = _discs(ax, soil["x"], soil["y"], frames.a, values, cmap, 0.0, vmax)
-    ax.set_xlim(0, frames.width)
+        values, cmap = soil["displacement"], "viridis"
+    coll = _discs(ax, soil["x"], soil["y"], res.a, values, cmap, 0.0, vmax)
+    ax.set_xlim(0, res.width)
     ax.set_ylim(*ylim)
     ax.set_aspect("equal")
-    ax.set_title(f"t = {frames.times[k]:.1f}", fontsize=9, loc="left")
+    ax.set_title(f"t = {res.frame_time[k]:.1f}", fontsize=9, loc="left")
     return coll
 
 
-def _ylim(frames, ks):
+def _ylim(res, ks):
     lo, hi = np.inf, -np.inf
     for k in ks:
-        for part in frames.frame(k):
+        for part in res.snapshot(k):
             if len(part["y"]):
                 lo, hi = min(lo, part["y"].min()), max(hi, part["y"].max())
-    pad = frames.a
-    return lo - pad, hi + pad
+    return lo - res.a, hi + res.a
 
 
-def _vmax_displacement(frames, ks):
-    return max(float(frames.displacement(frames.frame(k)[0]).max()) for k in ks) or 1.0
+def _vmax_displacement(res, ks):
+    return max(float(res.soil_displacement[k].max()) for k in ks) or 1.0
 
 
 def snapshot_panels(run_dir, path, times=None, color="damage"):
@@ -155,8 +111,8 @@ def snapshot_panels(run_dir, path, times=None, color="damage"):
 
     Parameters
     ----------
-    run_dir : str or os.PathLike or RunFrames
-        A run folder, or its frames already indexed.
+    run_dir : str or os.PathLike or Run
+        A run folder, or its results already loaded.
     path : str or os.PathLike
         PNG to write.
     times : sequence of float, optional
@@ -167,19 +123,20 @@ def snapshot_panels(run_dir, path, times=None, color="damage"):
     -------
     pathlib.Path
     """
-    frames = _frames(run_dir)
-    times = default_times(frames) if times is None else times
-    ks = frames.nearest_frames(times)
-    ylim = _ylim(frames, ks)
-    vmax = _vmax_displacement(frames, ks) if color == "displacement" else 1.0
-    aspect = (ylim[1] - ylim[0]) / frames.width
+    run = _run(run_dir)
+    res = run.results
+    times = default_times(res) if times is None else times
+    ks = res.nearest_frames(times)
+    ylim = _ylim(res, ks)
+    vmax = _vmax_displacement(res, ks) if color == "displacement" else 1.0
+    aspect = (ylim[1] - ylim[0]) / res.width
     fig, axes = plt.subplots(len(ks), 1, figsize=(8, 0.7 + len(ks) * (6.3 * aspect + 0.5)),
                              squeeze=False, sharex=True, layout="constrained")
     for ax, k in zip(axes[:, 0], ks):
-        coll = _panel(ax, frames, k, color, ylim, vmax)
+        coll = _panel(ax, res, k, color, ylim, vmax)
         ax.set_ylabel(Y_LABEL, fontsize=8)
     axes[-1, 0].set_xlabel(X_LABEL)
-    fig.suptitle(f"{frames.label}: coloured by {color}", fontsize=10)
+    fig.suptitle(f"{run.label}: coloured by {color}", fontsize=10)
     fig.colorbar(coll, ax=axes[:, 0].tolist(), shrink=0.9, aspect=30,
                  label="damage (broken / initial bonds)" if color == "damage"
                  else "displacement since t = 0 (length)")
@@ -191,8 +148,8 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
 
     Parameters
     ----------
-    run_dirs : sequence of path or RunFrames
-        Finished run folders (or their frames already indexed).
+    run_dirs : sequence of path or Run
+        Finished run folders (or their results already loaded).
     path : str or os.PathLike
     times : sequence of float, optional
         Default: those of :func:`default_times` for the first run.
@@ -202,26 +159,26 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
     -------
     pathlib.Path
     """
-    all_frames = [_frames(d) for d in run_dirs]
-    times = default_times(all_frames[0]) if times is None else times
-    lims = [_ylim(f, f.nearest_frames(times)) for f in all_frames]
+    runs = [_run(d) for d in run_dirs]
+    times = default_times(runs[0].results) if times is None else times
+    lims = [_ylim(r.results, r.results.nearest_frames(times)) for r in runs]
     ylim = (min(l[0] for l in lims), max(l[1] for l in lims))
-    width = max(f.width for f in all_frames)
+    width = max(r.results.width for r in runs)
     aspect = (ylim[1] - ylim[0]) / width
-    ncol, nrow = len(times), len(all_frames)
+    ncol, nrow = len(times), len(runs)
     vmax = 1.0
     if color == "displacement":
-        vmax = max(_vmax_displacement(f, f.nearest_frames(times)) for f in all_frames)
+        vmax = max(_vmax_displacement(r.results, r.results.nearest_frames(times)) for r in runs)
     fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol + 1.2, nrow * (3.0 * aspect + 0.6) + 0.6),
                              squeeze=False, layout="constrained")
-    for i, frames in enumerate(all_frames):
-        for j, k in enumerate(frames.nearest_frames(times)):
+    for i, run in enumerate(runs):
+        for j, k in enumerate(run.results.nearest_frames(times)):
             ax = axes[i, j]
-            coll = _panel(ax, frames, k, color, ylim, vmax)
+            coll = _panel(ax, run.results, k, color, ylim, vmax)
             ax.set_xlim(0, width)
             ax.tick_params(labelsize=7)
             if j == 0:
-                ax.set_ylabel(f"{frames.label}\n{Y_LABEL}", fontsize=8)
+                ax.set_ylabel(f"{run.label}\n{Y_LABEL}", fontsize=8)
             if i == nrow - 1:
                 ax.set_xlabel(X_LABEL, fontsize=8)
     fig.colorbar(coll, ax=axes.ravel().tolist(), shrink=0.7,
@@ -231,13 +188,9 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
     return _save(fig, path)
 
 
-def _series(run_dir):
-    return dict(np.load(Path(run_dir) / "series.npz"))
-
-
 def _label(run_dir):
     """The run's name, else its variables, else its folder name."""
-    params = read_json(Path(run_dir) / "params.json")
+    params = read_json(Path(run_dir) / layout.PARAMS)
     return (params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items())
             or Path(run_dir).name)
 
@@ -247,7 +200,7 @@ def curves(run_dirs, path, t_remove=None):
 
     Parameters
     ----------
-    run_dirs : sequence of path
+    run_dirs : sequence of path or Run
         Run folders with ``series.npz``.
     path : str or os.PathLike
     t_remove : float, optional
@@ -259,10 +212,10 @@ def curves(run_dirs, path, t_remove=None):
     """
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for d in run_dirs:
-        s = _series(d)
-        label = _label(d)
-        ax1.plot(s["thermo_time"], s["thermo_sag"], label=label)
-        ax2.plot(s["thermo_time"], s["thermo_broken"], label=label)
+        run = _run(d)
+        s = run.results
+        ax1.plot(s.thermo_time, s.thermo_sag, label=run.label)
+        ax2.plot(s.thermo_time, s.thermo_broken, label=run.label)
     for ax in (ax1, ax2):
         if t_remove is not None:
             ax.axvline(t_remove, color="0.5", ls="--", lw=0.8)
@@ -277,51 +230,53 @@ def curves(run_dirs, path, t_remove=None):
 
 def energy_plot(run_dir, path):
     """Energy budget against time: KE, PE, released energy and ``KE + PE - released``."""
-    s = _series(run_dir)
+    run = _run(run_dir)
+    s = run.results
     fig, ax = plt.subplots(figsize=(7, 4))
-    t = s["thermo_time"]
-    pe0 = s["thermo_potential"][0]
-    ax.plot(t, s["thermo_kinetic"], label="KE")
-    ax.plot(t, s["thermo_potential"] - pe0, label="PE - PE(0)")
-    ax.plot(t, s["thermo_released"], label="released by breaking")
-    ax.plot(t, s["thermo_budget"] - s["thermo_budget"][0], label="KE + PE - released, minus t = 0",
+    t = s.thermo_time
+    ax.plot(t, s.thermo_kinetic, label="KE")
+    ax.plot(t, s.thermo_potential - s.thermo_potential[0], label="PE - PE(0)")
+    ax.plot(t, s.thermo_released, label="released by breaking")
+    ax.plot(t, s.thermo_budget - s.thermo_budget[0], label="KE + PE - released, minus t = 0",
             color="k", lw=1.2)
     ax.set_xlabel(T_LABEL)
     ax.set_ylabel("energy (units of D)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    ax.set_title(f"{_label(run_dir)}: energy budget", fontsize=9)
+    ax.set_title(f"{run.label}: energy budget", fontsize=9)
     return _save(fig, path)
 
 
 def damage_map(run_dir, path, frame=-1):
     """Damage binned over the layer's t = 0 shape (Lagrangian map), at one frame."""
-    s = _series(run_dir)
-    grid = s["damage_grid"][frame]
+    run = _run(run_dir)
+    s = run.results
+    grid = s.damage_grid[frame]
     fig, ax = plt.subplots(figsize=(8, 2.6))
-    xe, ye = s["grid_xedges"], s["grid_yedges"]
+    xe, ye = s.grid_xedges, s.grid_yedges
     im = ax.pcolormesh(xe, ye, np.ma.masked_invalid(grid), cmap="inferno_r", vmin=0, vmax=1)
     ax.set_aspect("equal")
     ax.set_xlabel("x at t = 0 (length)")
     ax.set_ylabel("y at t = 0")
     fig.colorbar(im, ax=ax, label="mean damage", shrink=0.8)
-    ax.set_title(f"{_label(run_dir)}: damage at t = {s['frame_time'][frame]:.1f}, "
+    ax.set_title(f"{run.label}: damage at t = {s.frame_time[frame]:.1f}, "
                  f"mapped onto the t = 0 layer", fontsize=9)
     return _save(fig, path)
 
 
 def profile_plot(run_dir, path, n=5):
     """Deflection of the layer along x at several times (Lagrangian strips)."""
-    s = _series(run_dir)
+    run = _run(run_dir)
+    s = run.results
+    ks = np.linspace(0, len(s.frame_time) - 1, n).astype(int)
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ks = np.linspace(0, len(s["frame_time"]) - 1, n).astype(int)
     for k in ks:
-        ax.plot(s["profile_x"], s["profile_deflection"][k], label=f"t = {s['frame_time'][k]:.0f}")
+        ax.plot(s.profile_x, s.profile_deflection[k], label=f"t = {s.frame_time[k]:.0f}")
     ax.set_xlabel("x at t = 0 (length)")
     ax.set_ylabel("deflection y - y(0)")
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
-    ax.set_title(f"{_label(run_dir)}: profile of the deformed layer", fontsize=9)
+    ax.set_title(f"{run.label}: profile of the deformed layer", fontsize=9)
     return _save(fig, path)
 
 
@@ -330,7 +285,7 @@ def movie(run_dir, path, color="damage", max_frames=40, fps=8):
 
     Parameters
     ----------
-    run_dir : str or os.PathLike or RunFrames
+    run_dir : str or os.PathLike or Run
     path : str or os.PathLike
         The extension picks the format (``.gif`` or ``.mp4``).
     color : {"damage", "displacement"}
@@ -348,18 +303,20 @@ def movie(run_dir, path, color="damage", max_frames=40, fps=8):
     writer_name = "pillow" if path.suffix == ".gif" else "ffmpeg"
     if not animation.writers.is_available(writer_name):
         return None
-    frames = _frames(run_dir)
-    ks = np.unique(np.linspace(0, len(frames.times) - 1, min(max_frames, len(frames.times))).astype(int))
-    ylim = _ylim(frames, ks)
-    vmax = _vmax_displacement(frames, ks) if color == "displacement" else 1.0
-    aspect = (ylim[1] - ylim[0]) / frames.width
+    run = _run(run_dir)
+    res = run.results
+    n = len(res.frame_time)
+    ks = np.unique(np.linspace(0, n - 1, min(max_frames, n)).astype(int))
+    ylim = _ylim(res, ks)
+    vmax = _vmax_displacement(res, ks) if color == "displacement" else 1.0
+    aspect = (ylim[1] - ylim[0]) / res.width
     fig, ax = plt.subplots(figsize=(6, 6 * aspect + 0.8), dpi=80)
 
     def draw(k):
         ax.clear()
-        _panel(ax, frames, k, color, ylim, vmax)
+        _panel(ax, res, k, color, ylim, vmax)
         ax.set_xlabel(X_LABEL, fontsize=8)
-        ax.set_title(f"{frames.label}   t = {frames.times[k]:.1f}", fontsize=9, loc="left")
+        ax.set_title(f"{run.label}   t = {res.frame_time[k]:.1f}", fontsize=9, loc="left")
 
     anim = animation.FuncAnimation(fig, draw, frames=list(ks))
     writer = animation.PillowWriter(fps=fps) if writer_name == "pillow" else animation.FFMpegWriter(fps=fps)

@@ -1,41 +1,42 @@
 """Post-process one soil-layer run folder into ``summary.json`` and ``series.npz``.
 
-A run folder (made by :mod:`ljbreak.sweep`, or by hand) holds
-``params.json`` (the ``-var`` values set), ``runner.json`` (versions and
-the deck's variables as LAMMPS held them, from :mod:`ljbreak.runner`) and
-``out/``, the deck's ``outdir``. ``summarize_run`` reads the stage-2
-thermo data from the log (exact: the plugin's own counts) and the soil
-particles from the dumps (MDAnalysis, :mod:`ljbreak.analysis`), and writes:
+A run folder (:mod:`ljbreak.layout`: made by :mod:`ljbreak.sweep`, or a
+deck's outdir run by hand) holds the deck's outputs. :func:`summarize_run`
+checks that they are whole, reads the stage-2 thermo data from the log
+(exact: the plugin's own counts) and the soil particles from the dumps
+(MDAnalysis, :mod:`ljbreak.analysis`), with the run's parameters from
+:class:`ljbreak.params.RunParams`, and writes:
 
 * ``summary.json``: status, parameters, the table's numbers (final and peak
   sag, broken-bond fraction, fragment count, time of first break, wall
   time, LAMMPS and plugin versions), and a one-word outcome;
-* ``series.npz``: time series and per-frame arrays for the figures.
+* ``series.npz``: the analysis results (:class:`ljbreak.results.RunResults`),
+  which the figures and the report draw.
+
+:func:`finish_run` is what the runner calls as its last step.
 """
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
 
-from . import scenario
-from .analysis import DamageMap, Fragments, LayerProfile, MidspanSag, critical_distance
-from .dumpio import open_dump, read_bond_dump
+from . import layout, scenario
+from .analysis import DamageMap, Fragments, LayerProfile, MidspanSag, Snapshots
+from .dumpio import open_dump, read_bond_dump, read_frames
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .logio import last_error, read_log
+from .params import RunParams
+from .results import RunResults
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
 
 
-def _float(variables, name, default=None):
-    try:
-        return float(variables[name])
-    except (KeyError, TypeError, ValueError):
-        if default is None:
-            raise LJBreakInputError(f"the run's variables lack a numeric {name!r}") from None
-        return default
+def _write_json(path, data):
+    write_atomic(path, json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
 
 
 def stage2_thermo(log, dt):
@@ -74,37 +75,6 @@ def stage2_thermo(log, dt):
     return out
 
 
-def run_folder_outdir(run_dir):
-    """The deck's output folder of a run folder, after checking what the folder is.
-
-    A sweep's run folder holds the deck's outdir as ``out/``; a folder that a
-    deck run wrote by hand (``lmp -in soil_layer.in -var outdir DIR``) is its
-    own outdir.
-
-    Raises
-    ------
-    LJBreakInputError
-        Naming what the folder is and what ``ljbreak analyse`` wants.
-    """
-    run_dir = Path(run_dir)
-    if not run_dir.exists():
-        raise LJBreakInputError(f"{run_dir}: no such folder")
-    if not run_dir.is_dir():
-        raise LJBreakInputError(f"{run_dir} is a file, not a run folder")
-    if (run_dir / "sweep.json").is_file():
-        raise LJBreakInputError(
-            f"{run_dir} is a sweep folder, not one run: analyse one of its runs "
-            f"({run_dir / 'runs' / 'ID'}), or draw the sweep's report with 'ljbreak report {run_dir}'")
-    if (run_dir / "out").is_dir():
-        return run_dir / "out"
-    if (run_dir / scenario.LOG).is_file() or (run_dir / scenario.MARKER).is_file():
-        return run_dir
-    raise LJBreakInputError(
-        f"{run_dir} is not a run folder: expected a sweep's run folder (with out/{scenario.LOG} "
-        f"and out/{scenario.MARKER}) or a soil-layer deck's outdir (with {scenario.LOG} and "
-        f"{scenario.MARKER})")
-
-
 def check_dump_end(path, last_time, t_end, dump_dt, dt):
     """Raise unless the dump's last frame is the last one the deck writes before ``t_end``."""
     if not t_end - dump_dt - 0.5 * dt <= last_time <= t_end + 0.5 * dt:
@@ -128,6 +98,88 @@ def outcome(summary):
     return "cracked"
 
 
+def _check_finished(out, run_dir):
+    if not (out / scenario.MARKER).is_file():
+        why = (last_error(out / scenario.LOG) or last_error(run_dir / layout.STARTUP)
+               or "no error in the log")
+        raise LJBreakInputError(f"{out}: the run did not finish (no {scenario.MARKER}): {why}")
+
+
+def _check_thermo_end(log, time, p):
+    if time[-1] < p.t_end - 0.5 * p.dt:
+        raise LJBreakInputError(
+            f"{log.path}: the stage-2 thermo output ends at t = {time[-1]:g}, before "
+            f"t_end = {p.t_end:g}: the log is truncated or the run was cut short; not analysed "
+            f"(any summary.json already there is kept)")
+
+
+def obstacle(out, p, log):
+    """The obstacle at t = 0 and the part of it that the deck deletes at ``t_remove``.
+
+    The deck deletes the particles of its region block ``|x - xmid| <= gap/2``
+    (bounds included); the count is checked against the log's own line.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        x, y and the removed mask.
+    """
+    path = out / scenario.OBSTACLE
+    (frame,) = read_frames(path, item="ATOMS")
+    x, y = frame["x"], frame["y"]
+    removed = np.abs(x - p.xmid) <= 0.5 * p.gap + 1e-9 * max(1.0, p.W)
+    m = re.search(scenario.REMOVED_LINE, log.path.read_text(errors="replace"), re.M)
+    if m and int(m.group(1)) != int(removed.sum()):
+        raise LJBreakInputError(f"{path}: {int(removed.sum())} obstacle particles lie within "
+                                f"gap/2 of xmid, but the log says {m.group(1)} were removed")
+    return x, y, removed
+
+
+def analyse(out, p, log, th):
+    """Run the analyses on a finished outdir; (summary numbers, :class:`RunResults`)."""
+    u, columns = open_dump(out / scenario.FRAMES, dt=p.dt, mass=p.m,
+                           required=("id", "type", "x", "y", "z", "damage"), extra=("damage",))
+    soil = u.atoms
+    check_dump_end(out / scenario.FRAMES, u.trajectory[-1].time, p.t_end, p.dump_dt, p.dt)
+    # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
+    box = np.array([p.W, 1e6, 1e6, 90, 90, 90])
+    sag = MidspanSag(soil, x_mid=p.xmid, width=2 * p.a).run()
+    profile = LayerProfile(soil, n_bins=40).run()
+    damage = DamageMap(soil, cutoff=p.b, method="columns", grid=(60, 8), columns=columns).run()
+    snaps = Snapshots(soil, width=p.W, columns=columns).run()
+    bonds_file = out / scenario.BONDS
+    if bonds_file.is_file():
+        bonds = read_bond_dump(bonds_file, D=p.D, a=p.a)
+        frag = Fragments(soil, cutoff=p.b, method="dumped", bonds=bonds,
+                         min_size=MIN_FRAGMENT).run()
+    else:  # dump_bonds no: rebuild the network from the t = 0 frame
+        frag = Fragments(soil, cutoff=p.b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
+    ox, oy, removed = obstacle(out, p, log)
+    results = RunResults(
+        thermo_time=th["time"], thermo_sag=th["sag"], thermo_broken=th["broken"],
+        thermo_intact=th["intact"], thermo_kinetic=th["kinetic"],
+        thermo_potential=th["potential"], thermo_released=th["released"],
+        thermo_budget=th["budget"],
+        frame_time=sag.results.time, frame_sag=sag.results.sag,
+        n_fragments=frag.results.n_fragments, largest=frag.results.largest,
+        mean_damage=damage.results.mean, damage_grid=damage.results.grid,
+        grid_xedges=damage.results.xedges, grid_yedges=damage.results.yedges,
+        profile_x=profile.results.x, profile_top=profile.results.top,
+        profile_bottom=profile.results.bottom, profile_deflection=profile.results.deflection,
+        soil_x=snaps.results.x, soil_y=snaps.results.y, soil_damage=snaps.results.damage,
+        soil_displacement=snaps.results.displacement,
+        obstacle_x=ox, obstacle_y=oy, obstacle_removed=removed,
+        a=p.a, width=p.W, t_remove=p.t_remove)
+    numbers = {
+        "fragments": int(frag.results.n_fragments[-1]),
+        "debris_particles": int(frag.results.n_debris[-1]),
+        "fragment_method": frag.method,
+        "mean_damage": float(damage.results.mean[-1]),
+        "n_frames": int(u.trajectory.n_frames),
+    }
+    return numbers, results
+
+
 def summarize_run(run_dir, write=True):
     """Analyse a finished run folder.
 
@@ -149,88 +201,68 @@ def summarize_run(run_dir, write=True):
         are missing, empty, truncated or lack columns.
     """
     run_dir = Path(run_dir)
-    out = run_folder_outdir(run_dir)
-    params = read_json(run_dir / "params.json")
-    runner = read_json(run_dir / "runner.json")
-    if not (out / scenario.MARKER).is_file():
-        why = last_error(out / scenario.LOG) or last_error(run_dir / "startup.log") or "no error in the log"
-        raise LJBreakInputError(f"{out}: the run did not finish (no {scenario.MARKER}): {why}")
-    # a hand-run deck folder has no runner.json: the deck's parameter line has what is needed
-    var = runner.get("variables") or scenario.logged_parameters(out / scenario.LOG)
-    dt = _float(var, "dt")
-    D, a, m = _float(var, "D"), _float(var, "a"), _float(var, "m")
-    b = _float(var, "b", critical_distance(a))
-    width = _float(var, "Wb", _float(var, "W", 0.0))
-    t_remove = _float(var, "t_remove")
-
+    out = layout.outdir(run_dir)
+    params = read_json(run_dir / layout.PARAMS)
+    runner = read_json(run_dir / layout.RUNNER)
+    _check_finished(out, run_dir)
+    p = RunParams.from_run_dir(run_dir)
     log = read_log(out / scenario.LOG)
-    th = stage2_thermo(log, dt)
+    th = stage2_thermo(log, p.dt)
     time, broken, intact, sag = th["time"], th["broken"], th["intact"], th["sag"]
-    t_end = _float(var, "t_end")
-    if time[-1] < t_end - 0.5 * dt:
-        raise LJBreakInputError(
-            f"{log.path}: the stage-2 thermo output ends at t = {time[-1]:g}, before "
-            f"t_end = {t_end:g}: the log is truncated or the run was cut short; not analysed "
-            f"(any summary.json already there is kept)")
-    after = time >= t_remove - 1e-9
+    _check_thermo_end(log, time, p)
+    after = time >= p.t_remove - 1e-9
     first = np.nonzero(broken > 0)[0]
-
-    u = open_dump(out / scenario.FRAMES, dt=dt, types=(scenario.SOIL_TYPE,), mass=m,
-                  required=("id", "type", "x", "y", "damage"), extra=("damage",))
-    soil = u.atoms
-    check_dump_end(out / scenario.FRAMES, u.trajectory[-1].time, t_end, _float(var, "dump_dt"), dt)
-    # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
-    box = np.array([width, 1e6, 1e6, 90, 90, 90]) if width > 0 else None
-    sag_dump = MidspanSag(soil, x_mid=_float(var, "xmid", width / 2), width=2 * a).run()
-    profile = LayerProfile(soil, n_bins=40).run()
-    damage = DamageMap(soil, cutoff=b, method="column", grid=(60, 8)).run()
-    bonds_file = out / scenario.BONDS
-    if bonds_file.is_file():
-        bonds = read_bond_dump(bonds_file, D=D, a=a)
-        frag = Fragments(soil, cutoff=b, method="dumped", bonds=bonds,
-                         min_size=MIN_FRAGMENT).run()
-    else:  # dump_bonds no: rebuild the network from the t = 0 frame
-        frag = Fragments(soil, cutoff=b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
-
+    numbers, results = analyse(out, p, log, th)
     total = intact[-1] + broken[-1]
     summary = {
         "status": "ok",
         "run_id": params.get("run_id", run_dir.name),
         "name": params.get("name", ""),
         "params": params.get("vars", {}),
-        "N": int(_float(var, "N", soil.n_atoms)),
-        "D": D, "a": a, "H": _float(var, "Heff", _float(var, "H", np.nan)),
-        "gap": _float(var, "gap", np.nan), "t_remove": t_remove, "t_end": float(time[-1]),
+        "N": p.N, "D": p.D, "a": p.a, "H": p.H, "gap": p.gap, "t_remove": p.t_remove,
+        "t_end": float(time[-1]),
         "final_sag": float(sag[-1]),
         "peak_sag": float(sag[after].max()) if after.any() else float(sag.max()),
         "broken_bonds": int(broken[-1]),
         "broken_fraction": float(broken[-1] / total) if total else 0.0,
         "broken_before_removal": int(broken[~after].max()) if (~after).any() else 0,
-        "fragments": int(frag.results.n_fragments[-1]),
-        "debris_particles": int(frag.results.n_debris[-1]),
-        "fragment_method": frag.method,
         "first_break_time": float(time[first[0]]) if len(first) else None,
-        "mean_damage": float(damage.results.mean[-1]),
         "energy_drift_before_removal": float(np.ptp(th["budget"][~after])) if (~after).any() else None,
         "wall_time": runner.get("wall_time"),
         "lammps_version": log.version or str(runner.get("lammps_version", "")),
         "plugin_version": runner.get("plugin_version", "unknown"),
         "flavor": runner.get("flavor", ""),
-        "n_frames": int(u.trajectory.n_frames),
+        **numbers,
     }
     summary["outcome"] = outcome(summary)
     if write:
-        np.savez_compressed(
-            run_dir / "series.npz",
-            thermo_time=time, thermo_sag=sag, thermo_broken=broken, thermo_intact=intact,
-            thermo_kinetic=th["kinetic"], thermo_potential=th["potential"],
-            thermo_released=th["released"], thermo_budget=th["budget"],
-            frame_time=sag_dump.results.time, frame_sag=sag_dump.results.sag,
-            n_fragments=frag.results.n_fragments, largest=frag.results.largest,
-            mean_damage=damage.results.mean, damage_grid=damage.results.grid,
-            grid_xedges=damage.results.xedges, grid_yedges=damage.results.yedges,
-            profile_x=profile.results.x, profile_top=profile.results.top,
-            profile_bottom=profile.results.bottom, profile_deflection=profile.results.deflection,
-        )
-        write_atomic(run_dir / "summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        results.save(run_dir / layout.SERIES)
+        _write_json(run_dir / layout.SUMMARY, summary)
     return summary
+
+
+def finish_run(run_dir, outdir, info):
+    """The runner's last step after a finished deck: ``summary.json``; the exit status.
+
+    A deck that is not soil-layer-like (no completion marker, no frames) has
+    nothing to analyse: the run itself is the result. A failed analysis is
+    recorded, not raised: the sweep goes on.
+
+    Returns
+    -------
+    int
+        0, or 3 when the post-processing failed.
+    """
+    run_dir, outdir = Path(run_dir), Path(outdir)
+    if not ((outdir / scenario.MARKER).exists() or (outdir / scenario.FRAMES).exists()):
+        _write_json(run_dir / layout.SUMMARY, {
+            "status": "ok", "wall_time": info["wall_time"], "analysed": False,
+            "lammps_version": info["lammps_version"], "plugin_version": info["plugin_version"]})
+        return 0
+    try:
+        summarize_run(run_dir)
+    except Exception as err:  # noqa: BLE001 - recorded, not raised: the sweep goes on
+        _write_json(run_dir / layout.SUMMARY, {
+            "status": "failed", "reason": f"post-processing: {type(err).__name__}: {err}"})
+        return 3
+    return 0

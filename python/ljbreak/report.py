@@ -9,11 +9,11 @@ import html
 import time
 from pathlib import Path
 
-from . import figures
+from . import figures, layout
 from .errors import LJBreakInputError
-from .fileio import read_json
+from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
-from .sweep import read_table
+from .table import read_table
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",
@@ -21,9 +21,9 @@ COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken
 
 
 def _runs(folder):
-    manifest = folder / "sweep.json"
+    manifest = folder / layout.MANIFEST
     if not manifest.is_file():
-        raise LJBreakInputError(f"{folder}: no sweep.json: not a sweep folder")
+        raise LJBreakInputError(f"{folder}: no {layout.MANIFEST}: not a sweep folder")
     runs = read_json(manifest).get("runs")
     if not isinstance(runs, list):
         raise LJBreakInputError(f"{manifest}: damaged sweep manifest (no list of runs)")
@@ -53,47 +53,149 @@ def make_figures(folder, times=None, movie=True, log=print):
     out = {"sweep": [], "runs": {}, "notes": []}
     ok = []
     for r in _runs(folder):
-        rd = folder / "runs" / r["run_id"]
-        s = read_json(rd / "summary.json", corrupt={})
+        rd = layout.run_dir(folder, r["run_id"])
+        s = read_json(rd / layout.SUMMARY, corrupt={})
         if s.get("status") == "ok":
-            ok.append((r, rd, s))
+            ok.append((r, figures.Run(rd)))      # each run's results loaded once
     if not ok:
         out["notes"].append("no run finished successfully: no figures")
         return out
-    fig_dir = folder / "figures"
-    t_remove = ok[0][2].get("t_remove")
-    dirs = [rd for _, rd, _ in ok]
-    frames = {rd: figures.RunFrames(rd) for rd in dirs}       # index each dump once
+    fig_dir = folder / layout.FIGURES
+    runs = [run for _, run in ok]
 
     def add(where, title, path):
         where.append((title, path))
         log(f"[report] {path.relative_to(folder)}")
 
     add(out["sweep"], "Layer across the sweep, coloured by damage",
-        figures.sweep_panels(list(frames.values()), fig_dir / "sweep-damage.png", times, "damage"))
+        figures.sweep_panels(runs, fig_dir / "sweep-damage.png", times, "damage"))
     add(out["sweep"], "Layer across the sweep, coloured by displacement",
-        figures.sweep_panels(list(frames.values()), fig_dir / "sweep-displacement.png", times,
-                             "displacement"))
+        figures.sweep_panels(runs, fig_dir / "sweep-displacement.png", times, "displacement"))
     add(out["sweep"], "Midspan sag and broken bonds against time",
-        figures.curves(dirs, fig_dir / "curves.png", t_remove))
-    for r, rd, s in ok:
+        figures.curves(runs, fig_dir / "curves.png", runs[0].results.t_remove))
+    for r, run in ok:
         mine = out["runs"].setdefault(r["run_id"], [])
         base = fig_dir / r["run_id"]
         add(mine, "Snapshots, damage",
-            figures.snapshot_panels(frames[rd], base / "snapshots-damage.png", times, "damage"))
+            figures.snapshot_panels(run, base / "snapshots-damage.png", times, "damage"))
         add(mine, "Snapshots, displacement",
-            figures.snapshot_panels(frames[rd], base / "snapshots-displacement.png", times, "displacement"))
-        add(mine, "Damage map (final frame)", figures.damage_map(rd, base / "damage-map.png"))
-        add(mine, "Profile of the deformed layer", figures.profile_plot(rd, base / "profile.png"))
-        add(mine, "Energy budget", figures.energy_plot(rd, base / "energy.png"))
+            figures.snapshot_panels(run, base / "snapshots-displacement.png", times, "displacement"))
+        add(mine, "Damage map (final frame)", figures.damage_map(run, base / "damage-map.png"))
+        add(mine, "Profile of the deformed layer", figures.profile_plot(run, base / "profile.png"))
+        add(mine, "Energy budget", figures.energy_plot(run, base / "energy.png"))
     if movie:
-        r, rd, _ = ok[0]
-        gif = figures.movie(frames[rd], fig_dir / r["run_id"] / "movie.gif")
+        r, run = ok[0]
+        gif = figures.movie(run, fig_dir / r["run_id"] / "movie.gif")
         if gif is None:
             out["notes"].append("movie skipped: matplotlib has no Pillow writer here")
         else:
             add(out["runs"][r["run_id"]], "Movie", gif)
     return out
+
+
+def sections(folder, figs, title):
+    """The report's content once, as blocks that :func:`to_markdown` and :func:`to_html` render.
+
+    Each block is ``(kind, ...)``: ``("h", level, text)``, ``("p", text)``,
+    ``("code_p", before, code, after)`` (a paragraph with one code span),
+    ``("table", columns, rows)``, ``("items", [(code, text), ...])``,
+    ``("image", title, relative path)``, ``("note", text)``.
+    """
+    folder = Path(folder)
+    rows = read_table(folder / layout.TABLE)
+    manifest = read_json(folder / layout.MANIFEST)
+    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS)
+              and c not in ("lammps_version", "plugin_version")] if rows else []
+    cols = ["name", *params, *COLUMNS[1:]]
+    versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
+                       if r.get("status") == "ok"})
+    rel = lambda p: str(Path(p).relative_to(folder))  # noqa: E731
+    failed = [r for r in rows if r["status"] != "ok"]
+    out = [("h", 1, title),
+           ("code_p", "Deck ", manifest["deck"],
+            f" (sha256 {manifest['deck_sha256'][:12]}), {len(rows)} runs, "
+            f"{manifest.get('nprocs', 1)} MPI rank(s) each; report written "
+            f"{time.strftime('%Y-%m-%d %H:%M')}.")]
+    out += [("p", f"LAMMPS {lv}, lj/break plugin {pv}.") for lv, pv in versions]
+    out += [("p", "Units: LJ (lengths of the bond length scale, energies of D, dimensionless "
+                  "time, t = 0 at the start of stage 2). Sag: drop of the midspan, positive down. "
+                  f"Fragments: clusters of at least {MIN_FRAGMENT} soil particles joined by "
+                  f"intact bonds."),
+            ("h", 2, "Results"),
+            ("table", cols, [[str(r.get(c, "")) for c in cols] for r in rows]),
+            ("link_p", "The full table: ", layout.TABLE, ".")]
+    if failed:
+        out += [("h", 2, "Runs that did not finish"),
+                ("items", [(r["run_id"], f"{r['status']}: {r.get('reason', '')}") for r in failed])]
+    out.append(("h", 2, "Across the sweep"))
+    for t, p in figs["sweep"]:
+        out += [("h", 3, t), ("image", t, rel(p))]
+    for rid, items in figs["runs"].items():
+        out.append(("h", 2, ("Run ", rid)))
+        for t, p in items:
+            out += [("h", 3, t), ("image", t, rel(p))]
+    out += [("note", note) for note in figs["notes"]]
+    return out
+
+
+def to_markdown(blocks):
+    """The blocks of :func:`sections` as Markdown."""
+    md = []
+    for kind, *v in blocks:
+        if kind == "h":
+            text = v[1] if isinstance(v[1], str) else f"{v[1][0]}`{v[1][1]}`"
+            md += ["#" * v[0] + " " + text, ""]
+        elif kind == "p":
+            md += [v[0], ""]
+        elif kind == "code_p":
+            md += [f"{v[0]}`{v[1]}`{v[2]}", ""]
+        elif kind == "link_p":
+            md += [f"{v[0]}[{v[1]}]({v[1]}){v[2]}", ""]
+        elif kind == "table":
+            cols, rows = v
+            md += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+            md += ["| " + " | ".join(c or "-" for c in row) + " |" for row in rows]
+            md.append("")
+        elif kind == "items":
+            md += [f"- `{code}`: {text}" for code, text in v[0]] + [""]
+        elif kind == "image":
+            md += [f"![{v[0]}]({v[1]})", ""]
+        elif kind == "note":
+            md += [f"> {v[0]}", ""]
+    return "\n".join(md) + "\n"
+
+
+def to_html(blocks, title):
+    """The blocks of :func:`sections` as one HTML page."""
+    e = html.escape
+    h = ["<!doctype html><html><head><meta charset='utf-8'>",
+         f"<title>{e(title)}</title><style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}"
+         "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:2px 6px;font-size:13px}"
+         "img{max-width:100%}</style></head><body>"]
+    for kind, *v in blocks:
+        if kind == "h":
+            text = e(v[1]) if isinstance(v[1], str) else f"{e(v[1][0])}<code>{e(v[1][1])}</code>"
+            h.append(f"<h{v[0]}>{text}</h{v[0]}>")
+        elif kind == "p":
+            h.append(f"<p>{e(v[0])}</p>")
+        elif kind == "code_p":
+            h.append(f"<p>{e(v[0])}<code>{e(v[1])}</code>{e(v[2])}</p>")
+        elif kind == "link_p":
+            h.append(f"<p>{e(v[0])}<a href='{e(v[1])}'>{e(v[1])}</a>{e(v[2])}</p>")
+        elif kind == "table":
+            cols, rows = v
+            h.append("<table><tr>" + "".join(f"<th>{e(c)}</th>" for c in cols) + "</tr>")
+            h += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in rows]
+            h.append("</table>")
+        elif kind == "items":
+            h.append("<ul>" + "".join(f"<li><code>{e(code)}</code>: {e(text)}</li>"
+                                      for code, text in v[0]) + "</ul>")
+        elif kind == "image":
+            h.append(f"<img src='{e(v[1])}' alt='{e(v[0])}'>")
+        elif kind == "note":
+            h.append(f"<p><em>{e(v[0])}</em></p>")
+    h.append("</body></html>")
+    return "\n".join(h) + "\n"
 
 
 def write_report(folder, figs=None, title="ljbreak sweep report"):
@@ -113,71 +215,8 @@ def write_report(folder, figs=None, title="ljbreak sweep report"):
     """
     folder = Path(folder)
     figs = make_figures(folder) if figs is None else figs
-    rows = read_table(folder / "results.csv")
-    manifest = read_json(folder / "sweep.json")
-    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS)
-              and c not in ("lammps_version", "plugin_version")] if rows else []
-    cols = ["name", *params, *COLUMNS[1:]]
-    versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
-                       if r.get("status") == "ok"})
-    rel = lambda p: str(Path(p).relative_to(folder))  # noqa: E731
-    failed = [r for r in rows if r["status"] not in ("ok",)]
-
-    md = [f"# {title}", "",
-          f"Deck `{manifest['deck']}` (sha256 {manifest['deck_sha256'][:12]}), "
-          f"{len(rows)} runs, {manifest.get('nprocs', 1)} MPI rank(s) each; "
-          f"report written {time.strftime('%Y-%m-%d %H:%M')}.", ""]
-    for lv, pv in versions:
-        md.append(f"LAMMPS {lv}, lj/break plugin {pv}.")
-    md += ["", "Units: LJ (lengths of the bond length scale, energies of D, dimensionless time, "
-           "t = 0 at the start of stage 2). Sag: drop of the midspan, positive down. "
-           f"Fragments: clusters of at least {MIN_FRAGMENT} soil particles joined by intact bonds.", "",
-           "## Results", "",
-           "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in rows:
-        md.append("| " + " | ".join(str(r.get(c, "")) or "-" for c in cols) + " |")
-    md += ["", "The full table: [results.csv](results.csv)."]
-    if failed:
-        md += ["", "## Runs that did not finish", ""]
-        md += [f"- `{r['run_id']}`: {r['status']}: {r.get('reason', '')}" for r in failed]
-    md += ["", "## Across the sweep", ""]
-    for t, p in figs["sweep"]:
-        md += [f"### {t}", "", f"![{t}]({rel(p)})", ""]
-    for rid, items in figs["runs"].items():
-        md += [f"## Run `{rid}`", ""]
-        for t, p in items:
-            md += [f"### {t}", "", f"![{t}]({rel(p)})", ""]
-    for note in figs["notes"]:
-        md += [f"> {note}", ""]
-    md_path = folder / "report.md"
-    md_path.write_text("\n".join(md) + "\n")
-
-    e = html.escape
-    h = ["<!doctype html><html><head><meta charset='utf-8'>",
-         f"<title>{e(title)}</title><style>body{{font-family:sans-serif;max-width:1100px;margin:auto}}"
-         "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:2px 6px;font-size:13px}"
-         "img{max-width:100%}</style></head><body>", f"<h1>{e(title)}</h1>",
-         f"<p>Deck <code>{e(manifest['deck'])}</code>, {len(rows)} runs. "
-         + " ".join(f"LAMMPS {e(str(lv))}, plugin {e(str(pv))}." for lv, pv in versions) + "</p>",
-         f"<p>Units: LJ; sag positive down; fragments: clusters of at least {MIN_FRAGMENT} soil particles "
-         "joined by intact bonds.</p>",
-         "<h2>Results</h2><table><tr>" + "".join(f"<th>{e(c)}</th>" for c in cols) + "</tr>"]
-    for r in rows:
-        h.append("<tr>" + "".join(f"<td>{e(str(r.get(c, '')))}</td>" for c in cols) + "</tr>")
-    h.append("</table><p><a href='results.csv'>results.csv</a></p>")
-    if failed:
-        h.append("<h2>Runs that did not finish</h2><ul>" + "".join(
-            f"<li><code>{e(r['run_id'])}</code>: {e(r.get('reason', ''))}</li>" for r in failed) + "</ul>")
-    h.append("<h2>Across the sweep</h2>")
-    for t, p in figs["sweep"]:
-        h.append(f"<h3>{e(t)}</h3><img src='{e(rel(p))}' alt='{e(t)}'>")
-    for rid, items in figs["runs"].items():
-        h.append(f"<h2>Run <code>{e(rid)}</code></h2>")
-        for t, p in items:
-            h.append(f"<h3>{e(t)}</h3><img src='{e(rel(p))}' alt='{e(t)}'>")
-    for note in figs["notes"]:
-        h.append(f"<p><em>{e(note)}</em></p>")
-    h.append("</body></html>")
-    html_path = folder / "report.html"
-    html_path.write_text("\n".join(h) + "\n")
+    blocks = sections(folder, figs, title)
+    md_path, html_path = folder / layout.REPORT_MD, folder / layout.REPORT_HTML
+    write_atomic(md_path, to_markdown(blocks))
+    write_atomic(html_path, to_html(blocks, title))
     return md_path, html_path

@@ -4,15 +4,16 @@
 creates ``lammps.lammps(cmdargs=[-log DIR/log.lammps, -var ...])``, registers
 ``lj/break`` with :func:`ljbreak.load`, runs ``lmp.file(DECK)`` from the deck's
 folder (as ``cd inputs && lmp -in deck`` would) and writes ``DIR/runner.json``
-(versions, wall time, the deck's variables as LAMMPS saw them). Then, unless
-``--no-analyse``, it post-processes the run (:mod:`ljbreak.postprocess`) into
-``DIR/summary.json``.
+(versions, wall time, the deck's variables as LAMMPS saw them). It only runs:
+its last step, unless ``--no-analyse``, is the one entry point of the
+post-processing, :func:`ljbreak.postprocess.finish_run` (``DIR/summary.json``).
 
 One process per run, because Debian's LAMMPS 2021 Python module has no C++
 exceptions: a LAMMPS error ends the process. The sweep
 (:mod:`ljbreak.sweep`) reads the exit status and the log's last ``ERROR``
 line. Under ``mpirun -np N python -m ljbreak.runner ...`` every rank runs
-LAMMPS and rank 0 alone writes files.
+LAMMPS and rank 0 alone writes files and post-processes, while the other
+ranks wait for it (MPICH's launcher kills them all once one exits).
 
 Exit status: 0 done; 1 LAMMPS failed (an exception, current LAMMPS only);
 3 post-processing failed; anything else: the process died (Debian: a LAMMPS
@@ -28,7 +29,9 @@ import sys
 import time
 from pathlib import Path
 
+from . import layout
 from .fileio import write_atomic
+
 
 def plugin_version(path=None):
     """Version and git revision of the ``lj/break`` plugin library.
@@ -89,7 +92,7 @@ def lammps_cmdargs(run_dir, variables):
     """``cmdargs`` for ``lammps.lammps``: the log in the run folder, quiet screen, ``-var``s."""
     # The deck opens its own log in its outdir at once; what LAMMPS prints before
     # that (errors in the parameters) lands in startup.log.
-    args = ["-log", str(Path(run_dir) / "startup.log"), "-screen", "none", "-nocite"]
+    args = ["-log", str(Path(run_dir) / layout.STARTUP), "-screen", "none", "-nocite"]
     for name, value in variables.items():
         args += ["-var", str(name), str(value)]
     return args
@@ -115,7 +118,7 @@ def _meet():
 
 
 def run(deck, run_dir, variables, analyse=True):
-    """Run ``deck`` once and write ``runner.json`` (and ``summary.json``).
+    """Run ``deck`` once, write ``runner.json``, then (``analyse``) post-process it.
 
     Parameters
     ----------
@@ -154,7 +157,7 @@ def run(deck, run_dir, variables, analyse=True):
         info.update(status="failed", reason=f"{type(err).__name__}: {err}".strip(),
                     wall_time=time.time() - start)
         if rank == 0:
-            _write_json(run_dir / "runner.json", info)
+            _write_json(run_dir / layout.RUNNER, info)
         rc = 1
     else:
         # The deck's variables as LAMMPS holds them at the end (index, string and
@@ -166,35 +169,15 @@ def run(deck, run_dir, variables, analyse=True):
         rc = 0
     lmp.close()  # LAMMPS ends the deck's log ("Total wall time") before anyone reads it
     if rank == 0 and rc == 0:
-        rc = _record(run_dir, variables, info, info_file, analyse)
+        info["variables"] = read_info_variables(info_file)
+        info_file.unlink(missing_ok=True)
+        _write_json(run_dir / layout.RUNNER, info)
+        if analyse:
+            from .postprocess import finish_run
+            rc = finish_run(run_dir, variables.get("outdir", run_dir / layout.OUT), info)
     if nranks > 1:
         _meet()
     return rc
-
-
-def _record(run_dir, variables, info, info_file, analyse):
-    """Rank 0 after a finished deck: ``runner.json``, then ``summary.json``; the exit status."""
-    info["variables"] = read_info_variables(info_file)
-    info_file.unlink(missing_ok=True)
-    _write_json(run_dir / "runner.json", info)
-    if not analyse:
-        return 0
-    from . import scenario
-    out = Path(variables.get("outdir", run_dir / "out"))
-    if not ((out / scenario.MARKER).exists() or (out / scenario.FRAMES).exists()):
-        # Not a soil-layer-like deck: nothing to analyse, the run itself is the result.
-        _write_json(run_dir / "summary.json", {
-            "status": "ok", "wall_time": info["wall_time"], "analysed": False,
-            "lammps_version": info["lammps_version"], "plugin_version": info["plugin_version"]})
-        return 0
-    from .postprocess import summarize_run
-    try:
-        summarize_run(run_dir)
-    except Exception as err:  # noqa: BLE001 - recorded, not raised: the sweep goes on
-        _write_json(run_dir / "summary.json", {
-            "status": "failed", "reason": f"post-processing: {type(err).__name__}: {err}"})
-        return 3
-    return 0
 
 
 def main(argv=None):

@@ -10,16 +10,22 @@ deck's header documents (see ``inputs/soil_layer.in`` and
 import re
 from pathlib import Path
 
+from .deckvars import string_variable
 from .loader import REPO
+from .potential import critical_distance
 
 #: The soil-layer deck of this repository.
 DECK = REPO / "inputs" / "soil_layer.in"
 
 #: Files under the deck's ``outdir``.
 LOG = "log.lammps"
-FRAMES = "frames.lammpstrj"     # dump custom: id type x y vx vy c_dmg[3]
+FRAMES = "frames.lammpstrj"     # dump custom of the soil: id type x y z vx vy vz c_dmg[3]
+OBSTACLE = "obstacle.lammpstrj" # write_dump of the obstacle at t = 0: id type x y z
 BONDS = "bonds.lammpstrj"       # dump local: index patom1 patom2 dist eng (pairs within b)
 MARKER = "COMPLETED"            # written last by a finished run
+
+#: The deck's log line that says how many obstacle particles t_remove deleted.
+REMOVED_LINE = r"^soil_layer: removing (\d+) obstacle particles"
 
 #: Atom types: the soil layer and the fixed obstacle (partly deleted at t_remove).
 SOIL_TYPE = 1
@@ -49,10 +55,8 @@ PRESETS = ("weak", "medium", "strong")
 #: Variables the sweep sets itself, one value per run.
 RESERVED = ("outdir", "cache")
 
-#: Stage-1 variables when the deck's header cannot be read. ``size`` scales
-#: W, H and g, all of them stage-1 parameters.
-_STAGE1_FALLBACK = ("size", "a", "m", "D_stack", "W", "H", "obstacle_rows", "loose", "jitter",
-                    "seed", "g", "stack_factor", "drag", "dt", "ke_rest", "rest_window")
+#: The deck's string variable that lists its stage-1 variables (-var names).
+STAGE1_VARIABLE = "stage1_vars"
 
 
 def logged_parameters(log_path):
@@ -60,7 +64,9 @@ def logged_parameters(log_path):
 
     For a run without ``runner.json`` (the deck run by hand). The line gives
     the box width ``W`` and the effective thickness ``H`` (whole rows): they
-    are returned as ``Wb`` and ``Heff`` too, the deck's names for them.
+    are returned as ``Wb`` and ``Heff`` too, the deck's names for them. The
+    deck's ``b`` and ``xmid``, which the line does not print, are added as the
+    deck defines them (``a (13/7)^(1/6)`` and ``Wb/2``).
 
     Returns
     -------
@@ -79,15 +85,19 @@ def logged_parameters(log_path):
         found["Wb"] = found["W"]
     if "H" in found:
         found["Heff"] = found["H"]
+    try:
+        found.setdefault("b", repr(critical_distance(float(found["a"]))))
+        found.setdefault("xmid", repr(float(found["Wb"]) / 2))
+    except (KeyError, ValueError):
+        pass  # RunParams names what is missing
     return found
 
 
 def stage1_variables(deck=DECK):
-    """Variables whose values decide a run's stage-1 restart.
+    """Variables whose values decide a run's stage-1 restart: the deck's ``stage1_vars``.
 
-    Read from the deck's header line ``Stage 1 depends on: a, m, ...``;
-    ``size`` is added because it scales W, H and g. Runs that agree on all of
-    them share one cached stage-1 restart.
+    Runs that agree on all of them share one cached stage-1 restart. A deck
+    without that variable has none (every run is its own group).
 
     Parameters
     ----------
@@ -97,14 +107,4 @@ def stage1_variables(deck=DECK):
     -------
     tuple of str
     """
-    try:
-        text = Path(deck).read_text(errors="replace")
-    except OSError:
-        return _STAGE1_FALLBACK
-    m = re.search(r"Stage 1 depends on:(.*?)(?:and the LAMMPS version|\.\s*$)", text,
-                  re.S | re.M)
-    if not m:
-        return _STAGE1_FALLBACK
-    words = re.findall(r"[A-Za-z_][A-Za-z_0-9]*", m.group(1).replace("#", " "))
-    names = [w for w in words if w not in ("and", "the")]
-    return tuple(dict.fromkeys(["size", *names]))
+    return tuple(string_variable(deck, STAGE1_VARIABLE).split())

@@ -1,0 +1,95 @@
+"""The parameters of one soil-layer run, read once from its folder.
+
+The deck's variables as LAMMPS held them come from ``runner.json`` (a sweep
+run, :mod:`ljbreak.runner`) or, for a deck run by hand, from its
+``soil_layer: parameters:`` log line. :class:`RunParams` maps the deck's
+names (``Wb``, ``Heff``, ``xmid``, ...) to fields once; the post-processing,
+the figures and the report take it (or its fields) as arguments and never
+read those files or guess a default themselves.
+"""
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from . import layout, scenario
+from .errors import LJBreakInputError
+from .fileio import read_json
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """One run's parameters, in the deck's units (LJ).
+
+    Attributes
+    ----------
+    dt : float
+        Time step of stage 2.
+    a, D, m, b : float
+        Equilibrium distance, bond energy, particle mass, critical distance.
+    W : float
+        Box width (the deck's ``Wb``: W rounded to whole particles; periodic in x).
+    H : float
+        Effective thickness (``Heff``: whole rows).
+    N : int
+        Soil particles.
+    gap, xmid : float
+        Width of the removed part of the obstacle and its centre (midspan).
+    t_remove, t_end, dump_dt, g : float
+    """
+
+    dt: float
+    a: float
+    D: float
+    m: float
+    b: float
+    W: float
+    H: float
+    N: int
+    gap: float
+    xmid: float
+    t_remove: float
+    t_end: float
+    dump_dt: float
+    g: float
+
+    #: field to the deck's variable that holds it
+    DECK_NAMES = {"W": "Wb", "H": "Heff"}
+
+    @classmethod
+    def from_variables(cls, variables, source="the run's variables"):
+        """From the deck's variables (name to value, as text or numbers).
+
+        Raises
+        ------
+        LJBreakInputError
+            Naming the variable that is missing or not a number.
+        """
+        values = {}
+        for name in cls.__dataclass_fields__:
+            deck_name = cls.DECK_NAMES.get(name, name)
+            try:
+                values[name] = float(variables[deck_name])
+            except (KeyError, TypeError, ValueError):
+                raise LJBreakInputError(f"{source} lack a numeric {deck_name!r}") from None
+        values["N"] = int(values["N"])
+        return cls(**values)
+
+    @classmethod
+    def from_run_dir(cls, run_dir):
+        """From a run folder: ``runner.json``, else the deck's parameter line in its log.
+
+        Raises
+        ------
+        LJBreakInputError
+            A missing or damaged file, or a missing parameter (named).
+        """
+        run_dir = Path(run_dir)
+        runner = read_json(run_dir / layout.RUNNER)
+        if runner.get("variables"):
+            return cls.from_variables(runner["variables"], f"{run_dir / layout.RUNNER}: the variables")
+        log = layout.outdir(run_dir) / scenario.LOG
+        return cls.from_variables(scenario.logged_parameters(log),
+                                  f"{log}: the 'soil_layer: parameters:' line (no {layout.RUNNER})")
+
+    def as_dict(self):
+        return asdict(self)
