@@ -50,7 +50,7 @@ def stacked_packing(work, size, seed, extra=()):
     return found[-1], log
 
 
-def tension(restart, log, D=1.0, rate=3e-4, gamma=0.5, dt=0.005, strain_max=0.06, every=100):
+def tension(restart, log, D=1.0, a=1.0, rate=3e-4, gamma=0.5, dt=0.005, strain_max=0.06, every=100):
     """Stretch the packing of ``restart`` along x; return the peak stress and its strain."""
     lmp = new_lmp(str(log))
     lmp.commands_string(f"""
@@ -63,7 +63,7 @@ variable height equal $(bound(soil,ymax))
 neighbor 0.3 bin
 neigh_modify every 1 delay 0 check yes
 pair_style lj/break
-pair_coeff * * {D!r} 1.0 gamma {gamma!r}
+pair_coeff * * {D!r} {a!r} gamma {gamma!r}
 comm_modify vel yes
 compute net all pair lj/break
 fix nve all nve
