@@ -29,7 +29,7 @@ from pathlib import Path
 from benchlib import DECK, REPO, new_lmp, run_lmp
 from validate import ideal_strength_theory
 
-SEEDS = (2718281, 1618033, 1414213, 1732050, 2236067)
+SEEDS = (2718281, 1618033, 1414213, 1732050, 2236067, 3141592)
 
 
 def stacked_packing(work, size, seed, extra=()):
