@@ -4,8 +4,9 @@ One small sweep of the TINY problem, 4 runs in 2 stage-1 groups: a group's first
 run fails at run time (stack_tmax = 20 passes the deck's checks, stage 1 does not
 settle in time), one run is cancelled with scancel while it runs; a resume runs
 only the cancelled run, one with --retry-failed only the failed one; the table
-then equals a local sweep's of the same runs. The cluster tests run on the
-current build only (CI time); the bad-input tests that need no cluster on both.
+then equals a local sweep's of the same runs. Then docs/cluster.md's chain of
+jobs across a time limit. These run on the current build only (CI time); a 2-rank
+task under SLURM and the bad-input tests run on both.
 """
 
 import json
@@ -34,10 +35,12 @@ def ljbreak(*args, env=None, timeout=300):
                           env=env or child_env())
 
 
+#: The long SLURM tests run on one build (CI time); each build runs its ranks under SLURM.
+current_only = pytest.mark.skipif(FLAVOR != "current", reason="on the current build only (CI time)")
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
-    if FLAVOR != "current":
-        pytest.skip("the SLURM tests run on the current build only (CI time)")
     c = SlurmCluster(tmp_path_factory.mktemp("slurm"))
     try:
         c.start()
@@ -60,7 +63,7 @@ def _summary(folder, run_id):
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def _wait_idle(cluster, timeout=150):
+def _wait_idle(cluster, timeout=600):   # a guard against a hang, not a timing
     assert wait_for(lambda: not cluster.squeue(), timeout), (cluster.squeue(), cluster.logs())
 
 
@@ -79,6 +82,7 @@ def _status(folder, env):
     return {line.split()[0]: line for line in p.stdout.splitlines()[:-1]}, p.stdout
 
 
+@current_only
 def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     env = cluster.env(child_env())
     out = tmp_path / "sweep"
@@ -168,6 +172,7 @@ def chain_script():
     return re.sub(r"(?m)^#SBATCH .*$", "#SBATCH --job-name=soil-chain --ntasks=1 --time=5", script)
 
 
+@current_only
 def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
     env = cluster.env(child_env())
     (tmp_path / "soil_layer_chain.sh").write_text(chain_script())
@@ -193,9 +198,10 @@ def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
     assert result(run / "part-2") == result(full)
 
 
-def test_task_runs_its_ranks_under_srun(cluster, tmp_path):
-    # (--launcher mpirun is python -m ljbreak.mpirun, as in local sweeps; 2 ranks of TINY take
-    # ~25 s with the suite's MPICH yield settings, so only t = 4 and only srun here)
+def test_task_runs_its_ranks(cluster, tmp_path):
+    # auto: srun --mpi=pmix for Debian's Open MPI, MPICH's own mpirun for the wheel (under
+    # srun --mpi=pmi2 it failed in MPI_Init in 5 of 10 tries here); t = 4 only: 2 ranks of
+    # TINY take ~25 s with the suite's MPICH yield settings
     env = cluster.env(child_env())
     out = tmp_path / "sweep"
     p = ljbreak("sweep", out, *SET, "--run", "name=w preset=weak t_end=4", "--np", "2",
@@ -206,7 +212,8 @@ def test_task_runs_its_ranks_under_srun(cluster, tmp_path):
     assert _summary(out, rid)["status"] == "ok", (out / "runs" / rid / "stdout.txt").read_text()
     assert json.loads((out / "runs" / rid / "runner.json").read_text())["ranks"] == 2
     command = (out / "runs" / rid / "command.txt").read_text().split()
-    assert command[:3] == ["srun", "--ntasks=2", "--mpi=pmi2"]     # the wheel's MPICH
+    assert command[:3] == (["srun", "--ntasks=2", "--mpi=pmix"] if FLAVOR == "debian"
+                           else [sys.executable, "-m", "ljbreak.mpirun"])
 
 
 def test_unknown_partition(cluster, tmp_path):

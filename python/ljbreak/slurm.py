@@ -91,7 +91,7 @@ class Options:
     nodes: int = None
     account: str = None
     extra: list = field(default_factory=list)
-    launcher: str = "srun"
+    launcher: str = "auto"
     throttle: int = None
 
     def sbatch_args(self):
@@ -129,8 +129,8 @@ def check(opts):
     _tool("sbatch")
     if opts.time is not None:
         parse_time(opts.time)
-    if opts.launcher not in ("srun", "mpirun"):
-        raise LJBreakInputError(f"--launcher {opts.launcher!r}: must be srun or mpirun")
+    if opts.launcher not in LAUNCHERS:
+        raise LJBreakInputError(f"--launcher {opts.launcher!r}: must be auto, srun or mpirun")
     if opts.partition is not None:
         out = _query([_tool("sinfo"), "-h", "-o", "%P"], "--partition")
         known = [p.rstrip("*") for p in out.split()]
@@ -139,23 +139,32 @@ def check(opts):
                                     f"(sinfo lists: {', '.join(known) or 'none'})")
 
 
+#: How a task starts its ranks: ``auto`` is ``mpirun`` for MPICH, else ``srun``.
+LAUNCHERS = ("auto", "srun", "mpirun")
+
+
 def launcher_words(kind, ranks):
-    """Words before the runner for ``ranks`` ranks inside the allocation (none for 1)."""
+    """Words before the runner for ``ranks`` ranks inside the allocation (none for 1).
+
+    ``srun --mpi=TYPE`` with the PMI the environment's MPI speaks (Debian's Open MPI: PMIx
+    only; MPICH: PMI-2; a set ``SLURM_MPI_TYPE`` wins). ``auto`` takes MPICH's own
+    ``mpirun`` (hydra, which starts its proxies through SLURM): the PyPI wheel's MPICH under
+    ``srun --mpi=pmi2`` failed in MPI_Init (UCX "Message truncated") in 5 of 10 tries here.
+    """
     from .mpirun import flavor_of, mpirun_prefix, real_mpirun
 
     if ranks <= 1:
         return []
-    if kind == "mpirun":
+    try:
+        flavor = flavor_of(real_mpirun())
+    except FileNotFoundError:
+        flavor = "unknown"
+    if kind == "mpirun" or (kind == "auto" and flavor == "mpich"):
         return mpirun_prefix(ranks)
     words = ["srun", f"--ntasks={ranks}"]
-    if not os.environ.get("SLURM_MPI_TYPE"):
-        # the PMI each MPI speaks: Debian's Open MPI has PMIx only, MPICH's wheel PMI-2
-        try:
-            mpi = {"openmpi": "pmix", "mpich": "pmi2"}.get(flavor_of(real_mpirun()))
-        except FileNotFoundError:
-            mpi = None
-        if mpi:
-            words.append(f"--mpi={mpi}")
+    mpi = {"openmpi": "pmix", "mpich": "pmi2"}.get(flavor)
+    if mpi and not os.environ.get("SLURM_MPI_TYPE"):
+        words.append(f"--mpi={mpi}")
     return words
 
 
@@ -404,7 +413,7 @@ def refuse_local(folder, args):
 
 
 # -------------------------------------------------------------------- one task
-def run_task(folder, index, launcher="srun", retry_failed=False):
+def run_task(folder, index, launcher="auto", retry_failed=False):
     """Run run ``index`` of the sweep in ``folder`` and record it; the exit status.
 
     0: done ok, or nothing to do (finished, or run by another task right now);
@@ -463,13 +472,13 @@ def _run_and_record(sweep, run, launcher):
 
 
 def main(argv=None):
-    """``python -m ljbreak.slurm task SWEEP INDEX [--launcher srun|mpirun] [--retry-failed]``."""
+    """``python -m ljbreak.slurm task SWEEP INDEX [--launcher auto|srun|mpirun] [--retry-failed]``."""
     p = argparse.ArgumentParser(prog="python -m ljbreak.slurm", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     t = sub.add_parser("task", help="run one run of a sweep (a job array's task)")
     t.add_argument("folder")
     t.add_argument("index", type=int)
-    t.add_argument("--launcher", default="srun", choices=("srun", "mpirun"))
+    t.add_argument("--launcher", default="auto", choices=LAUNCHERS)
     t.add_argument("--retry-failed", action="store_true")
     a = p.parse_args(argv)
     try:
