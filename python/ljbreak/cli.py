@@ -9,6 +9,9 @@
     ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
     ljbreak check FILE...                   check LAMMPS dumps and logs
     ljbreak variables [--deck DECK]         the deck's overridable variables
+    ljbreak status OUT                      each run: queued, running, done, failed
+    ljbreak sweep|presets OUT ... --scheduler slurm [--partition P] [--time T] [--nodes N]
+                      [--account A] [--sbatch 'OPTS']   submit as a SLURM job array
 
 Exit status: 0 all runs ok (``check``: every file whole); 1 some runs
 failed (recorded in results.csv); 2 bad input (``check``: a damaged,
@@ -98,9 +101,13 @@ def _runs_from_args(args):
 
 
 def _run_sweep(folder, runs, deck, jobs, nprocs, args):
+    from . import slurm
     from .precheck import check_values
     from .sweep import Sweep
 
+    if args.scheduler == "slurm":
+        return slurm.cli_submit(folder, runs, deck, nprocs, args)
+    slurm.refuse_local(Path(folder), args)
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs)
     jobs = int(jobs or _default_jobs(nprocs))
     if not sweep.resuming:
@@ -206,6 +213,25 @@ def cmd_variables(args):
     return 0
 
 
+def cmd_status(args):
+    from .status import cmd_status as status
+
+    return status(args)
+
+
+def _scheduler_options(p):
+    g = p.add_argument_group("scheduler", "run the sweep as a SLURM job array (docs/cluster.md)")
+    g.add_argument("--scheduler", choices=("local", "slurm"), default="local",
+                   help="local: here, -j at a time (default); slurm: submit with sbatch and return")
+    g.add_argument("--partition", help="SLURM partition (checked with sinfo)")
+    g.add_argument("--time", help="time limit per run: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS")
+    g.add_argument("--nodes", type=_positive, help="nodes per run (the --np ranks spread over them)")
+    g.add_argument("--account", help="SLURM account to charge")
+    g.add_argument("--sbatch", metavar="'OPTIONS'", help="more sbatch options, e.g. '--mem=4G --qos=long'")
+    g.add_argument("--launcher", choices=("auto", "srun", "mpirun"), default="auto",
+                   help="how a task starts its --np ranks (auto: mpirun for MPICH, else srun)")
+
+
 def _sweep_options(p):
     p.add_argument("-j", "--jobs", type=_positive, help="runs at the same time (default: cores / ranks)")
     p.add_argument("--np", type=_positive, help="MPI ranks per run: each run under mpirun -np N "
@@ -219,12 +245,15 @@ def _sweep_options(p):
     p.add_argument("--no-report", action="store_true", help="no figures and report")
     p.add_argument("--no-movie", action="store_true", help="no GIF")
     p.add_argument("--times", help="snapshot times, comma-separated (default: t_remove to the end)")
+    _scheduler_options(p)
 
 
 def parser():
     p = argparse.ArgumentParser(prog="ljbreak", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=__doc__.split("\n\n", 1)[1])
+    from ._version import full_version
+    p.add_argument("--version", action="version", version=f"ljbreak {full_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("sweep", help="run a sweep over deck variables")
     s.add_argument("folder", help="sweep folder (new, empty, or this sweep's own to resume)")
@@ -257,6 +286,9 @@ def parser():
     s = sub.add_parser("variables", help="list the deck's overridable variables")
     s.add_argument("--deck")
     s.set_defaults(func=cmd_variables)
+    s = sub.add_parser("status", help="each run of a sweep: queued, running, done, failed")
+    s.add_argument("folder")
+    s.set_defaults(func=cmd_status)
     return p
 
 

@@ -9,18 +9,48 @@ PLUGIN_NAME = "ljbreakplugin.so"
 # The only LAMMPS without the PLUGIN package that we build for: Debian 12's.
 DEBIAN_VERSION = 20210929
 
-# python/ljbreak/loader.py -> the repository root, where build/<flavor>/ lives.
-REPO = Path(__file__).resolve().parents[2]
+#: An installed package (pip install ., cmake --install) holds its plugin here.
+INSTALLED_PLUGIN_DIR = Path(__file__).resolve().parent / "plugin"
+
+#: The source checkout this package sits in (python/ljbreak/), where build/<flavor>/
+#: lives; None for an installed package.
+CHECKOUT = Path(__file__).resolve().parents[2]
+if not (CHECKOUT / "CMakeLists.txt").is_file() or not (CHECKOUT / "plugin").is_dir():
+    CHECKOUT = None
+
+#: What fixes a missing plugin, for an installed package and for a checkout.
+FIX = ("pip install <path to the ljbreak source> (PyPI LAMMPS), or cmake --install "
+       "<build folder> (Debian's LAMMPS, see README)")
+FIX_CHECKOUT = "bash scripts/setup.sh"
+
+
+def installed_plugin_dir():
+    """The ``lammps.plugins`` entry point: the folder of the installed plugin.
+
+    The PyPI wheel's ``lmp`` puts what its entry points return on
+    ``LAMMPS_PLUGIN_PATH``, so it auto-loads ``lj/break`` with nothing set by hand.
+    """
+    return str(INSTALLED_PLUGIN_DIR)
+
+
+def _installed_for(version):
+    """The installed plugin, if it was built for LAMMPS ``version``."""
+    try:
+        from . import _build_info
+    except ImportError:
+        return None
+    path = INSTALLED_PLUGIN_DIR / PLUGIN_NAME
+    return path if path.is_file() and int(_build_info.LAMMPS_VERSION) == int(version) else None
 
 
 def plugin_path(version):
     """Locate the plugin library built for a LAMMPS version.
 
-    The environment variable ``LJBREAK_PLUGIN`` wins. Otherwise the build of
-    this repository for that version is used: ``build/debian`` for LAMMPS
-    29 Sep 2021 and ``build/current`` for any newer one. When that file does
-    not exist (or the version is older), the directories in
-    ``LAMMPS_PLUGIN_PATH`` are searched.
+    The environment variable ``LJBREAK_PLUGIN`` wins. Then the plugin that
+    was installed with this package, if it was built for that version. In a
+    source checkout, its build for that version: ``build/debian`` for LAMMPS
+    29 Sep 2021 and ``build/current`` for any newer one. Last, the
+    directories in ``LAMMPS_PLUGIN_PATH``.
 
     Parameters
     ----------
@@ -44,21 +74,24 @@ def plugin_path(version):
             raise FileNotFoundError(f"LJBREAK_PLUGIN={override} does not exist")
         return path
 
-    tried = []
     version = int(version)
-    if version >= DEBIAN_VERSION:
+    installed = _installed_for(version)
+    if installed:
+        return installed
+    tried = [INSTALLED_PLUGIN_DIR / PLUGIN_NAME]
+    if CHECKOUT is not None and version >= DEBIAN_VERSION:
         flavor = "debian" if version == DEBIAN_VERSION else "current"
-        tried.append(REPO / "build" / flavor / PLUGIN_NAME)
+        tried.append(CHECKOUT / "build" / flavor / PLUGIN_NAME)
     tried += [Path(d) / PLUGIN_NAME
               for d in os.environ.get("LAMMPS_PLUGIN_PATH", "").split(os.pathsep) if d]
     tried = list(dict.fromkeys(tried))
-    for path in tried:
+    for path in tried[1:]:
         if path.is_file():
             return path
-    where = ", ".join(map(str, tried)) or "nothing (LAMMPS_PLUGIN_PATH is empty)"
     raise FileNotFoundError(
-        f"no {PLUGIN_NAME} for LAMMPS {version}; looked at {where}. "
-        f"Run scripts/setup.sh to build it, or set LJBREAK_PLUGIN.")
+        f"lj/break: no {PLUGIN_NAME} built for LAMMPS {version} (looked at "
+        f"{', '.join(map(str, tried))}; an installed plugin must match the LAMMPS version). "
+        f"Fix: {FIX_CHECKOUT if CHECKOUT is not None else FIX}")
 
 
 def _as_lammps(lmp):
@@ -103,15 +136,25 @@ def load(lmp, plugin=None):
     RuntimeError
         If loading it did not make ``lj/break`` available.
     """
+    from_deck = type(lmp).__name__ == "PyCapsule"
     lmp = _as_lammps(lmp)
     if lmp.has_style("pair", "lj/break"):
         return lmp
 
     version = lmp.version()
-    path = Path(plugin) if plugin is not None else plugin_path(version)
+    try:
+        path = Path(plugin) if plugin is not None else plugin_path(version)
+    except FileNotFoundError as err:
+        if not from_deck:
+            raise
+        # an input deck's load line: LAMMPS's own error line, not a Python traceback
+        message = str(err).replace('"', "'")
+        lmp.command(f'print "ERROR: {message}"')
+        lmp.command("quit 1")
+        raise
     if not path.is_file():
-        raise FileNotFoundError(
-            f"{path} does not exist; run scripts/setup.sh to build the plugin")
+        raise FileNotFoundError(f"lj/break: {path} does not exist. Fix: "
+                                f"{FIX_CHECKOUT if CHECKOUT is not None else FIX}")
     path = path.resolve()
 
     if lmp.has_style("command", "plugin"):

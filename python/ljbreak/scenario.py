@@ -11,11 +11,12 @@ import re
 from pathlib import Path
 
 from .deckvars import string_variable
-from .loader import REPO
+from .loader import CHECKOUT
 from .potential import critical_distance
 
-#: The soil-layer deck of this repository.
-DECK = REPO / "inputs" / "soil_layer.in"
+#: The soil-layer deck: the source checkout's, else the copy installed with the package.
+DECK = (CHECKOUT / "inputs" if CHECKOUT is not None
+        else Path(__file__).resolve().parent / "data") / "soil_layer.in"
 
 #: Files under the deck's ``outdir``.
 LOG = "log.lammps"

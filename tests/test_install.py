@@ -1,0 +1,152 @@
+"""The install: a plain ``lmp -in soil_layer.in`` in a shell with no project variables.
+
+Debian's LAMMPS: ``scripts/setup.sh`` (as root) ran ``cmake --install build/debian
+--prefix /usr/local``; without root, a prefix and ``PYTHONPATH``. The PyPI wheel:
+``pip install <checkout>`` into a fresh virtual environment that holds the wheel builds
+the plugin and installs it inside the package, where the wheel's ``lmp`` finds it
+through the ``lammps.plugins`` entry point. Each runs the TINY soil-layer problem in an
+environment that holds only ``PATH=/usr/bin:/bin`` and ``HOME``.
+"""
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from conftest import FLAVOR
+from ljbreak_sweeplib import DECK, REPO, TINY
+
+TINY_ARGS = [w for k, v in {**TINY, "preset": "weak"}.items() for w in ("-var", k, v)]
+INSTALLED = "/usr/local/lib/python3.11/dist-packages/ljbreak"
+
+
+def bare_env(home, **extra):
+    return {"PATH": "/usr/bin:/bin", "HOME": str(home), **extra}
+
+
+def run(cmd, home, cwd, **extra):
+    return subprocess.run([str(c) for c in cmd], cwd=cwd, env=bare_env(home, **extra),
+                          capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+
+
+def _finished(proc, outdir):
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    marker = (outdir / "COMPLETED").read_text()
+    assert re.search(r"^result: intact=\d+ broken=\d+", marker, re.M), marker
+    assert re.search(r"^lj/break v\S+ \(git \S+\), built for LAMMPS", (outdir / "log.lammps").read_text(),
+                     re.M)
+
+
+debian_only = pytest.mark.skipif(FLAVOR != "debian", reason="the install for Debian's LAMMPS")
+
+
+@debian_only
+@pytest.mark.parametrize("how", ["from-inputs", "by-path", "mpirun"])
+def test_plain_lmp_runs_the_deck_after_setup(tmp_path, how):
+    import os
+    if not os.path.isfile(f"{INSTALLED}/plugin/ljbreakplugin.so"):
+        pytest.skip(f"no system install in {INSTALLED} (setup.sh installs it as root only)")
+    out = tmp_path / "out"
+    args = [*TINY_ARGS, "-var", "outdir", out, "-var", "cache", tmp_path / "cache", "-log", "none"]
+    if how == "from-inputs":
+        proc = run(["lmp", "-in", DECK.name, *args], tmp_path, DECK.parent)
+    elif how == "by-path":
+        proc = run(["lmp", "-in", DECK, *args], tmp_path, tmp_path)
+    else:
+        proc = run(["mpirun", "--allow-run-as-root", "-np", "2", "lmp", "-in", DECK, *args],
+                   tmp_path, tmp_path)
+    _finished(proc, out)
+
+
+@debian_only
+def test_prefix_install_without_root(tmp_path):
+    """cmake --install into a folder of one's own, and one variable: PYTHONPATH."""
+    prefix = tmp_path / "prefix"
+    p = subprocess.run(["cmake", "--install", REPO / "build" / "debian", "--prefix", prefix],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "dist-packages"
+    for part in ("ljbreak/__init__.py", "ljbreak/plugin/ljbreakplugin.so", "ljbreak/data/soil_layer.in",
+                 "ljbreak/_build_info.py"):
+        assert (site / part).is_file(), part
+    out = tmp_path / "out"
+    proc = run(["lmp", "-in", site / "ljbreak" / "data" / "soil_layer.in", *TINY_ARGS,
+                "-var", "outdir", out, "-var", "cache", tmp_path / "cache", "-log", "none"],
+               tmp_path, tmp_path, PYTHONPATH=str(site))
+    _finished(proc, out)
+
+
+@pytest.fixture(scope="module")
+def wheel_venv(tmp_path_factory):
+    """A new venv with the PyPI LAMMPS wheel and ``pip install <checkout>``."""
+    venv = tmp_path_factory.mktemp("pip") / "venv"
+    subprocess.run(["/usr/bin/python3", "-m", "venv", venv], check=True, timeout=120)
+    pip = [venv / "bin" / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    wheel = subprocess.run([sys.executable, "-c", "import importlib.metadata as m; "
+                            "print(m.version('lammps'), m.version('mpich'))"],
+                           capture_output=True, text=True).stdout.split()
+    for args in ([f"lammps=={wheel[0]}", f"mpich=={wheel[1]}"], [str(REPO)]):
+        p = subprocess.run([str(c) for c in pip] + args, capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, (p.stdout + p.stderr)[-4000:]
+    return venv
+
+
+current_only = pytest.mark.skipif(FLAVOR != "current", reason="pip install builds against the wheel")
+
+
+@current_only
+def test_pip_install_gives_the_wheels_lmp_the_style(wheel_venv, tmp_path):
+    site = next((wheel_venv / "lib").glob("python3*/site-packages"))
+    deck = site / "ljbreak" / "data" / "soil_layer.in"
+    assert deck.read_text() == DECK.read_text()          # the deck ships with the package
+    out = tmp_path / "out"
+    proc = run([wheel_venv / "bin" / "lmp", "-in", deck, *TINY_ARGS, "-var", "outdir", out,
+                "-var", "cache", tmp_path / "cache", "-log", "none"], tmp_path, tmp_path)
+    _finished(proc, out)
+    assert f"Loaded 1 plugins from {site / 'ljbreak' / 'plugin'}" in proc.stdout
+
+
+@current_only
+def test_pip_installed_package_needs_no_checkout(wheel_venv, tmp_path):
+    python = wheel_venv / "bin" / "python"
+    code = ("import ljbreak, ljbreak.scenario as s; from lammps import lammps; "
+            "lmp = ljbreak.load(lammps(cmdargs=['-log', 'none', '-screen', 'none'])); "
+            "print(lmp.has_style('pair', 'lj/break'), s.DECK, ljbreak.__file__)")
+    # the wheel's Python module finds MPICH's libmpi.so.12 only on LD_LIBRARY_PATH (its lmp
+    # launcher sets it); the plugin needs nothing
+    p = run([python, "-c", code], tmp_path, tmp_path, LD_LIBRARY_PATH=str(wheel_venv / "lib"))
+    assert p.returncode == 0, p.stderr[-3000:]
+    ok, deck, where = p.stdout.split()
+    assert ok == "True" and str(REPO) not in deck + where
+    p = run([wheel_venv / "bin" / "ljbreak", "--version"], tmp_path, tmp_path)
+    from ljbreak import __version__
+    assert re.fullmatch(rf"ljbreak {re.escape(__version__)} \(git [0-9a-f]{{12}}(-dirty)?\)\n",
+                        p.stdout), p.stdout + p.stderr
+    p = run([wheel_venv / "bin" / "ljbreak", "variables"], tmp_path, tmp_path)
+    assert p.returncode == 0 and "preset" in p.stdout, p.stderr
+
+
+@current_only
+def test_a_missing_plugin_says_what_fixes_it(wheel_venv, tmp_path):
+    python = wheel_venv / "bin" / "python"
+    code = ("import ljbreak.loader as l; l.INSTALLED_PLUGIN_DIR = l.INSTALLED_PLUGIN_DIR / 'gone'\n"
+            "try:\n    l.plugin_path(20250722)\nexcept FileNotFoundError as e:\n    print(e)")
+    p = run([python, "-c", code], tmp_path, tmp_path)
+    assert "no ljbreakplugin.so built for LAMMPS 20250722" in p.stdout, p.stdout + p.stderr
+    assert "Fix: pip install" in p.stdout
+
+
+def test_the_version_has_one_place():
+    from ljbreak import __version__
+    from ljbreak._version import full_version
+    text = (REPO / "CMakeLists.txt").read_text()
+    assert "project(ljbreak VERSION ${ljbreak_version}" in text and "_version.py" in text
+    assert 'dynamic = ["version"]' in (REPO / "pyproject.toml").read_text()
+    assert full_version().startswith(__version__ + " (git ")
+    info = (REPO / "build" / FLAVOR / "ljbreakplugin.so")
+    if info.is_file():
+        assert f"lj/break v{__version__} (git ".encode() in info.read_bytes()
+    runner = json.dumps({"v": __version__})
+    assert __version__ in runner
