@@ -105,10 +105,15 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
     from .precheck import check_values
     from .sweep import Sweep
 
+    if args.gpu:
+        from .runner import gpu_package_missing
+        why = gpu_package_missing()
+        if why:
+            raise LJBreakInputError(f"--gpu {args.gpu}: {why}")
     if args.scheduler == "slurm":
         return slurm.cli_submit(folder, runs, deck, nprocs, args)
     slurm.refuse_local(Path(folder), args)
-    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs)
+    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
     jobs = int(jobs or _default_jobs(nprocs))
     if not sweep.resuming:
         check_values(sweep.deck, runs)
@@ -236,6 +241,9 @@ def _sweep_options(p):
     p.add_argument("-j", "--jobs", type=_positive, help="runs at the same time (default: cores / ranks)")
     p.add_argument("--np", type=_positive, help="MPI ranks per run: each run under mpirun -np N "
                                                 "(LJBREAK_MPIRUN overrides the launcher)")
+    p.add_argument("--gpu", type=_positive, default=0, metavar="G",
+                   help="each run on G devices of LAMMPS's GPU package (-sf gpu -pk gpu G "
+                        "neigh no; the gpu flavour: scripts/with-lammps gpu)")
     p.add_argument("--run-timeout", type=_seconds, metavar="SECONDS",
                    help=f"stop a run still going after this long and record it as failed "
                         f"(default {DEFAULT_RUN_TIMEOUT} s; 0: no limit)")

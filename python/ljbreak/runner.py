@@ -25,6 +25,7 @@ import json
 import os
 import re
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -88,11 +89,42 @@ def read_info_variables(path):
     return out
 
 
-def lammps_cmdargs(run_dir, variables):
+def gpu_args(gpus):
+    """The GPU package's switches for ``gpus`` devices (none for 0).
+
+    Host-built neighbour lists (``neigh no``): lj/break/gpu needs them, and
+    PoCL's device-built lists are wrong even for LAMMPS's own lj/cut/gpu
+    (docs/gpu.md).
+    """
+    return ["-sf", "gpu", "-pk", "gpu", str(gpus), "neigh", "no"] if gpus else []
+
+
+def gpu_package_missing():
+    """None if this environment's LAMMPS has the GPU package, else why not.
+
+    Asked in a child process: a LAMMPS instance in the sweep's own process
+    would leave MPI settings in its environment that confuse later mpiruns.
+    """
+    code = ("from lammps import lammps\n"
+            "lmp = lammps(cmdargs=['-log', 'none', '-screen', 'none', '-nocite'])\n"
+            "print('GPU' in lmp.installed_packages, lmp.version())")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       stdin=subprocess.DEVNULL)
+    words = p.stdout.split()
+    if p.returncode != 0 or not words:
+        return f"cannot start LAMMPS's Python module: {(p.stderr.strip().splitlines() or ['?'])[-1]}"
+    if words[0] != "True":
+        return (f"this LAMMPS ({words[1]}) has no GPU package: build the gpu flavour "
+                f"(bash scripts/setup.sh gpu) and run inside scripts/with-lammps gpu")
+    return None
+
+
+def lammps_cmdargs(run_dir, variables, gpus=0):
     """``cmdargs`` for ``lammps.lammps``: the log in the run folder, quiet screen, ``-var``s."""
     # The deck opens its own log in its outdir at once; what LAMMPS prints before
     # that (errors in the parameters) lands in startup.log.
-    args = ["-log", str(Path(run_dir) / layout.STARTUP), "-screen", "none", "-nocite"]
+    args = ["-log", str(Path(run_dir) / layout.STARTUP), "-screen", "none", "-nocite",
+            *gpu_args(gpus)]
     for name, value in variables.items():
         args += ["-var", str(name), str(value)]
     return args
@@ -117,7 +149,7 @@ def _meet():
     lmp.close()
 
 
-def run(deck, run_dir, variables, analyse=True):
+def run(deck, run_dir, variables, analyse=True, gpus=0):
     """Run ``deck`` once, write ``runner.json``, then (``analyse``) post-process it.
 
     Parameters
@@ -130,6 +162,8 @@ def run(deck, run_dir, variables, analyse=True):
         ``-var`` overrides, ``outdir`` included.
     analyse : bool
         Post-process after a successful run.
+    gpus : int
+        Devices for the GPU package (0: CPU styles).
 
     Returns
     -------
@@ -143,13 +177,14 @@ def run(deck, run_dir, variables, analyse=True):
     run_dir = Path(run_dir).resolve()
     os.chdir(deck.parent)
     start = time.time()
-    lmp = lammps(cmdargs=lammps_cmdargs(run_dir, variables))
+    lmp = lammps(cmdargs=lammps_cmdargs(run_dir, variables, gpus))
     rank, nranks = lmp.extract_setting("world_rank"), lmp.extract_setting("world_size")
     # MPI may catch SIGTERM for itself; the sweep's parent-death signal must end the run
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     info = {"deck": str(deck), "variables_set": variables, "rank0_pid": os.getpid(),
             "lammps_version": lmp.version(), "plugin_version": plugin_version(),
-            "flavor": os.environ.get("LJBREAK_FLAVOR", "unknown"), "ranks": nranks}
+            "flavor": os.environ.get("LJBREAK_FLAVOR", "unknown"), "ranks": nranks,
+            "gpus": gpus}
     try:
         ljbreak.load(lmp)
         lmp.file(str(deck))
@@ -187,8 +222,10 @@ def main(argv=None):
     p.add_argument("--run-dir", required=True)
     p.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"))
     p.add_argument("--no-analyse", action="store_true")
+    p.add_argument("--gpu", type=int, default=0, metavar="G",
+                   help="run on G devices of the GPU package (-sf gpu -pk gpu G neigh no)")
     a = p.parse_args(argv)
-    return run(a.deck, a.run_dir, dict(a.var), analyse=not a.no_analyse)
+    return run(a.deck, a.run_dir, dict(a.var), analyse=not a.no_analyse, gpus=a.gpu)
 
 
 if __name__ == "__main__":

@@ -237,7 +237,7 @@ def load_sweep(folder):
     runs = build_runs(runs=[{"name": r["name"], **r["vars"]} for r in data["runs"]])
     if [r.run_id for r in runs] != [r["run_id"] for r in data["runs"]]:
         raise LJBreakInputError(f"{manifest}: its run IDs do not match its runs' variables")
-    return Sweep(folder, runs, deck=data["deck"], nprocs=data["nprocs"])
+    return Sweep(folder, runs, deck=data["deck"], nprocs=data["nprocs"], gpus=data.get("gpus", 0))
 
 
 @contextmanager
@@ -383,7 +383,7 @@ def cli_submit(folder, runs, deck, nprocs, args):
 
     opts = options_from_args(args, nprocs)
     check(opts)
-    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs)
+    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
     if not sweep.resuming:
         check_values(sweep.deck, runs)
     res = submit(sweep, opts, retry_failed=args.retry_failed,

@@ -49,6 +49,9 @@ class Sweep:
     stage1_vars : sequence of str, optional
         Variables that decide stage 1 (default: the deck's, see
         :func:`ljbreak.scenario.stage1_variables`).
+    gpus : int
+        Devices per run for the GPU package (``-sf gpu -pk gpu G neigh no``;
+        0: the CPU styles).
 
     Raises
     ------
@@ -57,11 +60,12 @@ class Sweep:
         (checked before anything is written).
     """
 
-    def __init__(self, folder, runs, deck=scenario.DECK, nprocs=1, stage1_vars=None):
+    def __init__(self, folder, runs, deck=scenario.DECK, nprocs=1, stage1_vars=None, gpus=0):
         self.folder = Path(folder).resolve()
         self.deck = Path(deck).resolve()
         self.runs = list(runs)
         self.nprocs = int(nprocs)
+        self.gpus = int(gpus)
         names = sorted({k for r in self.runs for k in r.vars})
         check_names(names, self.deck, reserved=scenario.RESERVED)
         self.stage1_vars = tuple(stage1_vars or scenario.stage1_variables(self.deck))
@@ -69,6 +73,8 @@ class Sweep:
             "deck": str(self.deck), "deck_sha256": deck_hash(self.deck), "nprocs": self.nprocs,
             "runs": [{"run_id": r.run_id, "name": r.name, "vars": r.vars} for r in self.runs],
         }
+        if self.gpus:  # (absent for CPU sweeps: their manifests stay as they were)
+            self.identity["gpus"] = self.gpus
         self._check_folder()
 
     # -- the folder -------------------------------------------------------------
@@ -152,6 +158,8 @@ class Sweep:
         launcher = mpirun_prefix(self.nprocs) if launcher is None else list(launcher)
         cmd = [*launcher, sys.executable, "-m", "ljbreak.runner",
                "--deck", str(self.deck), "--run-dir", str(rd)]
+        if self.gpus:
+            cmd += ["--gpu", str(self.gpus)]
         for k, v in variables.items():
             cmd += ["--var", k, v]
         return cmd
