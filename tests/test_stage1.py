@@ -148,6 +148,7 @@ def test_two_ranks_compute_the_same_packing(packings, tmp_path):
     ("0", "dt_stack = 0: the stage-1 time step must be > 0"),
     ("-0.01", "dt_stack = -0.01: the stage-1 time step must be > 0"),
     ("0.06", "dt_stack = 0.06: the stage-1 time step must be > 0 and below the stage-1 bound 0.0523"),
+    ("1,5", "dt_stack = 1,5: not a number"),
 ])
 def test_bad_dt_stack_stops_before_writing(tmp_path, value, message):
     rc, output = run_deck({"dt_stack": value, "outdir": tmp_path / "o", "cache": tmp_path / "c"})
