@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The project's test command: set up (idempotent), then run the Python test
 # suite once against each LAMMPS build, and its GPU tests (tests/test_gpu*.py)
-# on the gpu flavour (LAMMPS with the GPU package on PoCL, double and mixed
-# precision, built once by `scripts/setup.sh gpu [mixed]`, 5-8 min each;
-# LJBREAK_TEST_GPU=0 leaves it out).
+# on the gpu flavour (LAMMPS with the GPU package on PoCL, built once by
+# `scripts/setup.sh gpu`: 4 min on an idle 2-core machine, 17 min on a busy one;
+# LJBREAK_TEST_GPU=0 leaves it out; LJBREAK_TEST_GPU_MIXED=1 builds the mixed
+# precision too, whose test is skipped otherwise).
 # Extra arguments go to pytest. Fails if any run fails, collects no tests, or
 # passes none.
 set -euo pipefail
@@ -15,7 +16,7 @@ flavors=(debian current)
 if [[ ${LJBREAK_TEST_GPU:-1} != 0 ]]; then
     flavors+=(gpu)
     bash scripts/setup.sh gpu
-    bash scripts/setup.sh gpu mixed
+    [[ ${LJBREAK_TEST_GPU_MIXED:-0} == 0 ]] || bash scripts/setup.sh gpu mixed
 else
     bash scripts/setup.sh
 fi
