@@ -111,9 +111,10 @@ def test_a_hanging_run_times_out_and_the_sweep_goes_on(tmp_path):
     deck.write_text(HANG_DECK)
     out = tmp_path / "s"
     t0 = time.time()
-    p = ljbreak("sweep", out, "--deck", deck, "--grid", "pause=600,0", "--run-timeout", "3",
+    # 15 s: a run that does nothing takes 4 s on Debian's LAMMPS on a loaded machine
+    p = ljbreak("sweep", out, "--deck", deck, "--grid", "pause=600,0", "--run-timeout", "15",
                 "--no-report", "--no-progress", "-j", "1")
-    assert time.time() - t0 < 60
+    assert time.time() - t0 < 120
     assert p.returncode == 1, p.stderr[-2000:]
     rows = table_without_timing(out / "results.csv")
     assert [r["status"] for r in rows] == ["failed", "ok"]
