@@ -26,7 +26,8 @@ static constexpr int RECORD_SIZE = 4;
 FixLJBreakBonds::FixLJBreakBonds(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), formed(false), maxbond(0), npartner(nullptr), nbond0(nullptr),
     released(nullptr), partner(nullptr), selftag(nullptr), npending_breaks(0),
-    nbroken_local(0.0), released_local(0.0), nbroken_total(0.0), released_total(0.0)
+    nbroken_local(0.0), released_local(0.0), nbroken_total(0.0), released_total(0.0),
+    overflow_tag(0)
 {
   if (narg != 4) error->all(FLERR, "Illegal fix {} command: expected 4 arguments, got {}", style, narg);
   maxbond = utils::inumeric(FLERR, arg[3], false, lmp);
@@ -98,13 +99,29 @@ void FixLJBreakBonds::clear_network()
 
 void FixLJBreakBonds::add_partner(int i, tagint t)
 {
-  if (npartner[i] == maxbond)
-    error->one(FLERR,
-               "Pair style lj/break: atom {} has more than {} bonds; "
-               "raise the capacity with the pair_style lj/break keyword maxbond",
-               atom->tag[i], maxbond);
+  // no room: remembered, and stopped at the next sync() on every rank together (an error
+  // of one rank alone aborts MPI and may lose its message)
+  if (npartner[i] == maxbond) {
+    if (!overflow_tag) overflow_tag = atom->tag[i];
+    return;
+  }
   partner[i][npartner[i]++] = t;
   nbond0[i]++;
+}
+
+/* ----------------------------------------------------------------------
+   collective: stop every rank with the ID of an atom that had no room
+------------------------------------------------------------------------- */
+
+void FixLJBreakBonds::report_overflow()
+{
+  tagint worst = 0;
+  MPI_Allreduce(&overflow_tag, &worst, 1, MPI_LMP_TAGINT, MPI_MAX, world);
+  overflow_tag = 0;    // a library caller may go on after the error
+  error->all(FLERR,
+             "Pair style lj/break: atom {} has more than {} bonds; "
+             "raise the capacity with the pair_style lj/break keyword maxbond",
+             worst, maxbond);
 }
 
 /* ----------------------------------------------------------------------
@@ -191,9 +208,11 @@ void FixLJBreakBonds::apply(const Record &rec, int i)
 void FixLJBreakBonds::sync()
 {
   const int nmine = static_cast<int>(records.size());
-  double mine[3] = {static_cast<double>(nmine), nbroken_local, released_local};
-  double all[3];
-  MPI_Allreduce(mine, all, 3, MPI_DOUBLE, MPI_SUM, world);
+  double mine[4] = {static_cast<double>(nmine), nbroken_local, released_local,
+                    overflow_tag ? 1.0 : 0.0};
+  double all[4];
+  MPI_Allreduce(mine, all, 4, MPI_DOUBLE, MPI_SUM, world);
+  if (all[3] > 0.0) report_overflow();
   nbroken_total += all[1];
   released_total += all[2];
   nbroken_local = released_local = 0.0;
@@ -231,6 +250,9 @@ void FixLJBreakBonds::sync()
 
   records.clear();
   npending_breaks = 0;
+  int over = overflow_tag ? 1 : 0, any_over = 0;    // from the records just applied
+  MPI_Allreduce(&over, &any_over, 1, MPI_INT, MPI_MAX, world);
+  if (any_over) report_overflow();
 }
 
 /* ----------------------------------------------------------------------

@@ -92,8 +92,11 @@ class FixLJBreakBonds : public Fix {
   // breaks counted on this rank since the last sync, and the global totals
   // up to it (identical on all ranks); atoms may be deleted, counts may not
   double nbroken_local, released_local, nbroken_total, released_total;
+  // an atom of this rank that had no room for a bond (0: none); sync() reports it on all ranks
+  tagint overflow_tag;
 
   void apply(const Record &, int i);
+  void report_overflow();
 };
 
 }    // namespace LAMMPS_NS

@@ -162,8 +162,10 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
                 continue
             kills.pop(0)
             log.append(f"{time.time() - start:6.1f} s: kill -9 runner {pid} of {run_dir.name}")
-            # the living sweep records it at once as failed, with the signal
-            assert wait_for(lambda: _summary(run_dir) is not None, 30), why()
+            # the living sweep records it at once as failed, with the signal (a runner killed
+            # while it exits may have written its own ok summary first: wait for the sweep's)
+            assert wait_for(lambda: _state(pid) is None, 30), why()
+            wait_for(lambda: "exit_code" in (_summary(run_dir) or {}), 30)
             s = _summary(run_dir)
             assert s["status"] == "failed" and "killed by signal 9" in s["reason"], \
                 f"{s}\n{why()}"
