@@ -72,8 +72,9 @@ def _wait_for(pred, timeout=120):
     return False
 
 
-# The second run is longer, so that the interruption finds it running.
-RESUME_ARGS = [*SET, "--grid", "t_end=30,50", "--set", "preset=weak", "-j", "1", "--no-report",
+# The second run is longer (10x: stage 1 is cheap since dt_stack, a 50-unit run could end
+# before the signal came), so that the interruption finds it running.
+RESUME_ARGS = [*SET, "--grid", "t_end=30,300", "--set", "preset=weak", "-j", "1", "--no-report",
                "--no-progress"]
 
 
