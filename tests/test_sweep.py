@@ -12,12 +12,11 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
 from conftest import child_env
-from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing
+from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, wait_for
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 
@@ -63,15 +62,6 @@ def test_two_run_sweep_end_to_end(tmp_path):
     assert before == {p: p.stat().st_mtime_ns for p in out.glob("runs/*/summary.json")}
 
 
-def _wait_for(pred, timeout=120):
-    end = time.time() + timeout
-    while time.time() < end:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 # The second run is longer (10x: stage 1 is cheap since dt_stack, a 50-unit run could end
 # before the signal came), so that the interruption finds it running.
 RESUME_ARGS = [*SET, "--grid", "t_end=30,300", "--set", "preset=weak", "-j", "1", "--no-report",
@@ -97,7 +87,8 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
                             stdin=subprocess.DEVNULL, env=child_env())
     runs = [r["run_id"] for r in expected]
     first, second = (cut / "runs" / rid for rid in runs)
-    assert _wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file())
+    assert wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file(),
+                    120)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
@@ -107,7 +98,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
         rows = table_without_timing(cut / "results.csv")
         assert [r["status"] for r in rows] == ["ok", "pending"]
     # the killed sweep's LAMMPS process is gone too (PR_SET_PDEATHSIG / killpg)
-    assert _wait_for(lambda: not _running(second), timeout=30)
+    assert wait_for(lambda: not _running(second), timeout=30)
     kept = (first / "summary.json").stat().st_mtime_ns
     p = ljbreak("sweep", cut, *args)
     assert p.returncode == 0, p.stderr[-3000:]
