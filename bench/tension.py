@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 from benchlib import DECK, REPO, new_lmp, run_lmp
+from ljbreak.logio import parse_log
 from validate import ideal_strength_theory
 
 SEEDS = (2718281, 1618033, 1414213, 1732050, 2236067, 3141592)
@@ -87,19 +88,7 @@ run {int(round(strain_max / rate / dt))}
 
 def thermo_rows(text, column):
     """Rows (floats) of the thermo blocks whose header has ``column``."""
-    rows, header = [], None
-    for line in text.splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            header = words if column in words else None
-        elif header and line.startswith("Loop time"):
-            header = None
-        elif header and len(words) == len(header):
-            try:
-                rows.append([float(w) for w in words])
-            except ValueError:
-                pass
-    return rows
+    return [row for block in parse_log(text).blocks if column in block.columns for row in block.data.tolist()]
 
 
 def main():

@@ -8,7 +8,6 @@ through the ``lammps.plugins`` entry point. Each runs the TINY soil-layer proble
 environment that holds only ``PATH=/usr/bin:/bin`` and ``HOME``.
 """
 
-import json
 import re
 import subprocess
 import sys
@@ -148,5 +147,3 @@ def test_the_version_has_one_place():
     info = (REPO / "build" / FLAVOR / "ljbreakplugin.so")
     if info.is_file():
         assert f"lj/break v{__version__} (git ".encode() in info.read_bytes()
-    runner = json.dumps({"v": __version__})
-    assert __version__ in runner

@@ -29,7 +29,7 @@ import signal
 import sys
 from pathlib import Path
 
-from . import scenario
+from . import layout, scenario
 from .errors import LJBreakInputError
 
 
@@ -134,7 +134,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
               f"command again to resume", file=sys.stderr)
         return 130
     failed = [s for s in summaries if s and s.get("status") != "ok"]
-    table = sweep.folder / "results.csv"
+    table = sweep.folder / layout.TABLE
     if not args.no_report:
         from .report import make_figures, write_report
         figs = make_figures(sweep.folder, times=_times(args.times), movie=not args.no_movie,
@@ -142,7 +142,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         md, html = write_report(sweep.folder, figs)
         for note in figs["notes"]:
             print(f"[ljbreak] note: {note}", file=sys.stderr)
-        print(f"[ljbreak] report: {html} ({md.name}), figures in {sweep.folder / 'figures'}")
+        print(f"[ljbreak] report: {html} ({md.name}), figures in {sweep.folder / layout.FIGURES}")
     print(f"[ljbreak] results: {table}")
     for s in failed:
         print(f"[ljbreak] failed: {s.get('run_id')}: {s.get('reason')}", file=sys.stderr)

@@ -8,11 +8,16 @@
     SWEEP/runs/ID/          one run folder (below)
     SWEEP/results.csv       one row per run, rewritten after every run
     SWEEP/figures/, SWEEP/report.md, SWEEP/report.html
+    SWEEP/slurm/            a SLURM sweep's own files (ljbreak.slurm):
+        jobs.json           run ID -> array job and task, when submitted
+        task.sh, logs/      the batch script and the scheduler's output
+        locks/              file locks shared by the array's tasks
 
     RUN/params.json         the run's -var values, label, deck, ranks
     RUN/command.txt         the command that runs it
     RUN/pgid                process group of its runner while it runs (stops leftovers)
     RUN/runner.json         versions, wall time, the deck's variables as LAMMPS held them
+    RUN/.variables.txt      LAMMPS's "info variables" output, read into runner.json, then deleted
     RUN/startup.log         what LAMMPS printed before the deck opened its own log
     RUN/stdout.txt          the runner's output
     RUN/out/                the deck's outdir (scenario: log.lammps, dumps, COMPLETED)
@@ -36,11 +41,17 @@ TABLE = "results.csv"
 FIGURES = "figures"
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
+SLURM = "slurm"
+SLURM_JOBS = "jobs.json"
+SLURM_SCRIPT = "task.sh"
+SLURM_LOGS = "logs"
+SLURM_LOCKS = "locks"
 
 PARAMS = "params.json"
 COMMAND = "command.txt"
 PGID = "pgid"
 RUNNER = "runner.json"
+VARIABLES = ".variables.txt"
 STARTUP = "startup.log"
 STDOUT = "stdout.txt"
 OUT = "out"
@@ -51,6 +62,11 @@ SERIES = "series.npz"
 def run_dir(folder, run_id):
     """The folder of run ``run_id`` in sweep folder ``folder``."""
     return Path(folder) / RUNS / run_id
+
+
+def slurm_dir(folder):
+    """The SLURM files of sweep folder ``folder``."""
+    return Path(folder) / SLURM
 
 
 def outdir(run_dir):

@@ -17,6 +17,7 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from . import layout
 from .errors import LJBreakInputError
 from .logio import last_error
 
@@ -59,7 +60,7 @@ def _check_one(deck, variables, timeout):
         if proc.returncode == 0:
             return None
         lines = (proc.stdout + proc.stderr).strip().splitlines()
-        return (last_error(Path(tmp) / "startup.log")
+        return (last_error(Path(tmp) / layout.STARTUP)
                 or (lines[-1] if lines else f"exit status {proc.returncode}"))
 
 

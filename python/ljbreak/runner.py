@@ -198,7 +198,7 @@ def run(deck, run_dir, variables, analyse=True, gpus=0):
         # The deck's variables as LAMMPS holds them at the end (index, string and
         # equal formulas): "info variables" works on both builds, where
         # extract_variable() of Debian's 2021 module returns garbage for index ones.
-        info_file = run_dir / ".variables.txt"
+        info_file = run_dir / layout.VARIABLES
         lmp.command(f"info variables out overwrite {info_file}")
         info.update(status="ok", wall_time=time.time() - start)
         rc = 0

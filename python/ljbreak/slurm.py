@@ -47,6 +47,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import layout
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 
@@ -207,13 +208,9 @@ def job_states(job_ids):
 
 
 # -------------------------------------------------------------------- the sweep's slurm folder
-def slurm_dir(folder):
-    return Path(folder) / "slurm"
-
-
 def read_jobs(folder):
     """``{run_id: {"job": "A_I", "submitted": ...}}`` of a sweep folder ({} if none)."""
-    jobs = read_json(slurm_dir(folder) / "jobs.json", default={}, corrupt={})
+    jobs = read_json(layout.slurm_dir(folder) / layout.SLURM_JOBS, default={}, corrupt={})
     return jobs if isinstance(jobs, dict) else {}
 
 
@@ -230,7 +227,7 @@ def load_sweep(folder):
     """The :class:`ljbreak.sweep.Sweep` that ``folder/sweep.json`` describes."""
     from .sweep import Sweep, build_runs
 
-    manifest = Path(folder) / "sweep.json"
+    manifest = Path(folder) / layout.MANIFEST
     if not manifest.is_file():
         raise LJBreakInputError(f"{folder}: no sweep.json: not a sweep folder")
     data = read_json(manifest)
@@ -269,7 +266,7 @@ def _seeded(sweep, run):
 
 # -------------------------------------------------------------------- submission
 def _task_script(sweep):
-    path = slurm_dir(sweep.folder) / "task.sh"
+    path = layout.slurm_dir(sweep.folder) / layout.SLURM_SCRIPT
     text = ("#!/bin/bash\n"
             "# One task of an ljbreak sweep's job array: run number $SLURM_ARRAY_TASK_ID of\n"
             "# sweep.json (written by ljbreak sweep --scheduler slurm; arguments: its options).\n"
@@ -289,7 +286,7 @@ def _max_array_size():
 def _sbatch(sweep, opts, indices, task_args, dependency=None, label="runs"):
     """Submit one array over ``indices`` of the sweep's runs; its job ID."""
     spec = ",".join(map(str, indices)) + (f"%{opts.throttle}" if opts.throttle else "")
-    logs = slurm_dir(sweep.folder) / "logs"
+    logs = layout.slurm_dir(sweep.folder) / layout.SLURM_LOGS
     logs.mkdir(parents=True, exist_ok=True)
     cmd = [_tool("sbatch"), "--parsable", f"--array={spec}",
            f"--job-name=ljbreak-{label}-{sweep.folder.name}"[:60], f"--chdir={sweep.folder}",
@@ -312,7 +309,7 @@ def submit(sweep, opts, retry_failed=False, log=print):
     """
     sweep.lock()
     sweep.write_manifest()
-    (sweep.folder / "stage1-cache").mkdir(exist_ok=True)
+    (sweep.folder / layout.CACHE).mkdir(exist_ok=True)
     jobs = read_jobs(sweep.folder)
     active = active_runs(sweep.folder)
     todo = [i for i, r in enumerate(sweep.runs)
@@ -366,7 +363,7 @@ def submit(sweep, opts, retry_failed=False, log=print):
 
 
 def _write_jobs(folder, jobs):
-    write_atomic(slurm_dir(folder) / "jobs.json", json.dumps(jobs, indent=2, sort_keys=True) + "\n")
+    write_atomic(layout.slurm_dir(folder) / layout.SLURM_JOBS, json.dumps(jobs, indent=2, sort_keys=True) + "\n")
 
 
 def options_from_args(args, nprocs):
@@ -403,7 +400,7 @@ def refuse_local(folder, args):
     if given:
         raise LJBreakInputError(f"{', '.join(given)}: only with --scheduler slurm (this sweep "
                                 f"would run here)")
-    if not (slurm_dir(folder) / "jobs.json").is_file() or not shutil.which("squeue"):
+    if not (layout.slurm_dir(folder) / layout.SLURM_JOBS).is_file() or not shutil.which("squeue"):
         return
     active = active_runs(folder)
     if active:
@@ -424,7 +421,7 @@ def run_task(folder, index, launcher="auto", retry_failed=False):
     if not 0 <= index < len(sweep.runs):
         raise LJBreakInputError(f"task {index}: the sweep has runs 0..{len(sweep.runs) - 1}")
     run = sweep.runs[index]
-    locks = slurm_dir(sweep.folder) / "locks"
+    locks = layout.slurm_dir(sweep.folder) / layout.SLURM_LOCKS
     with _flock(locks / f"{run.run_id}.lock", block=False) as mine:
         if not mine:
             print(f"[slurm] {run.run_id}: another task is running it; nothing to do", flush=True)
@@ -450,7 +447,7 @@ def _run_and_record(sweep, run, launcher):
     cmd = sweep.prepare_run(run, launcher=launcher_words(launcher, sweep.nprocs))
     print(f"[slurm] {run.run_id}: {' '.join(cmd)}", flush=True)
     t0 = time.time()
-    with open(sweep.run_dir(run) / "stdout.txt", "w") as out:
+    with open(sweep.run_dir(run) / layout.STDOUT, "w") as out:
         proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1):
         signal.signal(sig, stop)
@@ -464,7 +461,7 @@ def _run_and_record(sweep, run, launcher):
               f"left unfinished, the next submission runs it again", flush=True)
         return 128 + sig
     s = sweep.record(run, rc, time.time() - t0)
-    with _flock(slurm_dir(sweep.folder) / "locks" / "table.lock"):
+    with _flock(layout.slurm_dir(sweep.folder) / layout.SLURM_LOCKS / "table.lock"):
         sweep.write_table()
     print(f"[slurm] {run.run_id}: {s['status']}"
           + (f" ({s.get('reason')})" if s["status"] != "ok" else ""), flush=True)

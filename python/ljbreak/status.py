@@ -12,7 +12,7 @@ runs again), with the scheduler's last word on it where it has one.
 import fcntl
 import shutil
 
-from . import slurm
+from . import layout, slurm
 from .errors import LJBreakInputError
 
 STATES = ("done", "failed", "running", "queued", "unfinished")
@@ -20,7 +20,7 @@ STATES = ("done", "failed", "running", "queued", "unfinished")
 
 def _local_sweep_running(folder):
     """Does a local sweep process hold the folder's lock?"""
-    path = folder / "sweep.lock"
+    path = folder / layout.LOCK
     if not path.is_file():
         return False
     with open(path, "a") as f:
@@ -53,7 +53,7 @@ def sweep_status(folder):
             detail = s.get("reason", "") if state == "failed" else ""
         elif queue in slurm.ACTIVE:
             state, detail = slurm.ACTIVE[queue], f"job {job} {queue}"
-        elif local and (sweep.run_dir(r) / "params.json").is_file():
+        elif local and (sweep.run_dir(r) / layout.PARAMS).is_file():
             state, detail = "running", "local sweep"
         else:
             state = "unfinished"
