@@ -64,6 +64,8 @@ def check(obs, case, prefix):
     eps = case["epsilon"]
     close(obs.vdwl, case[f"{prefix}_vdwl"], eps, f"{prefix} energy")
     close(obs.forces, case[f"{prefix}_forces"], eps, f"{prefix} forces")
+    if case["dimension"] == 2:
+        assert np.all(obs.forces[:, 2] == 0.0), f"{prefix}: a force out of the plane"
     close(obs.stress, case[f"{prefix}_stress"], eps, f"{prefix} stress")
     want = case[f"{prefix}_network"]
     got = obs.network
@@ -96,7 +98,8 @@ def lammps(tmp_path, lines, nprocs, name):
 
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory):
-    """Cached runs of a case straight through: ``(init, run)`` observations, and the folder."""
+    """Cached runs of a case straight through: ``(init, run)`` observations, the folder and
+    the thermo rows of the run."""
     done = {}
 
     def get(name, style="lj/break", newton="on", nprocs=1):
@@ -111,7 +114,8 @@ def straight(tmp_path_factory):
                 f"run {case['run_steps']}", deck.dump_line("run.dump", style, extra),
                 "write_data final.data pair ij"]
             result = lammps(where, lines, nprocs, "in.straight")
-            done[key] = (observe(result, case, [0, -1], ["init.dump", "run.dump"]), where)
+            done[key] = (observe(result, case, [0, -1], ["init.dump", "run.dump"]), where,
+                         thermo_blocks(result.log)[-1])
         return done[key]
 
     return get
@@ -132,7 +136,7 @@ def test_references_match_model(name):
 def test_init_and_run(straight, name, newton, nprocs):
     """First setup and the state after the run equal the model's, in every layout."""
     case = cases.load(name)
-    (init, run), _ = straight(name, newton=newton, nprocs=nprocs)
+    (init, run), _, _ = straight(name, newton=newton, nprocs=nprocs)
     check(init, case, "init")
     check(run, case, "run")
 
@@ -148,8 +152,8 @@ def test_agrees_with_lj_cut(straight, name, newton, nprocs):
     assert np.all(r[model.bond] < model.b[model.bond] - 0.01)
     assert np.all(r[~model.bond] > model.b[~model.bond] + 0.05)
     assert case["run_network"][1] == 0
-    got, _ = straight(name, newton=newton, nprocs=nprocs)
-    want, _ = straight(name, style=case["compare_with"], newton=newton, nprocs=nprocs)
+    got = straight(name, newton=newton, nprocs=nprocs)[0]
+    want = straight(name, style=case["compare_with"], newton=newton, nprocs=nprocs)[0]
     for g, w in zip(got, want):
         close(g.vdwl, w.vdwl, case["epsilon"], "energy")
         close(g.forces, w.forces, case["epsilon"], "forces")
@@ -163,12 +167,13 @@ def test_agrees_with_lj_cut(straight, name, newton, nprocs):
 
 @pytest.mark.parametrize("nprocs", [1, 2])
 @pytest.mark.parametrize("name", NAMES)
-def test_restart_round_trip(tmp_path, name, nprocs):
+def test_restart_round_trip(straight, tmp_path, name, nprocs):
     """``run K; write_restart`` + (new process) ``read_restart; run N-K``: the same end state.
 
-    Undamped the reference is the run straight through; damped it is the split run, whose
-    second setup evaluates damping with on-step velocities (every velocity-dependent pair
-    style does). Cases that break bonds break some before and some after the restart.
+    Undamped the reference is the run straight through (its thermo rows after ``K`` too:
+    bond counts exactly); damped it is the split run, whose second setup evaluates damping
+    with on-step velocities (every velocity-dependent pair style does). Cases that break
+    bonds break some before and some after the restart.
     """
     case = cases.load(name)
     K, N = case["restart_step"], case["run_steps"]
@@ -184,7 +189,18 @@ def test_restart_round_trip(tmp_path, name, nprocs):
                     + [f"run {N - K}", deck.dump_line("end.dump")], nprocs, "in.second")
     (end,) = observe(second, case, [-1], ["end.dump"])
     assert end.row["Step"] == N
-    check(end, case, "restart" if "restart_vdwl" in case else "run")
+    if "restart_vdwl" in case:
+        check(end, case, "restart")
+        return
+    check(end, case, "run")
+    want = {row["Step"]: row for row in straight(name, nprocs=nprocs)[2]}
+    rows = thermo_blocks(second.log)[-1]
+    assert [row["Step"] for row in rows] == [s for s in want if s >= K]
+    for row in rows:
+        ref = want[row["Step"]]
+        assert [row[c] for c in deck.NETWORK[:2]] == [ref[c] for c in deck.NETWORK[:2]], row
+        close(row["PotEng"], ref["PotEng"], case["epsilon"], f"pe at step {row['Step']}")
+        close(row["c_pr[3]"], ref["c_pr[3]"], case["epsilon"], f"released at {row['Step']}")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -195,7 +211,7 @@ def test_write_data_round_trip(straight, tmp_path, name):
     every pair within ``b`` of those positions, nothing broken (``data_*``).
     """
     case = cases.load(name)
-    _, where = straight(name)
+    where = straight(name)[1]
     text = (where / "final.data").read_text()
     rows = re.findall(r"^(\d+) (\d+) (\S+) (\S+) (\S+) gamma (\S+)$", text, re.M)
     want = cases.pair_coeffs(case)
@@ -251,6 +267,8 @@ def test_single_against_compute_and_model(make_lmp, tmp_path, name):
     close(dist[order], r[listed][want], eps, "pair distances")
     close(eng[order], want_eng[listed][want], eps, "single() energies")
     close(force[order], want_force[listed][want], eps, "single() forces")
+    if not deck.damped(case):  # then the pair virial is single()'s alone: its trace is sum r f
+        close((force * dist).sum(), sum(case["run_stress"][:3]), eps, "sum of r f(r)")
     if case["run_network"][1]:
         assert contact[listed].sum() > 0, "design: broken bonds become contacts"
 

@@ -1,114 +1,56 @@
-"""Outputs: ``compute pair lj/break``, ``compute lj/break/atom``, ``single()``.
+"""Outputs: ``compute pair lj/break`` and ``compute lj/break/atom`` read every way.
 
-Most tests run a hot 2D triangular lattice (nearest-neighbour distance 1,
-periodic, 120 atoms, 360 bonds, ``velocity all create 0.5``), in which
-about a fifth of the bonds break within 500 steps. The global vector is
-read from thermo and from Python, the per-atom array from Python, from
-``dump custom`` and through ``compute reduce``; they must agree with each
-other and with what the network must satisfy (intact + broken = formed,
-per-atom sums are twice the bond counts, half of each released energy).
-The ``delete_atoms`` tests check how the network forgets bonds to deleted
-atoms, and to atoms moved away between runs.
+The tests run the hot 2D triangular lattice of the force-style case ``hex-2d-hot``
+(periodic, 120 atoms, 360 bonds, temperature 0.5), in which about a fifth of the bonds
+break within its 500 steps; their decks come from ``force_styles.deck``. The numbers
+themselves (network, per-atom array, ``single()``, newton on/off, two ranks, ``write_data``)
+are checked against the model by ``test_force_styles.py``; here the global vector is read
+from thermo and from Python, the per-atom array from Python, from ``dump custom`` and
+through ``compute reduce``: they must agree with each other and with what the network must
+satisfy (intact + broken = formed, per-atom sums are twice the bond counts, half of each
+released energy, ``KE + PE - released`` conserved). The ``delete_atoms`` tests check how
+the network forgets bonds to deleted atoms, and to atoms moved away between runs.
 """
 
-import math
 import re
 
 import numpy as np
 import pytest
-from lammps import (LMP_SIZE_ROWS, LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_STYLE_LOCAL,
-                    LMP_TYPE_ARRAY, LMP_TYPE_SCALAR, LMP_TYPE_VECTOR)
+from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
 from conftest import run_deck, thermo_blocks
+from force_styles import cases, deck
 from ljbreak.dumpio import read_frames
-from ljbreak_testlib import B_OVER_A, fmt
+from ljbreak_testlib import B_OVER_A, bond_energy, fmt, pairs_within
 
-B = (13.0 / 7.0) ** (1.0 / 6.0)  # default b for D = a = 1
-NX, NY = 10, 12  # atoms per row, rows
-SKIN = 0.3  # LAMMPS's default neighbour skin in LJ units
-HOT_STEPS = 500
-
-
-def pi(r):
-    """``Pi(r)`` for D = a = 1."""
-    s6 = r ** -6
-    return s6 * s6 - 2.0 * s6
+CASE = cases.load("hex-2d-hot")
+HOT_STEPS = CASE["run_steps"]
+NATOMS = CASE["natoms"]
+SKIN = 0.3  # the neighbour skin of the decks
+THERMO = dict(columns=["v_etot"], variables=["variable etot equal ke+pe-c_pr[3]"])
 
 
 def lattice(periodic=True):
-    """Triangular lattice positions (IDs in order) and box bounds.
-
-    Parameters
-    ----------
-    periodic : bool
-        Box equal to the lattice (periodic); otherwise 5 of free space
-        around it (non-periodic).
-
-    Returns
-    -------
-    x : numpy.ndarray
-        ``(NX NY, 3)`` positions, atom ``k`` has ID ``k + 1``.
-    lo, hi : tuple of float
-        Box bounds in x and y.
-    """
-    h = math.sqrt(3.0) / 2.0
-    x = np.array([((i + 0.5 * (j % 2)) + 0.25, (j + 0.5) * h, 0.0)
-                  for j in range(NY) for i in range(NX)], float)
-    if periodic:
-        return x, (0.0, 0.0), (float(NX), NY * h)
-    return x, (-5.0, -5.0), (NX + 5.0, NY * h + 5.0)
+    """The case's atoms: positions and box, periodic or with free space around (``f``)."""
+    case = CASE if periodic else dict(CASE, boundary="f")
+    return case, cases.system(case)
 
 
-def bonds_of(x, lo, hi, periodic):
+def bonds_of(sys):
     """Pairs closer than ``b`` (minimum image when periodic), as a set of ID pairs."""
-    d = x[:, None, :] - x[None, :, :]
-    if periodic:
-        length = np.array([hi[0] - lo[0], hi[1] - lo[1], 1.0])
-        d -= length * np.round(d / length)
-    r = np.sqrt((d ** 2).sum(-1))
-    i, j = np.nonzero(np.triu(r < B, 1))
-    return {(a + 1, b + 1) for a, b in zip(i, j)}
+    pairs = pairs_within(sys["x"], B_OVER_A, sys["hi"] - sys["lo"], sys["periodic"])
+    return {(int(i) + 1, int(j) + 1) for i, j in pairs}
 
 
-def deck(periodic=True, hot=True):
-    """Input lines of the lattice deck up to (and including) the first runs.
+def lattice_deck(tmp_path, periodic=True, hot=True, source=None):
+    """Deck lines of the lattice (data file written to ``tmp_path``) up to its runs.
 
-    A ``run 0`` forms the network; with ``hot`` a 500-step NVE run at initial
-    temperature 0.5 follows.
+    A ``run 0`` forms the network; with ``hot`` the case's NVE run follows.
     """
-    x, lo, hi = lattice(periodic)
-    bc = "p p p" if periodic else "f f p"
-    lines = [
-        "units lj",
-        "dimension 2",
-        "atom_style atomic",
-        "atom_modify map array",
-        f"boundary {bc}",
-        f"region box block {fmt(lo[0])} {fmt(hi[0])} {fmt(lo[1])} {fmt(hi[1])} -0.5 0.5",
-        "create_box 1 box",
-        "mass 1 1.0",
-    ]
-    lines += [f"create_atoms 1 single {fmt(p[0])} {fmt(p[1])} 0.0" for p in x]
-    lines += [
-        "pair_style lj/break",
-        "pair_coeff 1 1 1.0 1.0",
-        "compute pr all pair lj/break",
-        "compute pa all lj/break/atom",
-        "compute red all reduce sum c_pa[1] c_pa[2] c_pa[3] c_pa[4]",
-        "compute vir all pressure NULL virial",
-        "variable etot equal ke+pe-c_pr[3]",
-        "thermo_style custom step ke pe c_pr[1] c_pr[2] c_pr[3] c_pr[4] "
-        "c_red[1] c_red[2] c_red[3] c_red[4] v_etot c_vir",
-        "thermo_modify norm no format float %.17g flush yes",
-        "thermo 50",
-        "timestep 0.002",
-        "velocity all create 0.5 8812 loop geom",
-        "fix nve all nve",
-        "run 0",
-    ]
-    if hot:
-        lines.append(f"run {HOT_STEPS}")
-    return lines
+    case, _ = lattice(periodic)
+    deck.write_system(case, tmp_path / "case.data")
+    lines = deck.head(case, source=source or "case.data", **THERMO) + ["run 0"]
+    return lines + ([f"run {HOT_STEPS}"] if hot else [])
 
 
 def network(lmp):
@@ -129,25 +71,14 @@ def hot(make_lmp, tmp_path):
     """The hot lattice after its run, in-process, with its log."""
     log = tmp_path / "log.lammps"
     lmp = make_lmp("-log", str(log))
-    lines = deck()
-    for line in lines[:-1]:
+    # in-process LAMMPS reads and writes relative to the pytest working directory
+    for line in lattice_deck(tmp_path, hot=False, source=str(tmp_path / "case.data")):
         lmp.command(line)
-    initial = dict(network=network(lmp), per_atom=per_atom(lmp)[0])
-    # in-process LAMMPS writes relative to the pytest working directory
     lmp.command(f"dump pa all custom {HOT_STEPS} {tmp_path / 'pa.dump'} "
-                "id c_pa[1] c_pa[2] c_pa[3] c_pa[4]")
+                "id " + " ".join(deck.PER_ATOM))
     lmp.command("dump_modify pa format float %.17g")
     lmp.command(f"run {HOT_STEPS}")
-    return dict(lmp=lmp, log=log, initial=initial)
-
-
-def test_network_formed_from_positions(hot):
-    """At the first run every pair within b is bonded: 6 per atom."""
-    x, lo, hi = lattice()
-    nbonds = len(bonds_of(x, lo, hi, periodic=True))
-    assert nbonds == 3 * NX * NY
-    assert list(hot["initial"]["network"]) == [nbonds, 0.0, 0.0, nbonds]
-    assert np.all(hot["initial"]["per_atom"] == [6.0, 0.0, 0.0, 0.0])
+    return dict(lmp=lmp, log=log)
 
 
 def test_global_vector_python_and_thermo(hot):
@@ -155,8 +86,8 @@ def test_global_vector_python_and_thermo(hot):
     vec = network(hot["lmp"])
     rows = thermo_blocks(hot["log"].read_text())[-1]
     assert rows[-1]["Step"] == HOT_STEPS
-    assert list(vec) == [rows[-1][f"c_pr[{k}]"] for k in range(1, 5)]
-    formed = 3 * NX * NY
+    assert list(vec) == [rows[-1][c] for c in deck.NETWORK]
+    formed = CASE["init_network"][3]
     for row in rows:
         assert row["c_pr[1]"] + row["c_pr[2]"] == formed == row["c_pr[4]"], row
     broken = [row["c_pr[2]"] for row in rows]
@@ -165,7 +96,8 @@ def test_global_vector_python_and_thermo(hot):
     # the run does break bonds, but far from all
     assert 20 <= vec[1] <= formed / 2
     # each break releases -Pi(r), r just beyond b: a bit less than -Pi(b)
-    assert -pi(B) * vec[1] * 0.97 < vec[2] <= -pi(B) * vec[1]
+    release = -bond_energy(B_OVER_A)
+    assert release * vec[1] * 0.97 < vec[2] <= release * vec[1]
 
 
 def test_energy_with_released_is_conserved(hot):
@@ -184,14 +116,14 @@ def test_per_atom_columns(hot, tmp_path):
     lmp = hot["lmp"]
     intact, broken, released, formed = network(lmp)
     pa, ids = per_atom(lmp)
-    assert list(ids) == list(range(1, NX * NY + 1))
+    assert list(ids) == list(range(1, NATOMS + 1))
     assert pa[:, 0].sum() == 2 * intact
     assert pa[:, 1].sum() == 2 * broken
     assert np.all(pa[:, 0] + pa[:, 1] == 6.0)  # nothing deleted: all formed bonds
     np.testing.assert_array_equal(pa[:, 2], pa[:, 1] / (pa[:, 0] + pa[:, 1]))
     assert abs(pa[:, 3].sum() - released) <= 1e-12 * released
     # column 4: half of -Pi(r) of each broken bond, r just beyond b
-    half = -0.5 * pi(B)
+    half = -0.5 * bond_energy(B_OVER_A)
     assert np.all(pa[:, 3] <= half * pa[:, 1] * (1 + 1e-12))
     assert np.all(pa[:, 3] >= 0.97 * half * pa[:, 1])
     assert np.any(pa[:, 1] >= 2) and np.any(pa[:, 1] == 0)
@@ -202,51 +134,9 @@ def test_per_atom_columns(hot, tmp_path):
     # the dump written at the last step, by ID
     last = read_frames(tmp_path / "pa.dump", item="ATOMS")[-1]
     assert last.step == HOT_STEPS
-    assert last.columns == ["id", "c_pa[1]", "c_pa[2]", "c_pa[3]", "c_pa[4]"]
+    assert last.columns == ["id", *deck.PER_ATOM]
     rows = last.data[np.argsort(last["id"])]
     np.testing.assert_array_equal(rows[:, 1:], pa)
-
-
-def test_single_agrees_with_compute(hot):
-    """``compute pair/local`` (single()) sums to the pair energy and virial."""
-    lmp = hot["lmp"]
-    lmp.command("compute pl all pair/local dist eng force")
-    lmp.command("run 0")
-    nrows = lmp.extract_compute("pl", LMP_STYLE_LOCAL, LMP_SIZE_ROWS)
-    local = np.array(lmp.numpy.extract_compute("pl", LMP_STYLE_LOCAL, LMP_TYPE_ARRAY))
-    assert local.shape == (nrows, 3)
-    dist, eng, force = local.T
-    pe = lmp.get_thermo("pe")
-    assert abs(eng.sum() - pe) <= 1e-12 * abs(pe)
-    # sum of r f(r) over pairs = W_xx + W_yy = 2 A p_virial
-    x, lo, hi = lattice()
-    area = (hi[0] - lo[0]) * (hi[1] - lo[1])
-    pvir = lmp.numpy.extract_compute("vir", LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR)
-    assert abs((force * dist).sum() - 2.0 * area * pvir) <= 1e-10 * abs(2.0 * area * pvir)
-    # each pair is a bond (Pi), a contact (Pi + 1 below a) or free (0);
-    # the bonds are exactly the intact ones
-    bonded = np.isclose(eng, pi(dist), rtol=0, atol=1e-12) & (eng != 0.0)
-    contact = (dist < 1.0) & np.isclose(eng, pi(dist) + 1.0, rtol=0, atol=1e-12)
-    free = (dist >= 1.0) & (eng == 0.0) & (force == 0.0)
-    assert np.all(bonded | contact | free)
-    assert bonded.sum() == network(lmp)[0]
-    assert contact.sum() > 0
-
-
-@pytest.mark.parametrize("newton", ["on", "off"])
-def test_outputs_consistent_on_two_ranks(tmp_path, newton):
-    """On two ranks, breaks across the subdomain boundary are counted once."""
-    body = "\n".join([f"newton {newton}"] + deck()) + "\n"
-    run = run_deck(tmp_path, body, nprocs=2, timeout=120)
-    assert run.returncode == 0, run.output[-3000:]
-    assert "2 by 1 by 1 MPI processor grid" in run.log or "1 by 2 by 1" in run.log
-    rows = run.thermo()
-    assert rows[-1]["Step"] == HOT_STEPS and rows[-1]["c_pr[2]"] >= 20
-    for row in rows:
-        assert row["c_pr[1]"] + row["c_pr[2]"] == row["c_pr[4]"] == 3 * NX * NY, row
-        assert row["c_red[1]"] == 2 * row["c_pr[1]"], row
-        assert row["c_red[2]"] == 2 * row["c_pr[2]"], row
-        assert abs(row["c_red[4]"] - row["c_pr[3]"]) <= 1e-12 * max(row["c_pr[3]"], 1.0), row
 
 
 # --- delete_atoms and atoms moved away between runs ----------------------
@@ -255,20 +145,19 @@ WARNING = re.compile(r"WARNING: Pair style lj/break: (\d+) bond ends")
 DELETED = [10, 11, 12, 55]  # IDs; 10-12 are neighbours of each other
 
 
-def removal_deck(action, periodic=True, hot=False):
+def removal_deck(tmp_path, action, periodic=True, hot=False):
     """Lattice deck, then ``action`` between runs, then ``run 0``.
 
     Per-atom values are written to ``before.dump`` and ``after.dump``.
     """
-    write = "write_dump all custom {} id x y c_pa[1] c_pa[2] c_pa[3] c_pa[4] " \
-            "modify format float %.17g"
-    lines = deck(periodic=periodic, hot=hot)
-    lines += [write.format("before.dump"), action, "run 0", write.format("after.dump")]
+    lines = lattice_deck(tmp_path, periodic=periodic, hot=hot)
+    lines += [deck.dump_line("before.dump", columns=["x", "y"]), action, "run 0",
+              deck.dump_line("after.dump", columns=["x", "y"])]
     return "\n".join(lines) + "\n"
 
 
 def read_per_atom(path):
-    """Per-atom columns of a one-snapshot ``id x y c1..c4`` dump.
+    """Per-atom columns of a one-snapshot :func:`removal_deck` dump.
 
     Returns
     -------
@@ -278,15 +167,15 @@ def read_per_atom(path):
         The same, keyed by the exact ``(x, y)`` (for renumbered atoms).
     """
     (frame,) = read_frames(path, item="ATOMS")
-    rows = frame.data
-    by_id = {int(row[0]): row[3:] for row in rows}
-    by_position = {(row[1], row[2]): row[3:] for row in rows}
+    values = np.column_stack([frame[c] for c in deck.PER_ATOM])
+    by_id = {int(i): row for i, row in zip(frame["id"], values)}
+    by_position = {(x, y): by_id[int(i)] for i, x, y in zip(frame["id"], frame["x"], frame["y"])}
     return by_id, by_position
 
 
 def run_removal(tmp_path, action, periodic=True, hot=False):
     """Run :func:`removal_deck`; network before and after, warning count, dumps."""
-    run = run_deck(tmp_path, removal_deck(action, periodic, hot))
+    run = run_deck(tmp_path, removal_deck(tmp_path, action, periodic, hot))
     assert run.returncode == 0, run.output[-3000:]
     blocks = thermo_blocks(run.log)
     before, after = blocks[-2][-1], blocks[-1][-1]
@@ -310,8 +199,8 @@ def test_delete_atoms_cold(tmp_path, compress):
     network must still be the one of the surviving atoms, which are found
     by their (unchanged) positions.
     """
-    x, lo, hi = lattice()
-    bonds = bonds_of(x, lo, hi, periodic=True)
+    _, sys = lattice()
+    x, bonds = sys["x"], bonds_of(sys)
     gone = set(DELETED)
     touching = [p for p in bonds if set(p) & gone]
     to_survivors = [p for p in touching if not set(p) <= gone]
@@ -323,7 +212,7 @@ def test_delete_atoms_cold(tmp_path, compress):
     assert out["warnings"] == [len(to_survivors)]  # one end each, on the survivor
     assert net(out["after"]) == [left, 0, 0, left]
     # every survivor: its bonds to survivors, none broken
-    survivors = sorted(set(range(1, NX * NY + 1)) - gone)
+    survivors = sorted(set(range(1, NATOMS + 1)) - gone)
     degree = {i: sum(1 for p in bonds if i in p and not set(p) & gone) for i in survivors}
     after = out["after_at"]
     assert len(after) == len(survivors)
@@ -377,8 +266,8 @@ def test_delete_atoms_damage_of_survivors(tmp_path):
 def test_atom_moved_between_runs(tmp_path, far):
     """A partner moved beyond b breaks (counted); one moved far away is forgotten."""
     atom = 45
-    x, lo, hi = lattice(periodic=False)
-    bonds = bonds_of(x, lo, hi, periodic=False)
+    _, sys = lattice(periodic=False)
+    x, lo, bonds = sys["x"], sys["lo"], bonds_of(sys)
     mine = [p for p in bonds if atom in p]
     assert len(mine) == 6
     moved = x.copy()
@@ -391,30 +280,15 @@ def test_atom_moved_between_runs(tmp_path, far):
     r = {q: float(np.linalg.norm(moved[q[0] - 1] - moved[q[1] - 1])) for q in mine}
     total = len(bonds)
     if not far:
-        stretched = sum(1 for d in r.values() if d > B)
-        assert 0 < stretched < 6 and all(d < B + SKIN for d in r.values())
+        stretched = sum(1 for d in r.values() if d > B_OVER_A)
+        assert 0 < stretched < 6 and all(d < B_OVER_A + SKIN for d in r.values())
         # within the neighbour cutoff: they break in the setup and count as broken
         assert out["warnings"] == []
         assert net(out["after"])[:2] == [total - stretched, stretched]
         assert net(out["after"])[3] == total
     else:
-        assert min(r.values()) > B + SKIN
+        assert min(r.values()) > B_OVER_A + SKIN
         # both ends of each of its 6 bonds are forgotten, none counted as broken
         assert out["warnings"] == [12]
         assert net(out["after"]) == [total - 6, 0, 0, total - 6]
         assert list(out["dump_after"][atom]) == [0, 0, 0, 0]
-
-
-def test_write_data_keeps_full_precision(make_lmp, tmp_path):
-    """write_data prints the coefficients exactly: b = a (13/7)^(1/6) reads back to the last bit."""
-    lmp = make_lmp()
-    for line in ("units lj", "atom_style atomic", "comm_modify vel yes",
-                 "region box block 0 4 0 4 0 4", "create_box 2 box", "mass * 1.0", "pair_style lj/break",
-                 "pair_coeff 1 1 1.0 1.0", f"pair_coeff 2 2 0.7 {fmt(0.97)} gamma 0.3",
-                 f"write_data {tmp_path / 'coeffs.data'} pair ij"):
-        lmp.command(line)
-    text = (tmp_path / "coeffs.data").read_text()
-    rows = re.findall(r"^(\d+) (\d+) (\S+) (\S+) (\S+) gamma (\S+)$", text, re.M)
-    got = {(int(i), int(j)): tuple(map(float, v)) for i, j, *v in rows}
-    assert got[1, 1] == (1.0, 1.0, B_OVER_A, 0.0)
-    assert got[2, 2] == (0.7, 0.97, 0.97 * B_OVER_A, 0.3)

@@ -83,7 +83,7 @@ def head(case, *, style="lj/break", newton="on", source="case.data", coeffs=True
     columns, variables : sequence of str
         Extra thermo columns, and ``variable`` lines they use.
     thermo : int, optional
-        Thermo interval (default: the case's ``run_steps``).
+        Thermo interval (default: the case's ``thermo_every``, else its ``run_steps``).
     atom_map : str
         ``atom_modify map`` (``yes`` or ``array``: ``fx[k]`` in variables needs one).
     integrate : bool
@@ -113,7 +113,7 @@ def head(case, *, style="lj/break", newton="on", source="case.data", coeffs=True
               # thermo_style resets thermo_modify: this order
               "thermo_style custom " + " ".join(thermo_columns + list(columns)),
               THERMO_EXACT + " flush yes",
-              f"thermo {thermo or case.get('run_steps') or 1}",
+              f"thermo {case.get('thermo_every', case.get('run_steps', 0)) if thermo is None else thermo}",
               f"timestep {fmt(case.get('timestep', 0.005))}",
               "fix nve all nve" if integrate else ""]
     return [line for line in lines if line]

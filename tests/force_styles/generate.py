@@ -13,7 +13,7 @@ Regenerate the references of every case (or of those named) from the ``tests`` f
 
     scripts/with-lammps current sh -c 'cd tests && python -m force_styles.generate [NAME ...]'
 
-The input part of each file (above ``cases.MARKER``) is kept as written.
+The input part of each file (above ``force_styles.cases.MARKER``) is kept as written.
 """
 
 import sys
@@ -21,8 +21,7 @@ import sys
 import numpy as np
 import yaml
 
-from force_styles.cases import (HERE, MARKER, input_text, load, names, pair_coeffs,
-                                system, type_coeffs)
+from force_styles.cases import HERE, input_text, load, names, pair_coeffs, system, type_coeffs
 from ljbreak_testlib import bond_energy, bond_force, minimum_image
 
 #: Voigt order of LAMMPS's virial and pressure vectors.

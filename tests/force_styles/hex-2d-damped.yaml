@@ -12,6 +12,7 @@ mix: arithmetic
 timestep: 0.005
 run_steps: 200
 restart_step: 100
+thermo_every: 20
 
 # --- references: written by generate.py, do not edit by hand ---
 natoms: 64

@@ -10,6 +10,7 @@ types: [[1.0, 1.0]]
 timestep: 0.002
 run_steps: 500
 restart_step: 250
+thermo_every: 50
 
 # --- references: written by generate.py, do not edit by hand ---
 natoms: 120

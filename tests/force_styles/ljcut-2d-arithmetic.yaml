@@ -12,6 +12,7 @@ shift: "no"
 timestep: 0.002
 run_steps: 25
 restart_step: 10
+thermo_every: 5
 compare_with: lj/cut
 
 # --- references: written by generate.py, do not edit by hand ---
