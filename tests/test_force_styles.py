@@ -33,6 +33,9 @@ COMPARED = [n for n in NAMES if cases.load(n).get("compare_with")]
 LAYOUTS = [pytest.param(newton, nprocs, id=f"newton-{newton}-{nprocs}rank")
            for nprocs in (1, 2) for newton in ("on", "off")]
 GRID = re.compile(r"(\d+) by (\d+) by (\d+) MPI processor grid")
+#: Dumped with the forces: the state, unwrapped (a restart reneighbours, wrapping atoms
+#: at another step than the run straight through does).
+STATE = ["xu", "yu", "zu", "vx", "vy", "vz"]
 
 
 class Observed:
@@ -108,7 +111,7 @@ def straight(tmp_path_factory):
             case = cases.load(name)
             where = tmp_path_factory.mktemp(f"{name}-{style.replace('/', '')}-{newton}-{nprocs}")
             deck.write_system(case, where / "case.data")
-            extra = ["x", "y", "z"]
+            extra = STATE
             lines = deck.head(case, style=style, newton=newton) + [
                 "run 0", deck.dump_line("init.dump", style, extra),
                 f"run {case['run_steps']}", deck.dump_line("run.dump", style, extra),
@@ -136,9 +139,15 @@ def test_references_match_model(name):
 def test_init_and_run(straight, name, newton, nprocs):
     """First setup and the state after the run equal the model's, in every layout."""
     case = cases.load(name)
-    (init, run), _, _ = straight(name, newton=newton, nprocs=nprocs)
+    (init, run), _, rows = straight(name, newton=newton, nprocs=nprocs)
     check(init, case, "init")
     check(run, case, "run")
+    formed = case["init_network"][3]
+    for row in rows:  # between the two: what the network must satisfy at every thermo step
+        intact, broken, released, total = (row[c] for c in deck.NETWORK)
+        assert intact + broken == total == formed, row
+        assert row["c_red[1]"] == 2 * intact and row["c_red[2]"] == 2 * broken, row
+        close(row["c_red[4]"], released, case["epsilon"], f"per-atom released, {row['Step']}")
 
 
 @pytest.mark.parametrize("newton,nprocs", LAYOUTS)
@@ -158,7 +167,7 @@ def test_agrees_with_lj_cut(straight, name, newton, nprocs):
         close(g.vdwl, w.vdwl, case["epsilon"], "energy")
         close(g.forces, w.forces, case["epsilon"], "forces")
         close(g.stress, w.stress, case["epsilon"], "virial")
-    position = [np.column_stack([o.dump[c] for c in "xyz"]) for o in (got[1], want[1])]
+    position = [np.column_stack([o.dump[c] for c in STATE[:3]]) for o in (got[1], want[1])]
     close(position[0], position[1], case["epsilon"], "positions after the run")
     # and the atoms did move: the run compared more than the start
     start = cases.system(case)["x"]
@@ -186,14 +195,18 @@ def test_restart_round_trip(straight, tmp_path, name, nprocs):
     if case["run_network"][1]:
         assert 0 < at_write["c_pr[2]"] < case["run_network"][1], "design: breaks on both sides"
     second = lammps(tmp_path, deck.head(case, source="state.restart")
-                    + [f"run {N - K}", deck.dump_line("end.dump")], nprocs, "in.second")
+                    + [f"run {N - K}", deck.dump_line("end.dump", columns=STATE)], nprocs,
+                    "in.second")
     (end,) = observe(second, case, [-1], ["end.dump"])
     assert end.row["Step"] == N
     if "restart_vdwl" in case:
         check(end, case, "restart")
         return
     check(end, case, "run")
-    want = {row["Step"]: row for row in straight(name, nprocs=nprocs)[2]}
+    (_, ref), _, ref_rows = straight(name, nprocs=nprocs)
+    for column in STATE:
+        close(end.dump[column], ref.dump[column], case["epsilon"], f"{column} at the end")
+    want = {row["Step"]: row for row in ref_rows}
     rows = thermo_blocks(second.log)[-1]
     assert [row["Step"] for row in rows] == [s for s in want if s >= K]
     for row in rows:
