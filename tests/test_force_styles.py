@@ -83,17 +83,16 @@ def check(obs, case, prefix):
     close(obs.sums[3], got[2], eps, f"{prefix} per-atom released sum")
 
 
-def observe(result, case, blocks, dumps):
+def observe(result, folder, case, blocks, dumps):
     """:class:`Observed` of thermo block ``blocks[k]``'s last row with dump ``dumps[k]``."""
-    assert result.returncode == 0, result.output[-3000:]
     rows = thermo_blocks(result.log)
-    return [Observed(rows[b][-1], read_dump(result.cwd / d), case) for b, d in zip(blocks, dumps)]
+    return [Observed(rows[b][-1], read_dump(folder / d), case) for b, d in zip(blocks, dumps)]
 
 
 def lammps(tmp_path, lines, nprocs, name):
-    """Run deck ``lines`` in ``tmp_path`` on ``nprocs`` ranks (checked) and keep the folder."""
+    """Run deck ``lines`` in ``tmp_path`` on ``nprocs`` ranks; it must succeed on that many."""
     result = run_deck(tmp_path, "\n".join(lines) + "\n", nprocs=nprocs, name=name)
-    result.cwd = tmp_path
+    assert result.returncode == 0, result.output[-3000:]
     grid = GRID.search(result.log)
     assert grid and np.prod([int(g) for g in grid.groups()]) == nprocs, result.output[-3000:]
     return result
@@ -111,13 +110,12 @@ def straight(tmp_path_factory):
             case = cases.load(name)
             where = tmp_path_factory.mktemp(f"{name}-{style.replace('/', '')}-{newton}-{nprocs}")
             deck.write_system(case, where / "case.data")
-            extra = STATE
             lines = deck.head(case, style=style, newton=newton) + [
-                "run 0", deck.dump_line("init.dump", style, extra),
-                f"run {case['run_steps']}", deck.dump_line("run.dump", style, extra),
+                "run 0", deck.dump_line("init.dump", style, STATE),
+                f"run {case['run_steps']}", deck.dump_line("run.dump", style, STATE),
                 "write_data final.data pair ij"]
             result = lammps(where, lines, nprocs, "in.straight")
-            done[key] = (observe(result, case, [0, -1], ["init.dump", "run.dump"]), where,
+            done[key] = (observe(result, where, case, [0, -1], ["init.dump", "run.dump"]), where,
                          thermo_blocks(result.log)[-1])
         return done[key]
 
@@ -189,7 +187,6 @@ def test_restart_round_trip(straight, tmp_path, name, nprocs):
     deck.write_system(case, tmp_path / "case.data")
     first = lammps(tmp_path, deck.head(case) + [f"run {K}", "write_restart state.restart"],
                    nprocs, "in.first")
-    assert first.returncode == 0, first.output[-3000:]
     at_write = thermo_blocks(first.log)[-1][-1]
     assert at_write["Step"] == K
     if case["run_network"][1]:
@@ -197,7 +194,7 @@ def test_restart_round_trip(straight, tmp_path, name, nprocs):
     second = lammps(tmp_path, deck.head(case, source="state.restart")
                     + [f"run {N - K}", deck.dump_line("end.dump", columns=STATE)], nprocs,
                     "in.second")
-    (end,) = observe(second, case, [-1], ["end.dump"])
+    (end,) = observe(second, tmp_path, case, [-1], ["end.dump"])
     assert end.row["Step"] == N
     if "restart_vdwl" in case:
         check(end, case, "restart")
@@ -235,7 +232,7 @@ def test_write_data_round_trip(straight, tmp_path, name):
     (tmp_path / "final.data").write_text(text)
     result = lammps(tmp_path, deck.head(case, source="final.data", coeffs=False)
                     + ["run 0", deck.dump_line("data.dump")], 1, "in.data")
-    (obs,) = observe(result, case, [-1], ["data.dump"])
+    (obs,) = observe(result, tmp_path, case, [-1], ["data.dump"])
     check(obs, case, "data")
     assert obs.network[1] == 0 == case["data_network"][1]
 

@@ -99,14 +99,14 @@ def test_no_bonding_after_read_restart_until_pair_style_is_reissued(tmp_path, di
     Issuing ``pair_style lj/break`` again forms a new network of every pair
     within b of the dumped positions, with nothing broken.
     """
-    before = run_deck(tmp_path, probe_deck(tmp_path, dim, periodic, nprocs, "before"), nprocs=nprocs,
-                      name="in.before")
+    before = run_deck(tmp_path, probe_deck(tmp_path, dim, periodic, nprocs, "before"),
+                      nprocs=nprocs, name="in.before")
     assert before.returncode == 0, before.output[-2000:]
     last = before.thermo()[-1]
     assert [last[f"c_pr[{k}]"] for k in (1, 2, 4)] == [1, 1, 2]
 
-    after = run_deck(tmp_path, probe_deck(tmp_path, dim, periodic, nprocs, "after"), nprocs=nprocs,
-                     name="in.after")
+    after = run_deck(tmp_path, probe_deck(tmp_path, dim, periodic, nprocs, "after"),
+                     nprocs=nprocs, name="in.after")
     assert after.returncode == 0, after.output[-2000:]
     rows = all_thermo_rows(after.log)
     continued, fresh = rows[:-1], rows[-1]  # the last row is the run 0 after pair_style

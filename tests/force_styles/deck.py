@@ -90,8 +90,12 @@ def head(case, *, style="lj/break", newton="on", source="case.data", coeffs=True
         ``fix nve`` on all atoms (``False``: only what the caller moves moves).
     """
     restart = source.endswith(".restart")
-    lines = ["units lj", f"dimension {case['dimension']}",
-             f"boundary {' '.join([case['boundary']] * 2 + ['p' if case['dimension'] == 2 else case['boundary']])}",
+    dim, flag = case["dimension"], case["boundary"]
+    if thermo is None:
+        thermo = case.get("thermo_every", case.get("run_steps", 0))
+    lines = ["units lj", f"dimension {dim}",
+             # 2D: z periodic, as LAMMPS requires
+             f"boundary {flag} {flag} {'p' if dim == 2 else flag}",
              f"newton {newton}", "atom_style atomic", f"atom_modify map {atom_map}",
              f"processors {processors}" if processors else ""]
     pair = pair_lines(case, style)
@@ -113,8 +117,8 @@ def head(case, *, style="lj/break", newton="on", source="case.data", coeffs=True
               # thermo_style resets thermo_modify: this order
               "thermo_style custom " + " ".join(thermo_columns + list(columns)),
               THERMO_EXACT + " flush yes",
-              f"thermo {case.get('thermo_every', case.get('run_steps', 0)) if thermo is None else thermo}",
-              f"timestep {fmt(case.get('timestep', 0.005))}",
+              f"thermo {thermo}",
+              f"timestep {fmt(case['timestep'])}",
               "fix nve all nve" if integrate else ""]
     return [line for line in lines if line]
 
