@@ -135,6 +135,28 @@ def test_no_bonding_after_read_restart_until_pair_style_is_reissued(tmp_path, di
     assert fresh["v_fx5"] == pytest.approx(bond_force(1.05), rel=1e-9)
 
 
+@pytest.mark.parametrize("nprocs", [1, 2])
+def test_pair_style_respecified_straight_after_read_restart_keeps_the_network(tmp_path, nprocs):
+    """Inputs that re-specify ``pair_style lj/break`` and its coefficients after
+    ``read_restart``, before any run, continue the restart's network (as a pair style with
+    history does in LAMMPS): the broken pair 1-2, brought back to 1.05 < b, stays broken.
+    A fresh network needs a run in between (the test above)."""
+    before = run_deck(tmp_path, probe_deck(tmp_path, 2, False, nprocs, "before"),
+                      nprocs=nprocs, name="in.before")
+    assert before.returncode == 0, before.output[-2000:]
+    case = listed_case(2, False, probe_positions(2), 0.01)
+    after = run_deck(tmp_path, "\n".join(
+        listed_head(tmp_path, case, nprocs, range(1, 6), "probe.restart") + [
+            *deck.pair_lines(case), "group two id 2", "fix in two move linear -1.0 0 0",
+            "run 25"]),  # 1-2: 1.3 -> 1.05
+        nprocs=nprocs, name="in.after")
+    assert after.returncode == 0, after.output[-2000:]
+    rows = all_thermo_rows(after.log)
+    for row in rows:
+        assert [row[f"c_pr[{k}]"] for k in (1, 2, 4)] == [1, 1, 2], row
+    assert rows[-1]["v_fx1"] == 0.0 and rows[-1]["v_fx3"] == pytest.approx(-bond_force(1.05), rel=1e-9)
+
+
 def break_at_write_decks(tmp_path, geometry, how):
     """Decks: a bond breaks in step 11, and the restart file is written in step 11.
 
