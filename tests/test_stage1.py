@@ -136,6 +136,10 @@ def test_cache_key_has_dt_stack_not_dt(packings, tmp_path):
     rc, output = run_deck({"stage": 1, "seed": SEEDS[0], "dt": 0.004, "outdir": tmp_path / "o",
                            "cache": p.cache})
     assert rc == 0 and "exists already, nothing to do" in output
+    # a stiffer stage-2 bond (D > D_stack): still the same packing (stage 1 bonds at D_stack)
+    rc, output = run_deck({"stage": 1, "seed": SEEDS[0], "D": 1.4, "outdir": tmp_path / "o2",
+                           "cache": p.cache})
+    assert rc == 0 and "exists already, nothing to do" in output
     assert packings["old", SEEDS[0]].restart.name != p.restart.name
 
 
