@@ -1,6 +1,6 @@
 """Issue 12's studies: the regime map over D and gap/H against strength theory, and what a means.
 
-    scripts/with-lammps debian python bench/regime.py map|map-a1.4|a-paper|a-scaled|all [-j 2]
+    scripts/with-lammps debian python bench/regime.py map|map-a1.4|map-default|a-paper|a-scaled|all [-j 2]
                                                       [--out DIR]
                                                       [--docs]
 
@@ -19,6 +19,8 @@ map (regime_map_small.toml): outcome (intact / cracked / broke-through, as ljbre
   loads it dynamically, up to twice the static stress: 2 D_crit. H is the stacked thickness.
 map-a1.4 (regime_map_a1.4_small.toml): the same map at a = 1.4 with D ~ a^2, m ~ a^2, drawn
   over D/a^2.
+map-default (regime_map_default.toml): the intact/cracked boundary (gap/H = 1-3) at the
+  default size, twice the small one (the deck's g ~ 1/size keeps D_crit the small map's).
 a-paper (a_paper_small.toml): a in {0.5, 0.7, 1, 1.4} at D = m = 1.
 a-scaled (a_scaled_small.toml): the same a with D = D_stack = m = a^2 (E, density and
   ideal strength fixed, fracture energy per crack length ~ a).
@@ -39,10 +41,11 @@ from tension import tension
 
 SWEEPS = REPO / "inputs" / "sweeps"
 STUDIES = {"map": "regime_map_small.toml", "map-a1.4": "regime_map_a1.4_small.toml",
+           "map-default": "regime_map_default.toml",
            "a-paper": "a_paper_small.toml", "a-scaled": "a_scaled_small.toml"}
 OUTCOMES = {"intact": "tab:green", "cracked": "tab:orange", "broke-through": "tab:red"}
 CLAMP_OFFSET = 0.39          # docs/beam.md: the bonded support's clamp beyond the gap edge, in H
-SMALL = dict(W=100, H=10, g=0.02)
+SIZES = {"small": dict(W=100, H=10, g=0.02), "default": dict(W=200, H=20, g=0.01)}   # the deck's
 
 
 def run_sweep(out, study, jobs):
@@ -90,11 +93,13 @@ def map_study(folder, figdir, tag):
 
     rows = [r for r in table(folder) if r["status"] == "ok"]
     a, m, D_stack = (float(rows[0].get(k) or 1.0) for k in ("a", "m", "D_stack"))
+    size = rows[0]["size"]
+    geo = SIZES[size]
     strengths = packing_strength(folder, a, D_stack)
     s1, s1_sd = mean_sd([s for s, _ in strengths])
     Hs, _ = mean_sd([h for _, h in strengths])
-    nx, rows_n = round(SMALL["W"] / a), round(SMALL["H"] / (a * math.sqrt(3) / 2))
-    w = nx * rows_n * m * SMALL["g"] / (nx * a)           # weight per length N m g / W
+    nx, rows_n = round(geo["W"] / a), round(geo["H"] / (a * math.sqrt(3) / 2))
+    w = nx * rows_n * m * geo["g"] / (nx * a)           # weight per length N m g / W
 
     def d_crit(gap):
         L = gap + 2 * CLAMP_OFFSET * Hs
@@ -109,17 +114,17 @@ def map_study(folder, figdir, tag):
     k2 = a * a
     for (D, gap), outs in cells.items():
         for k, o in enumerate(sorted(outs)):
-            ax.scatter(gap / SMALL["H"] + (k - 1) * 0.12, D / k2, s=70, color=OUTCOMES.get(o, "k"), marker="s")
+            ax.scatter(gap / geo["H"] + (k - 1) * 0.12, D / k2, s=70, color=OUTCOMES.get(o, "k"), marker="s")
     g = np.linspace(min(gaps) * 0.8, max(gaps) * 1.05, 100)
-    ax.plot(g / SMALL["H"], [d_crit(x) / k2 for x in g], "k-", label="strength theory, first crack (static): D_crit")
-    ax.plot(g / SMALL["H"], [2 * d_crit(x) / k2 for x in g], "k--", label="dynamic (sudden removal): 2 D_crit")
+    ax.plot(g / geo["H"], [d_crit(x) / k2 for x in g], "k-", label="strength theory, first crack (static): D_crit")
+    ax.plot(g / geo["H"], [2 * d_crit(x) / k2 for x in g], "k--", label="dynamic (sudden removal): 2 D_crit")
     for o, c in OUTCOMES.items():
         ax.scatter([], [], color=c, marker="s", label=o)
     ax.set_yscale("log")
     ax.set_ylim(min(Ds) / k2 * 0.7, 8)
     ax.set_xlabel("gap / H")
     ax.set_ylabel("bond energy D / a²" if a != 1 else "bond energy D")
-    ax.set_title(f"small layer (W 100, H 10), a = {a:g}, m = {m:g}, {nx * rows_n} particles, 3 packings per "
+    ax.set_title(f"{size} layer (W {geo['W']:g}, H {geo['H']:g}), a = {a:g}, m = {m:g}, {nx * rows_n} particles, 3 packings per "
                  f"cell;\npacking tensile strength {s1:.3f} ± {s1_sd:.3f} D/a²", fontsize=9)
     ax.legend(fontsize=7, loc="upper left", framealpha=0.9)
     fig.tight_layout()
@@ -136,7 +141,7 @@ def map_study(folder, figdir, tag):
             else:
                 ok = sum((r["outcome"] == "broke-through") == b for r, b in zip(rows, below))
             agree[f"{name}, {regime}"] = ok / len(rows)
-    md = ["| D \\ gap/H | " + " | ".join(f"{x / SMALL['H']:g}" for x in gaps) + " |",
+    md = ["| D \\ gap/H | " + " | ".join(f"{x / geo['H']:g}" for x in gaps) + " |",
           "|---|" + "---|" * len(gaps)]
     for D in reversed(Ds):
         md.append(f"| {D:g} | " + " | ".join(
