@@ -22,7 +22,7 @@ def spelled_names(path):
 
 @pytest.mark.python_only
 def test_the_layout_names_its_files():
-    assert {"sweep.json", "runner.json", "summary.json", "series.npz", "jobs.json"} <= FILE_NAMES
+    assert {"sweep.json", "params.json", "summary.json", "series.npz", "jobs.json"} <= FILE_NAMES
 
 
 @pytest.mark.python_only
