@@ -41,6 +41,7 @@ and their reading in docs/beam.md.
 import argparse
 import json
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -56,6 +57,8 @@ G_LAT = SQ3 / 4 * C_BOND             # 31.177
 KAPPA = 5.0 / 6.0
 REL_TOL = 1e-7                       # relaxation stops at |F| < REL_TOL x the load's force
 STRAIN = 1e-3                        # largest bending strain of the load (C11 is linear to 5e-5 there)
+UNCONVERGED = []                     # |F| / tolerance of every relaxation that stopped above it
+MAX_ITER = 1000000                   # FIRE iterations per relaxation at most
 
 
 def sag_theory(q, L, h, E=E_LAT):
@@ -97,15 +100,34 @@ def gravity_for(L, h, rho_line):
 
 
 # ----------------------------------------------------------------------------- LAMMPS
+UNIT = dict(D=1.0, a=1.0, m=1.0)     # the material of the lattice series and of docs/beam.md
+FIRE_TMAX = 10                       # LAMMPS's default: FIRE's step grows up to tmax x timestep
+
+
 def commands(lmp, text):
     for line in text.strip().splitlines():
         lmp.command(line.strip())
 
 
-COMMON = """
+def common(mat=UNIT):
+    """Pair style, mass, neighbours, computes and the minimiser for a material (D, a, m).
+
+    FIRE's step grows up to FIRE_TMAX x the timestep, and it must stay below the
+    velocity-Verlet bound 2/omega_max = 2/sqrt(6 C/m), C = 72 D/a^2 (0.096 at D = a = m = 1),
+    or the stiffest modes go unstable: each blow-up makes FIRE's power F.v negative, which
+    zeroes the velocities and halves the step, and the slow bending mode of a long span then
+    creeps (no inertia) instead of converging. So the timestep is set here, at 0.005
+    a sqrt(m/D) (FIRE's largest step 0.52 of the bound), never inherited: read_restart
+    restores the step of the run that wrote it, since issue 12 the deck's stage-1 dt_stack =
+    0.02, with which FIRE did not converge in 1e6 iterations (docs/beam.md).
+    """
+    D, a, m = mat["D"], mat["a"], mat["m"]
+    return f"""
 pair_style lj/break
-pair_coeff * * 1.0 1.0
-neighbor 0.3 bin
+pair_coeff * * {D!r} {a!r}
+mass * {m!r}
+timestep {0.005 * a * math.sqrt(m / D)!r}
+neighbor {0.3 * a!r} bin
 neigh_modify every 1 delay 0 check yes exclude type 2 2
 compute net all pair lj/break
 thermo_style custom step pe pxx vol fnorm c_net[1] c_net[2]
@@ -115,6 +137,7 @@ group held type 2
 fix hold held setforce 0.0 0.0 0.0
 fix e2d all enforce2d
 min_style fire
+min_modify tmax {FIRE_TMAX}
 """
 
 
@@ -127,15 +150,14 @@ def y_of(lmp, wanted):
     return x[order[np.searchsorted(ids[order], wanted)], 1].copy()
 
 
-def midspan(lmp, xc):
-    """IDs of the free atoms within a/2 of x = xc, and all atoms' x and type in ID order.
-
-    Called before anything is deleted, so the IDs are still 1..N."""
-    order = np.argsort(lmp.numpy.extract_atom("id"))
-    x = lmp.numpy.extract_atom("x")[order]
-    types = lmp.numpy.extract_atom("type")[order]
-    ids = np.arange(1, len(order) + 1)
-    return ids[(types == 1) & (np.abs(x[:, 0] - xc) < 0.51)], x, types
+def midspan(lmp, xc, a=1.0):
+    """IDs of the free atoms within a/2 of x = xc, and all atoms' x and type in ID order."""
+    nlocal = lmp.extract_global("nlocal")
+    ids = lmp.numpy.extract_atom("id")[:nlocal]
+    order = np.argsort(ids)
+    x = lmp.numpy.extract_atom("x")[:nlocal][order]
+    types = lmp.numpy.extract_atom("type")[:nlocal][order]
+    return ids[order][(types == 1) & (np.abs(x[:, 0] - xc) < 0.51 * a)], x, types
 
 
 def open_gap(lmp, xlo, xhi):
@@ -151,19 +173,21 @@ delete_atoms group gapobs compress no
 def gap_drop(lmp, mid, xlo, xhi, load):
     """Midspan drop when the obstacle under xlo..xhi goes, from the relaxed complete state.
 
-    Returns the drop, the relaxation iterations used and the intact bonds of the
-    relaxed complete state."""
+    Returns the drop, the relaxation iterations used, and the intact and the broken bonds
+    of the relaxed complete state."""
     it = minimize(lmp, load)
     y0 = y_of(lmp, mid)
-    bonds = lmp.extract_compute("net", 0, 1)[0]
+    bonds, broken = lmp.extract_compute("net", 0, 1)[:2]
     open_gap(lmp, xlo, xhi)
     it += minimize(lmp, load)
-    return float(np.mean(y0 - y_of(lmp, mid))), it, bonds
+    return float(np.mean(y0 - y_of(lmp, mid))), it, bonds, broken
 
 
-def add_gravity(lmp, g):
-    """Weight m g on the free atoms, as a force whose energy the minimiser sees."""
-    lmp.command(f"fix grav free addforce 0.0 {-g!r} 0.0")
+def add_gravity(lmp, g, m=1.0):
+    """Weight m g on the free atoms, as a force whose energy the minimiser sees.
+
+    (fix addforce adds a force, whatever the mass: hence m g, not g.)"""
+    lmp.command(f"fix grav free addforce 0.0 {-m * g!r} 0.0")
     lmp.command("fix_modify grav energy yes")
 
 
@@ -175,15 +199,18 @@ def minimize(lmp, load):
     """
     ftol = REL_TOL * load
     start = int(lmp.get_thermo("step"))
-    lmp.command(f"minimize 0.0 {ftol!r} 1000000 10000000")
+    lmp.command(f"minimize 0.0 {ftol!r} {MAX_ITER} {10 * MAX_ITER}")
     if lmp.get_thermo("fnorm") > ftol:
+        UNCONVERGED.append(lmp.get_thermo("fnorm") / ftol)
         print(f"[beam] WARNING: minimize stopped at |F| = {lmp.get_thermo('fnorm'):.3g} > {ftol:.3g}",
               file=sys.stderr, flush=True)
     return int(lmp.get_thermo("step")) - start
 
 
-def lattice_beam(n, L, support, load_factor=1.0):
-    """Sag of an n-row lattice layer over a gap L (integer, in a) for a support."""
+def lattice_beam(n, L, support, load_factor=1.0, extra=""):
+    """Sag of an n-row lattice layer over a gap L (integer, in a) for a support.
+
+    ``extra``: commands after the common ones (bench/fire_step.py: other FIRE steps)."""
     h = n * S_ROW
     g = gravity_for(L, h, n) * load_factor
     lmp = new_lmp()
@@ -209,7 +236,6 @@ region box block {box} -0.5 0.5 units box
 create_box 2 box
 region body block INF INF {below} {xtop} INF INF units box
 create_atoms 1 region body
-mass * 1.0
 """)
     if support == "clamped":
         commands(lmp, f"""
@@ -221,7 +247,7 @@ set region outside type 2
 region under block INF INF INF -0.1 INF INF units box
 set region under type 2
 """)
-    commands(lmp, COMMON)
+    commands(lmp, common() + extra)
     natoms = lmp.get_natoms()
     mid, _, types = midspan(lmp, x0 + L / 2)
     add_gravity(lmp, g)
@@ -231,7 +257,7 @@ set region under type 2
         it = minimize(lmp, load)
         sag = float(np.mean(y0 - y_of(lmp, mid)))
     else:                                # against the layer relaxed on the complete obstacle
-        sag, it, _ = gap_drop(lmp, mid, x0, x0 + L, load)
+        sag, it, _, _ = gap_drop(lmp, mid, x0, x0 + L, load)
     broken = lmp.extract_compute("net", 0, 1)[1]
     lmp.close()
     q = n * g
@@ -248,13 +274,13 @@ def axial_force(lmp):
     return -lmp.get_thermo("pxx") * lmp.get_thermo("vol") / (hi[0] - lo[0])
 
 
-def layer_stiffness(lmp, eps=1e-3):
+def layer_stiffness(lmp, eps=1e-3, a=1.0):
     """Axial stiffness E h of a periodic layer with free faces, by central +-eps strains.
 
     The layer is relaxed (``minimize``) before and after each affine x strain, so the
     lateral contraction and any internal relaxation of a disordered packing are included.
     """
-    load = 1e-3 * E_LAT * eps * lmp.get_natoms()      # of the order of the axial force
+    load = 1e-3 * E_LAT * eps * lmp.get_natoms() * a * a    # scales with the layer's area
     minimize(lmp, load)
     forces = []
     for e in (eps, -eps):
@@ -278,99 +304,130 @@ region box block 0 {W} -1 {n * S_ROW + 1} -0.5 0.5 units box
 create_box 2 box
 region body block INF INF -0.1 {(n - 1) * S_ROW + 0.1} INF INF units box
 create_atoms 1 region body
-mass * 1.0
 """)
-    commands(lmp, COMMON)
+    commands(lmp, common())
     eh = layer_stiffness(lmp)
     lmp.close()
     return eh
 
 
 # ----------------------------------------------------------------------------- packing
-def stage1_packing(work, W, H, seed):
-    """The deck's stage-1 packing for a W x H layer and jitter seed (cached restart)."""
-    tag = f"W{W}-H{H}-seed{seed}"
-    cache = work / "cache" / tag
-    restarts = sorted(cache.glob("stage1-*.restart"))
-    if not restarts:
-        cache.parent.mkdir(parents=True, exist_ok=True)     # the deck makes one level only
-        log = work / f"stage1-{tag}.log"
-        rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "stage", "1", "-var", "W", str(W),
-                              "-var", "H", str(H), "-var", "seed", str(seed), "-var", "outdir",
-                              str(work / f"s1-{tag}"), "-var", "cache", str(cache)], log, timeout=1800)
-        restarts = sorted(cache.glob("stage1-*.restart"))
-        if rc != 0 or not restarts:
-            sys.exit(f"beam: stage 1 of the deck failed (rc {rc}), see {log}:\n{out[-500:]}")
-    return restarts[-1]
+def stage1_packing(work, seed, **deck):
+    """The deck's stage-1 packing for a jitter seed and the deck's -var values ``deck``.
+
+    The deck's own cache (``-var cache``, DIR/stage1-cache) holds it: its file name is the
+    key of every stage-1 parameter and the LAMMPS version, and the deck checks its SHA-256
+    on reuse, so a changed stage 1 gets a new packing, never an old one. The deck's
+    COMPLETED names the restart it computed or reused.
+    """
+    args = dict(deck, seed=seed)
+    tag = "-".join(f"{k}{v}" for k, v in args.items())
+    outdir = work / "stage1-runs" / tag
+    shutil.rmtree(outdir, ignore_errors=True)           # the deck refuses an outdir it ran in
+    outdir.parent.mkdir(parents=True, exist_ok=True)    # the deck makes one level only
+    log = outdir.parent / f"{tag}.log"
+    rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "stage", "1", "-var", "outdir", str(outdir),
+                          "-var", "cache", str(work / "stage1-cache")]
+                         + [x for k, v in args.items() for x in ("-var", k, str(v))], log, timeout=1800)
+    done = outdir / "COMPLETED"
+    named = [line.split("=", 1)[1] for line in done.read_text().splitlines()
+             if line.startswith("stage1=")] if done.exists() else []
+    if rc != 0 or not named:
+        sys.exit(f"beam: stage 1 of the deck failed (rc {rc}), see {outdir}/log.lammps:\n{out[-500:]}")
+    return Path(named[0])
 
 
-def packing_layer_stiffness(restart):
-    """E h of the stacked layer alone (obstacle deleted)."""
-    lmp = new_lmp()
-    commands(lmp, f"""
-atom_modify map array
-read_restart {restart}
-mass * 1.0
-group obst type 2
-delete_atoms group obst compress no
-velocity all set 0 0 0
-""")
-    commands(lmp, COMMON)
-    eh = layer_stiffness(lmp)
-    lmp.close()
-    return eh
+def read_packing(restart, a):
+    """A LAMMPS instance holding a stage-1 packing at rest, and how many off-plane atoms it dropped.
 
-
-def _removal_drop(restart, gap, g, g_tol):
-    """Midspan drop when the obstacle under the gap goes, with gravity g (may be 0).
-
-    The relaxations stop relative to the weight under gravity g_tol."""
+    Debian's LAMMPS 2021 creates the deck's 2D obstacle twice when a <= 0.5: its lattice
+    planes z = 0 and z = -a both lie in the box's z range [-0.5, 0.5) (the 2025 release
+    creates z = 0 only). lj/break's 2D force loop ignores z, so each copy acts as a second
+    obstacle particle on top of the first, while the neighbour lists, built from 3D
+    distances, see it at ~0.70 a from the soil above, at the list's cutoff (b + skin): it
+    enters and leaves them, its force switches on and off, and FIRE cannot converge. So
+    every atom off the plane z = 0 is deleted (the soil is never off it)."""
     lmp = new_lmp()
     commands(lmp, f"""
 atom_modify map array sort 0 0.0
 read_restart {restart}
-mass * 1.0
+variable offplane atom abs(z)>{0.25 * a!r}
+group offplane variable offplane
+""")
+    dropped = lmp.extract_global("natoms")
+    commands(lmp, """
+delete_atoms group offplane compress no
 velocity all set 0 0 0
 """)
-    commands(lmp, COMMON)
+    return lmp, dropped - lmp.extract_global("natoms")
+
+
+def packing_layer_stiffness(restart, mat=UNIT):
+    """E h of the stacked layer alone (obstacle deleted)."""
+    lmp, _ = read_packing(restart, mat["a"])
+    commands(lmp, """
+group obst type 2
+delete_atoms group obst compress no
+""")
+    commands(lmp, common(mat))
+    eh = layer_stiffness(lmp, a=mat["a"])
+    lmp.close()
+    return eh
+
+
+def _removal_drop(restart, gap, g, g_tol, mat):
+    """Midspan drop when the obstacle under the gap goes, with gravity g (may be 0).
+
+    The relaxations stop relative to the weight under gravity g_tol."""
+    a = mat["a"]
+    lmp, offplane = read_packing(restart, a)
+    commands(lmp, common(mat))
     lo, hi = lmp.extract_box()[:2]
+    # stage 1's box ends just below the obstacle: room for the sag (boundary f in y)
+    lmp.command(f"change_box all y final {lo[1] - gap / 4!r} {hi[1]!r} units box")
     xc = (hi[0] + lo[0]) / 2
-    mid, x, types = midspan(lmp, xc)
+    mid, x, types = midspan(lmp, xc, a)
     soil = types == 1
-    # thickness: per 1-a column over the span, top - bottom centre + one row spacing
-    cols = np.floor(x[soil, 0] - (xc - gap / 2)).astype(int)
+    # thickness: per a-wide column over the span, top - bottom centre + one row spacing
+    cols = np.floor((x[soil, 0] - (xc - gap / 2)) / a).astype(int)
     ys = x[soil, 1]
-    spans = [ys[cols == k] for k in range(int(gap))]
-    geo = dict(W=hi[0] - lo[0], nsoil=int(soil.sum()),
-               h=float(np.mean([c.max() - c.min() for c in spans]) + S_ROW))
-    add_gravity(lmp, g)
-    drop, it, geo["bonds0"] = gap_drop(lmp, mid, xc - gap / 2, xc + gap / 2, g_tol * geo["nsoil"])
-    broken = lmp.extract_compute("net", 0, 1)[1]
+    spans = [ys[cols == k] for k in range(int(gap / a))]
+    geo = dict(W=hi[0] - lo[0], nsoil=int(soil.sum()), offplane=offplane,
+               h=float(np.mean([c.max() - c.min() for c in spans]) + S_ROW * a))
+    add_gravity(lmp, g, mat["m"])
+    drop, it, geo["bonds0"], before = gap_drop(lmp, mid, xc - gap / 2, xc + gap / 2,
+                                       g_tol * mat["m"] * geo["nsoil"])
+    broken = (before, lmp.extract_compute("net", 0, 1)[1])
     lmp.close()
     return drop, it, broken, geo
 
 
-def packing_beam(restart, gap, g, eh):
+def packing_beam(restart, gap, g, eh, mat=UNIT):
     """Sag of the stacked layer over a gap (centred) due to its weight.
 
     Removing the obstacle also releases the packing's self-stress (its bonds were formed
     at the stage-1 contact distances, not at a), which moves the layer whatever g is. In
     the linear regime the weight's share is the difference of the drops at g and at 0.
-    eh is the layer's axial stiffness (:func:`packing_layer_stiffness`).
+    Near-critical bonds of a fresh network may break as it relaxes (before and after the
+    removal: broken_relax, broken_open); breaks_match says whether as many broke at g as
+    at 0, i.e. whether both drops are of the same network.
+    eh is the layer's axial stiffness (:func:`packing_layer_stiffness`). The lattice's
+    E and G hold for any a when D and m scale as a^2 (the material of ``mat``).
     """
-    dropped, it, broken, geo = _removal_drop(restart, gap, g, g)
-    prestress, it0, broken0, _ = _removal_drop(restart, gap, 0.0, g)
+    dropped, it, broken, geo = _removal_drop(restart, gap, g, g, mat)
+    prestress, it0, broken0, _ = _removal_drop(restart, gap, 0.0, g, mat)
     sag = dropped - prestress
     h, W, nsoil = geo["h"], geo["W"], geo["nsoil"]
     e_layer = eh / h
-    q = nsoil * g / W
+    q = nsoil * mat["m"] * g / W
     w_eb, w_t = sag_theory(q, gap, h)
-    return dict(support="packing", L=gap, W=W, h=h, h_mass=nsoil * S_ROW / W, L_over_h=gap / h,
-                E_layer=e_layer, ratio_eb_layer=sag / w_eb * e_layer / E_LAT,
+    return dict(support="packing", L=gap, W=W, nsoil=nsoil, h=h, h_mass=nsoil * S_ROW * mat["a"] ** 2 / W,
+                L_over_h=gap / h, E_layer=e_layer, ratio_eb_layer=sag / w_eb * e_layer / E_LAT,
                 ratio_t_layer=sag / sag_theory(q, gap, h, e_layer)[1],
                 g=g, q=q, sag=sag, prestress_drop=prestress, w_eb=w_eb, w_t=w_t,
                 ratio_eb=sag / w_eb, ratio_t=sag / w_t, iterations=it + it0,
-                broken=max(broken, broken0), bonds_per_soil=2 * geo["bonds0"] / nsoil)
+                broken=max(broken[1], broken0[1]), broken_relax=broken[0], broken_open=broken[1] - broken[0],
+                breaks_match=broken == broken0, offplane_deleted=geo["offplane"], bonds_per_soil=2 * geo["bonds0"] / nsoil)
 
 
 # ----------------------------------------------------------------------------- report
@@ -461,18 +518,30 @@ def lattice_series(res, spans_lh, t0):
     res["layer_stiffness"] = {n: lattice_layer_stiffness(n) / (n * S_ROW * E_LAT) for n in (4, 8)}
 
 
+LINEARITY_GAPS = (64, 128)           # where the packing's sag is also taken at 2 g and 4 g
+
+
+def packing_linearity(restart, r):
+    """(d(k g) - d(0)) / (k (d(g) - d(0))) for k = 2, 4: 1 if the weight's share is linear."""
+    return {k: (_removal_drop(restart, r["L"], k * r["g"], r["g"], UNIT)[0] - r["prestress_drop"])
+            / (k * r["sag"]) for k in (2, 4)}
+
+
 def packing_series(res, work, seeds, gaps, t0):
     rows = []
     for seed in seeds:
-        restart = stage1_packing(work, 400, 8, seed)
+        restart = stage1_packing(work, seed, W=400, H=8)
         eh = packing_layer_stiffness(restart)
         for gap in gaps:
             r = packing_beam(restart, gap, gravity_for(gap, 8.0, 8.0 / S_ROW), eh)
             r["seed"] = seed
+            if gap in LINEARITY_GAPS:
+                r["linearity"] = packing_linearity(restart, r)
             rows.append(r)
             progress(t0, f"packing seed {seed} gap {gap:4d}  L/h {r['L_over_h']:6.2f}  "
                      f"sag/Timoshenko {r['ratio_t']:.3f} (lattice E), {r['ratio_t_layer']:.3f} "
-                     f"(E_layer {r['E_layer']:.2f})")
+                     f"(E_layer {r['E_layer']:.2f})" + "".join(
+                         f", linearity {k}g {v:.4f}" for k, v in r.get("linearity", {}).items()))
     res["series"]["packing (deck stage 1, W 400, H 8)"] = rows
     res["packing_seeds"] = len(seeds)
     res["packing_summary"] = [
@@ -484,7 +553,10 @@ def packing_series(res, work, seeds, gaps, t0):
 
 def markdown(res):
     md = [f"# Beam under self-weight ({res['started']}, LAMMPS {res['lammps_version']}, "
-          f"{res['seconds']:.0f} s)\n"]
+          f"{res['seconds']:.0f} s)\n\n"
+          + (f"**{len(res['unconverged'])} relaxations stopped above their tolerance** (|F| / tolerance "
+             f"up to {max(res['unconverged']):.3g})\n" if res["unconverged"] else
+             "Every relaxation reached its tolerance.\n")]
     for key, rows in res["series"].items():
         md.append(f"\n## {key}\n\n")
         if key in res["clamp_offset"]:
@@ -494,7 +566,7 @@ def markdown(res):
             md.append(table(rows, extra=("ratio_row", "ratio_fit")))
         else:
             md.append(table(rows, extra=("seed", "prestress_drop", "h_mass", "bonds_per_soil",
-                                         "E_layer", "ratio_t_layer")))
+                                         "E_layer", "ratio_t_layer", "broken_relax", "breaks_match")))
     md.append("\n## packing, mean ± sd over packings\n\n| L | L/h | sag/Timoshenko (lattice E) | "
               "sag/Timoshenko (layer E) | E_layer |\n|---|---|---|---|---|\n")
     for r in res["packing_summary"]:
@@ -504,9 +576,28 @@ def markdown(res):
     if res.get("linearity"):
         md.append(f"\nlinearity (clamped, 8 rows, L = {res['linearity']['L']}): sag(2g) / (2 sag(g)) = "
                   f"{res['linearity']['ratio_2g']:.8f}\n")
+    lin = [r for r in res["series"]["packing (deck stage 1, W 400, H 8)"] if "linearity" in r]
+    if lin:
+        md.append("\npacking linearity, (d(kg) - d(0)) / (k (d(g) - d(0))): " + "; ".join(
+            f"seed {r['seed']} L = {r['L']}: " + ", ".join(f"k = {k} {v:.4f}" for k, v in r["linearity"].items())
+            for r in lin) + "\n")
     md.append("\nlattice layers, E h / (E_lattice n s): " + ", ".join(
         f"{n} rows {v:.8f}" for n, v in res["layer_stiffness"].items()) + "\n")
     return "".join(md)
+
+
+def write_results(res, stem, markdown, plot):
+    """STEM-<LAMMPS version>.{json,md} and STEM.png; returns the markdown."""
+    from lammps import lammps
+    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    res["lammps_version"] = lmp.version()
+    lmp.close()
+    base = f"{stem.name}-{res['lammps_version']}"
+    stem.with_name(base + ".json").write_text(json.dumps(res, indent=1))
+    md = markdown(res)
+    stem.with_name(base + ".md").write_text(md)
+    plot(res, stem.with_name(stem.name + ".png"))
+    return md
 
 
 def main():
@@ -523,15 +614,8 @@ def main():
     packing_series(res, out / "work", [1] if args.quick else [1, 2, 3],
                    [32, 96, 160] if args.quick else [24, 32, 48, 64, 96, 128, 160], t0)
     res["seconds"] = time.time() - t0
-    from lammps import lammps
-    lmp = lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-    res["lammps_version"] = lmp.version()
-    lmp.close()
-    (out / f"beam-{res['lammps_version']}.json").write_text(json.dumps(res, indent=1))
-    md = markdown(res)
-    (out / f"beam-{res['lammps_version']}.md").write_text(md)
-    plot(res, out / "beam.png")
-    print(md)
+    res["unconverged"] = list(UNCONVERGED)
+    print(write_results(res, out / "beam", markdown, plot))
 
 
 if __name__ == "__main__":

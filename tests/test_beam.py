@@ -55,9 +55,10 @@ def test_layer_axial_stiffness_is_lattice_modulus_times_rows(make_lmp):
     assert (force[eps] - force[-eps]) / (2 * eps) == pytest.approx(E_LAT * n * S, rel=2e-4)
 
 
-@pytest.mark.parametrize("n,span", [(4, 35), (6, 52)])
-def test_clamped_layer_sag_matches_row_timoshenko(make_lmp, n, span):
-    x0, clamp = 0.25, 3
+def clamped_layer(make_lmp, n, span, x0=0.25, clamp=3):
+    """An n-row layer over a span, its atoms beyond it held: (lmp, g, nfree, midspan mask).
+
+    Loaded by its weight at a bending strain of ~1e-3 at the clamps."""
     lmp = layer(make_lmp, n, x0 - clamp - 1, x0 + span + clamp + 1, "s s p")
     lmp.command(f"region outside block {x0} {x0 + span} INF INF INF INF side out units box")
     lmp.command("set region outside type 2")
@@ -65,7 +66,7 @@ def test_clamped_layer_sag_matches_row_timoshenko(make_lmp, n, span):
     lmp.command("group held type 2")
     lmp.command("fix hold held setforce 0.0 0.0 0.0")
     h = n * S
-    g = 2e-3 * E_LAT * h * h / (span * span * n)     # bending strain ~1e-3 at the clamps
+    g = 2e-3 * E_LAT * h * h / (span * span * n)
     lmp.command(f"fix grav free addforce 0.0 {-g!r} 0.0")
     lmp.command("fix_modify grav energy yes")
     lmp.command("run 0")
@@ -73,12 +74,36 @@ def test_clamped_layer_sag_matches_row_timoshenko(make_lmp, n, span):
     x = lmp.numpy.extract_atom("x")[:nlocal]
     types = lmp.numpy.extract_atom("type")[:nlocal]
     mid = (types == 1) & (np.abs(x[:, 0] - (x0 + span / 2)) < 0.51)
-    y0 = x[mid, 1].copy()
-    lmp.command(f"minimize 0.0 {1e-8 * g * int(np.count_nonzero(types == 1))!r} 1000000 10000000")
+    return lmp, g, int(np.count_nonzero(types == 1)), mid
+
+
+@pytest.mark.parametrize("n,span", [(4, 35), (6, 52)])
+def test_clamped_layer_sag_matches_row_timoshenko(make_lmp, n, span):
+    lmp, g, nfree, mid = clamped_layer(make_lmp, n, span)
+    nlocal = lmp.extract_global("nlocal")
+    y0 = lmp.numpy.extract_atom("x")[:nlocal][mid, 1].copy()
+    lmp.command(f"minimize 0.0 {1e-8 * g * nfree!r} 1000000 10000000")
     x = lmp.numpy.extract_atom("x")[:nlocal]
     sag = float(np.mean(y0 - x[mid, 1]))
     assert lmp.extract_compute("net", 0, 1)[1] == 0
+    h = n * S
     q, span_c = n * g, span + 1.0
     ei = E_LAT * S ** 3 * n * (n * n - 1) / 12
     expected = q * span_c ** 4 / (384 * ei) + q * span_c ** 2 / (8 * KAPPA * G_LAT * h)
     assert sag == pytest.approx(expected, rel=2e-2)      # measured: 0.998 and 0.992
+
+
+@pytest.mark.parametrize("dt,converges", [(0.005, True), (0.02, False)])
+def test_fire_relaxes_only_below_the_stability_bound(make_lmp, dt, converges):
+    """FIRE's step grows to tmax x timestep (tmax = 10). The lattice's velocity-Verlet bound
+    is 2/sqrt(6 C/m) = 0.096: at tmax dt = 0.05 a long clamped span (4 rows, L/h = 20)
+    relaxes in a few thousand iterations (measured 2,688); at 0.2, twice the bound, the
+    stiffest modes blow up, each blow-up resets FIRE's velocities, and the span only creeps.
+    0.02 is the deck's stage-1 dt_stack, which read_restart restores: why bench/beam.py sets
+    the timestep itself (docs/beam.md)."""
+    lmp, g, nfree, _ = clamped_layer(make_lmp, 4, 69)
+    lmp.command(f"timestep {dt}")
+    ftol = 1e-7 * g * nfree
+    lmp.command(f"minimize 0.0 {ftol!r} 20000 200000")
+    assert (lmp.get_thermo("fnorm") <= ftol) == converges
+    assert (lmp.get_thermo("step") < 10000) == converges
