@@ -159,3 +159,12 @@ def test_bad_dt_stack_stops_before_writing(tmp_path, value, message):
     assert rc == 1
     assert f"ERROR: soil_layer.in: {message}" in output
     assert not (tmp_path / "o").exists() and not (tmp_path / "c").exists()
+
+
+def test_fine_particles_are_created_in_one_plane(tmp_path):
+    """At a = 0.5 the 2D box's z range [-0.5, 0.5) holds two lattice planes; LAMMPS 2021 filled
+    both, which doubled the obstacle. One plane: obstacle_rows x W/a obstacle particles."""
+    rc, output = run_deck({"stage": 1, "a": 0.5, "outdir": tmp_path / "o", "cache": tmp_path / "c"})
+    assert rc == 0, output[-2000:]
+    log = (tmp_path / "o" / "log.lammps").read_text()
+    assert re.findall(r"^ *Created (\d+) atoms", log, re.M)[0] == str(2 * round(W / 0.5))
