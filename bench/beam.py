@@ -337,34 +337,20 @@ def stage1_packing(work, seed, **deck):
     return Path(named[0])
 
 
-def read_packing(restart, a):
-    """A LAMMPS instance holding a stage-1 packing at rest, and how many off-plane atoms it dropped.
-
-    Debian's LAMMPS 2021 creates the deck's 2D obstacle twice when a <= 0.5: its lattice
-    planes z = 0 and z = -a both lie in the box's z range [-0.5, 0.5) (the 2025 release
-    creates z = 0 only). lj/break's 2D force loop ignores z, so each copy acts as a second
-    obstacle particle on top of the first, while the neighbour lists, built from 3D
-    distances, see it at ~0.70 a from the soil above, at the list's cutoff (b + skin): it
-    enters and leaves them, its force switches on and off, and FIRE cannot converge. So
-    every atom off the plane z = 0 is deleted (the soil is never off it)."""
+def read_packing(restart):
+    """A LAMMPS instance holding a stage-1 packing at rest."""
     lmp = new_lmp()
     commands(lmp, f"""
 atom_modify map array sort 0 0.0
 read_restart {restart}
-variable offplane atom abs(z)>{0.25 * a!r}
-group offplane variable offplane
-""")
-    dropped = lmp.extract_global("natoms")
-    commands(lmp, """
-delete_atoms group offplane compress no
 velocity all set 0 0 0
 """)
-    return lmp, dropped - lmp.extract_global("natoms")
+    return lmp
 
 
 def packing_layer_stiffness(restart, mat=UNIT):
     """E h of the stacked layer alone (obstacle deleted)."""
-    lmp, _ = read_packing(restart, mat["a"])
+    lmp = read_packing(restart)
     commands(lmp, """
 group obst type 2
 delete_atoms group obst compress no
@@ -380,7 +366,7 @@ def _removal_drop(restart, gap, g, g_tol, mat):
 
     The relaxations stop relative to the weight under gravity g_tol."""
     a = mat["a"]
-    lmp, offplane = read_packing(restart, a)
+    lmp = read_packing(restart)
     commands(lmp, common(mat))
     lo, hi = lmp.extract_box()[:2]
     # stage 1's box ends just below the obstacle: room for the sag (boundary f in y)
@@ -392,7 +378,7 @@ def _removal_drop(restart, gap, g, g_tol, mat):
     cols = np.floor((x[soil, 0] - (xc - gap / 2)) / a).astype(int)
     ys = x[soil, 1]
     spans = [ys[cols == k] for k in range(int(gap / a))]
-    geo = dict(W=hi[0] - lo[0], nsoil=int(soil.sum()), offplane=offplane,
+    geo = dict(W=hi[0] - lo[0], nsoil=int(soil.sum()),
                h=float(np.mean([c.max() - c.min() for c in spans]) + S_ROW * a))
     add_gravity(lmp, g, mat["m"])
     drop, it, geo["bonds0"], before = gap_drop(lmp, mid, xc - gap / 2, xc + gap / 2,
@@ -427,7 +413,7 @@ def packing_beam(restart, gap, g, eh, mat=UNIT):
                 g=g, q=q, sag=sag, prestress_drop=prestress, w_eb=w_eb, w_t=w_t,
                 ratio_eb=sag / w_eb, ratio_t=sag / w_t, iterations=it + it0,
                 broken=max(broken[1], broken0[1]), broken_relax=broken[0], broken_open=broken[1] - broken[0],
-                breaks_match=broken == broken0, offplane_deleted=geo["offplane"], bonds_per_soil=2 * geo["bonds0"] / nsoil)
+                breaks_match=broken == broken0, bonds_per_soil=2 * geo["bonds0"] / nsoil)
 
 
 # ----------------------------------------------------------------------------- report

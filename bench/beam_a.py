@@ -63,7 +63,6 @@ def summary(rows, avals):
     for a in avals:
         sel = [r for r in rows if r["a"] == a]
         row = dict(a=a, n=len(sel), natoms=sel[0]["nsoil"], broken=mean_sd([r["broken"] for r in sel]),
-                   offplane_deleted=max(r["offplane_deleted"] for r in sel),
                    breaks_match=all(r["breaks_match"] for r in sel))
         for k in KEYS:
             ms = mean_sd([r[k] for r in sel])
