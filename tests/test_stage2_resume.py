@@ -132,7 +132,9 @@ def uninterrupted(tmp_path_factory, cache):
 def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted, nprocs):
     full = uninterrupted(nprocs)
     cut = tmp_path / "cut"
-    proc = deck(cut, cache, nprocs, popen=True)
+    # a restart every 10 steps (restart_dt may differ from the continued run's) keeps the cut
+    # run going well past restart.200: in CI a 2-rank run once ended before the kill
+    proc = deck(cut, cache, nprocs, popen=True, restart_dt="0.05")
     try:
         assert wait_for(lambda: (cut / "restart.200").is_file() or proc.poll() is not None, 120)
         kill_all(proc, cut)
