@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from conftest import child_env
+from ljbreak_testlib import child_env
 
 REPO = Path(__file__).resolve().parents[1]
 DECK = REPO / "inputs" / "soil_layer.in"

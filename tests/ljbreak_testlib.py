@@ -1,49 +1,111 @@
-"""Helpers shared by the lj/break physics tests.
+"""The tests' support layer: what every test module imports (``conftest.py`` holds only
+fixtures and hooks).
 
-Model formulas (written from docs/pair_lj_break.md, not from the plugin),
-lattice builders, data/dump file I/O and small LAMMPS accessors. Expected
-values in the tests are derived from these, never from LAMMPS output.
+How to run LAMMPS from a test (:func:`run_deck`, :func:`new_lammps`, :func:`child_env`),
+the running build (:data:`FLAVOR`), the model's formulas (re-exported from
+:mod:`ljbreak.potential`, which the plugin does not use), lattice builders, data/dump file
+I/O and small LAMMPS accessors. Expected values in the tests are derived from these, never
+from LAMMPS output.
 """
 
+import os
+import subprocess
 
 import numpy as np
 
-import conftest
+import ljbreak
+from ljbreak.deck import LOAD_LINE
 from ljbreak.dumpio import read_frames
+from ljbreak.logio import parse_log
+from ljbreak.mpirun import MPICH_YIELD, mpirun_prefix
+from ljbreak.potential import bond_energy, bond_force
 
-#: Default critical distance over equilibrium distance: the inflection point of Pi.
-B_OVER_A = (13.0 / 7.0) ** (1.0 / 6.0)
+#: The LAMMPS build the suite runs against (``scripts/with-lammps FLAVOR`` sets it):
+#: ``debian``, ``current`` or ``gpu``. Tests choose builds with ``@pytest.mark.flavor``.
+FLAVOR = os.environ.get("LJBREAK_FLAVOR", "unknown")
+
+#: Command-line switches of an in-process LAMMPS that writes nothing.
+QUIET = ["-log", "none", "-screen", "none", "-nocite"]
 
 #: Thermo settings every deck uses: LJ units normalise extensive outputs
 #: (compute pair counts included) by the atom count unless told not to.
 THERMO_EXACT = "thermo_modify norm no format float %.17g"
 
+#: Seconds a deck may run. Every deck here takes under 10 s (4 ranks on a
+#: loaded machine: ~20 s); when one rank crashes, MPICH's mpiexec has been
+#: seen to leave the other rank waiting for good, which would hold the suite.
+DECK_TIMEOUT = 120
 
-def bond_energy(r, D=1.0, a=1.0):
-    """Bond energy ``Pi(r) = D [(a/r)^12 - 2 (a/r)^6]``.
 
-    Parameters
-    ----------
-    r : float or numpy.ndarray
-        Pair distance.
-    D, a : float
-        Bond energy and equilibrium distance.
+def new_lammps(*cmdargs):
+    """A LAMMPS instance of the running build with lj/break registered."""
+    from lammps import lammps
+    lmp = lammps(cmdargs=[*QUIET, *cmdargs])
+    ljbreak.load(lmp)
+    return lmp
+
+
+def child_env():
+    """Environment for child processes: ``os.environ``, not the C environment.
+
+    ``os.environ`` is the environment this process started with: an in-process
+    LAMMPS (MPI singleton) adds OMPI_*/PMIX_* variables to the C environment,
+    which would make a child ``mpirun`` believe it runs inside a job and fail.
+    Adds :data:`ljbreak.mpirun.MPICH_YIELD` (MPICH yields rather than busy-polls)
+    even where ranks do not outnumber cores: the suite runs several processes
+    side by side on 2 cores.
+    """
+    return {**MPICH_YIELD, **os.environ}
+
+
+class LammpsRun:
+    """Result of one ``lmp`` process: return code, output and log."""
+
+    def __init__(self, proc, log_path):
+        self.returncode = proc.returncode
+        self.output = proc.stdout + proc.stderr
+        self.log = log_path.read_text() if log_path.exists() else ""
+
+    def thermo(self):
+        """Thermo rows of the log as a list of dicts (last run only)."""
+        blocks = thermo_blocks(self.log)
+        return blocks[-1] if blocks else []
+
+
+def thermo_blocks(log):
+    """Thermo rows of every run in a log text (:func:`ljbreak.logio.parse_log`), as a list
+    (per run) of lists of dicts."""
+    return [[dict(zip(b.columns, row)) for row in b.data.tolist()] for b in parse_log(log).blocks]
+
+
+def all_thermo_rows(log):
+    """Thermo rows of every run in a log text, as dicts of floats.
+
+    ``LammpsRun.thermo()`` keeps only the last run; decks with several runs
+    need them all. A step that ends one run and starts the next appears twice.
+    """
+    return [row for block in thermo_blocks(log) for row in block]
+
+
+def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=DECK_TIMEOUT):
+    """Run ``body`` (with the load line prepended) as ``lmp -in`` in ``tmp_path``.
+
+    On ``nprocs`` ranks (``mpirun`` of the running build), ``-var`` for each
+    ``(key, value)`` of ``variables``; the log is ``tmp_path/<name>.log``.
 
     Returns
     -------
-    float or numpy.ndarray
+    LammpsRun
     """
-    s6 = (a / r) ** 6
-    return D * (s6 * s6 - 2.0 * s6)
-
-
-def bond_force(r, D=1.0, a=1.0):
-    """Pair force ``f(r) = -Pi'(r) = (12 D/a) [(a/r)^13 - (a/r)^7]``.
-
-    Positive means repulsion (pushes the atoms apart).
-    """
-    s = a / r
-    return 12.0 * D / a * (s ** 13 - s ** 7)
+    deck = tmp_path / name
+    deck.write_text(LOAD_LINE + "\n" + body)
+    log = tmp_path / (name + ".log")
+    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", deck.name, "-log", log.name, "-nocite"]
+    for key, value in variables:
+        cmd += ["-var", key, str(value)]
+    proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
+                          timeout=timeout, stdin=subprocess.DEVNULL, env=child_env())
+    return LammpsRun(proc, log)
 
 
 def contact_energy(r, D=1.0, a=1.0):
@@ -213,15 +275,6 @@ def write_dump(path, steps, positions, bounds, columns=None, velocities=None):
                 f.write(f"{i + 1} 1 " + " ".join(f"{v:.10g}" for v in row) + "\n")
 
 
-def all_thermo_rows(log):
-    """Thermo rows of every run in a log text, as dicts of floats.
-
-    ``LammpsRun.thermo()`` keeps only the last run; decks with several runs
-    need them all. A step that ends one run and starts the next appears twice.
-    """
-    return [row for block in conftest.thermo_blocks(log) for row in block]
-
-
 def global_vector(lmp, cid):
     """Copy of the global vector of compute ``cid`` (e.g. ``compute pair lj/break``)."""
     from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
@@ -262,24 +315,6 @@ def box_commands(dim, periodic, lo, hi, ntypes=1):
         f"create_box {ntypes} box",
         "mass * 1.0",
     ])
-
-
-#: Seconds a deck may run. Every deck here takes under 10 s (4 ranks on a
-#: loaded machine: ~20 s); when one rank crashes, MPICH's mpiexec has been
-#: seen to leave the other rank waiting for good, and conftest's 600 s
-#: default would hold the suite that long.
-DECK_TIMEOUT = 120
-
-
-def run_deck(tmp_path, body, nprocs=1, **kwargs):
-    """``conftest.run_deck`` with the timeout :data:`DECK_TIMEOUT` by default.
-
-    MPICH is told to yield rather than busy-poll (``conftest.MPICH_YIELD``:
-    4 ranks share 2 cores here). Same arguments and result as
-    ``conftest.run_deck``.
-    """
-    kwargs.setdefault("timeout", DECK_TIMEOUT)
-    return conftest.run_deck(tmp_path, body, nprocs=nprocs, **kwargs)
 
 
 def tension_specimen(case):

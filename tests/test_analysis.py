@@ -12,6 +12,7 @@ import pytest
 from ljbreak import analysis as A
 from ljbreak.dumpio import open_dump
 from ljbreak.energy import EnergyBudget, thermo_energy_budget
+from ljbreak.potential import B_OVER_A
 from ljbreak_testlib import write_dump
 
 B = A.critical_distance(1.0)
@@ -227,7 +228,6 @@ from ljbreak import scenario  # noqa: E402
 from ljbreak.dumpio import read_bond_dump  # noqa: E402
 from ljbreak.logio import read_log  # noqa: E402
 from ljbreak.params import RunParams  # noqa: E402
-from ljbreak_testlib import B_OVER_A  # noqa: E402
 from ljbreak.postprocess import stage2_thermo  # noqa: E402
 
 

@@ -22,7 +22,8 @@ import pytest
 from lammps import (LMP_SIZE_ROWS, LMP_STYLE_GLOBAL, LMP_STYLE_LOCAL, LMP_TYPE_ARRAY,
                     LMP_TYPE_VECTOR)
 
-from ljbreak_testlib import B_OVER_A, fmt
+from ljbreak.potential import B_OVER_A, bond_energy, bond_force
+from ljbreak_testlib import fmt
 
 RTOL = 1e-12
 
@@ -110,18 +111,6 @@ def pair_params(case, itype=None, jtype=None):
     return math.sqrt(D1 * D2), dist(a1, a2), dist(b1, b2)
 
 
-def pi(D, a, r):
-    """``Pi(r) = D [(a/r)^12 - 2 (a/r)^6]``."""
-    s6 = (a / r) ** 6
-    return D * (s6 * s6 - 2.0 * s6)
-
-
-def force(D, a, r):
-    """``f(r) = -Pi'(r) = (12 D / a) [(a/r)^13 - (a/r)^7]`` (> 0: repulsive)."""
-    s = a / r
-    return 12.0 * D / a * (s ** 13 - s ** 7)
-
-
 def expected(case, r, bonded):
     """Expected pair energy and scalar force at distance ``r``.
 
@@ -143,11 +132,11 @@ def expected(case, r, bonded):
     if bonded:
         if r > b:
             return 0.0, 0.0
-        offset = pi(D, a, b) if case["shift"] else 0.0
-        return pi(D, a, r) - offset, force(D, a, r)
+        offset = bond_energy(b, D, a) if case["shift"] else 0.0
+        return bond_energy(r, D, a) - offset, bond_force(r, D, a)
     if r >= a:
         return 0.0, 0.0
-    return pi(D, a, r) + D, force(D, a, r)
+    return bond_energy(r, D, a) + D, bond_force(r, D, a)
 
 
 def assert_rel(got, want, what, rtol=RTOL):
@@ -311,9 +300,9 @@ def break_bond(lmp, case):
     assert list(m["network"][[0, 1, 3]]) == [0.0, 1.0, 1.0], m["network"]
     # released: -(Pi(r) - offset) at the break, r within one step (speed dt)
     # beyond b, where |f| <= f(inflection) = 2.69 D/a
-    offset = pi(D, a, b) if case["shift"] else 0.0
+    offset = bond_energy(b, D, a) if case["shift"] else 0.0
     slack = 2.7 * D / a * speed * 0.005
-    assert abs(m["network"][2] + (pi(D, a, b) - offset)) < slack, m["network"]
+    assert abs(m["network"][2] + (bond_energy(b, D, a) - offset)) < slack, m["network"]
 
 
 @pytest.mark.parametrize("history", ["never-bonded", "broken"])

@@ -13,7 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from conftest import run_deck
+from ljbreak_testlib import run_deck
 from ljbreak.dumpio import read_frames
 
 # 2D triangular lattice, nearest-neighbour distance 1, periodic box 4 x 5.196;

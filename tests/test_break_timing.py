@@ -11,9 +11,9 @@ step, on one rank and on two ranks whose boundary is the separation plane.
 import numpy as np
 import pytest
 
-from ljbreak_testlib import (THERMO_EXACT, bond_energy, box_commands, by_id, fcc_lattice, fmt,
-                             global_vector, hex_lattice, minimum_image, pairs_within, run_deck,
-                             write_data)
+from ljbreak.potential import bond_energy
+from ljbreak_testlib import (THERMO_EXACT, box_commands, by_id, fcc_lattice, fmt, global_vector,
+                             hex_lattice, minimum_image, pairs_within, run_deck, write_data)
 
 D, A, B = 1.0, 1.0, 1.1
 DT = 0.005

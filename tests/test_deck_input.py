@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import child_env
+from ljbreak_testlib import child_env
 
 DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
 ERR = "ERROR: soil_layer.in: "

@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from conftest import FLAVOR, child_env
+from ljbreak_testlib import FLAVOR, child_env
 from ljbreak_sweeplib import DECK, TINY, ljbreak, table_without_timing, tiny_run
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]

@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_VECTOR
 
-from ljbreak_testlib import B_OVER_A, fmt
+from ljbreak.potential import B_OVER_A
+from ljbreak_testlib import fmt
 
 H = 1e-6  # finite-difference step
 MARGIN = 5e-3  # least distance of any pair from the branch boundary

@@ -15,13 +15,11 @@ series must agree step by step: a break one step off would show as a count.
 import numpy as np
 import pytest
 
-from conftest import FLAVOR
 from ljbreak_testlib import (THERMO_EXACT, all_thermo_rows, fcc_lattice, gpu_deck_head,
-                             hex_lattice, hex_lattice_box, read_dump, run_deck,
-                             tension_commands, tension_specimen, write_data)
+                             hex_lattice, hex_lattice_box, read_dump, run_deck, tension_commands,
+                             tension_specimen, write_data)
 
-pytestmark = pytest.mark.skipif(
-    FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
+pytestmark = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 
 REL_TOL = 1e-10
 DUMP = "dump d all custom {every} forces.dump id fx fy fz\ndump_modify d sort id format float %.17g"

@@ -8,11 +8,9 @@ import subprocess
 
 import pytest
 
-from conftest import FLAVOR, LOAD_LINE, child_env
-from ljbreak_testlib import GPU_ARGS, all_thermo_rows, hex_lattice_box
+from ljbreak_testlib import GPU_ARGS, LOAD_LINE, all_thermo_rows, child_env, hex_lattice_box
 
-gpu_only = pytest.mark.skipif(
-    FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
+gpu_only = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 
 LATTICE = hex_lattice_box(10, 6) + """
 pair_style lj/break
@@ -46,7 +44,7 @@ def assert_error(result, *phrases):
         assert phrase in errors[0], errors[0]
 
 
-@pytest.mark.skipif(FLAVOR == "gpu", reason="the gpu flavour has the GPU package")
+@pytest.mark.flavor("debian", "current", reason="the builds without the GPU package")
 def test_suffix_gpu_without_gpu_package(tmp_path):
     assert_error(run_lmp(tmp_path, LATTICE, GPU_ARGS), "gpu")
 

@@ -12,11 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import FLAVOR, child_env, mpirun_prefix
-from ljbreak_testlib import GPU_ARGS
+from ljbreak_testlib import GPU_ARGS, child_env, mpirun_prefix
 
-pytestmark = pytest.mark.skipif(
-    FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu; scripts/with-lammps gpu)")
+pytestmark = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 
 DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
 # "intact = N, broken = N, broken fraction = F, ..." or "intact=N broken=N broken_fraction=F ..."

@@ -15,15 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import FLAVOR, LOAD_LINE, child_env
-from ljbreak_testlib import THERMO_EXACT, all_thermo_rows, gpu_deck_head, hex_lattice_box
+from ljbreak_testlib import (LOAD_LINE, THERMO_EXACT, all_thermo_rows, child_env,
+                             gpu_deck_head, hex_lattice_box)
 
 REPO = Path(__file__).resolve().parents[1]
 MIXED = REPO / "build" / "lammps-gpu" / "mixed" / "lmp"
 MIXED_PLUGIN = REPO / "build" / "gpu-mixed" / "ljbreakplugin.so"
 
 pytestmark = [
-    pytest.mark.skipif(FLAVOR != "gpu", reason="needs the gpu flavour (scripts/setup.sh gpu)"),
+    pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it"),
+    # not a flavour: a second build of it, made only on request
     pytest.mark.skipif(not (MIXED.exists() and MIXED_PLUGIN.exists()),
                        reason="needs the mixed-precision build (scripts/setup.sh gpu mixed)"),
 ]

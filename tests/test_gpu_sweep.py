@@ -10,14 +10,13 @@ import re
 
 import pytest
 
-from conftest import FLAVOR
 from ljbreak_sweeplib import TINY, ljbreak, table_without_timing
 
 ARGS = [*(a for k, v in TINY.items() for a in ("--set", f"{k}={v}")),
         "--grid", "preset=weak,strong", "--no-report", "--no-progress", "-j", "1"]
 
 
-@pytest.mark.skipif(FLAVOR != "gpu", reason="needs the gpu flavour (scripts/with-lammps gpu)")
+@pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 def test_gpu_sweep_gives_the_cpu_table(tmp_path):
     tables = {}
     for device, extra in (("cpu", []), ("gpu", ["--gpu", "1"])):
@@ -41,7 +40,7 @@ def test_gpu_sweep_gives_the_cpu_table(tmp_path):
             assert float(g[key]) == pytest.approx(float(c[key]), rel=1e-9, abs=1e-12), key
 
 
-@pytest.mark.skipif(FLAVOR == "gpu", reason="the refusal is for builds without the GPU package")
+@pytest.mark.flavor("debian", "current", reason="the refusal is for builds without the GPU package")
 def test_gpu_switch_without_the_gpu_package_is_refused(tmp_path):
     p = ljbreak("sweep", tmp_path / "never", *ARGS, "--gpu", "1")
     assert p.returncode == 2 and "has no GPU package" in p.stderr, p.stderr

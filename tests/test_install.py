@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-from conftest import FLAVOR
+from ljbreak_testlib import FLAVOR
 from ljbreak_sweeplib import DECK, REPO, TINY
 
 TINY_ARGS = [w for k, v in {**TINY, "preset": "weak"}.items() for w in ("-var", k, v)]
@@ -38,7 +38,7 @@ def _finished(proc, outdir):
                      re.M)
 
 
-debian_only = pytest.mark.skipif(FLAVOR != "debian", reason="the install for Debian's LAMMPS")
+debian_only = pytest.mark.flavor("debian", reason="the install for Debian's LAMMPS")
 
 
 @debian_only
@@ -92,7 +92,7 @@ def wheel_venv(tmp_path_factory):
     return venv
 
 
-current_only = pytest.mark.skipif(FLAVOR != "current", reason="pip install builds against the wheel")
+current_only = pytest.mark.flavor("current", reason="pip install builds against the wheel")
 
 
 @current_only

@@ -7,9 +7,9 @@ path, so that forces can be compared with the model formulas at each step.
 import numpy as np
 import pytest
 
-from ljbreak_testlib import (B_OVER_A, THERMO_EXACT, bond_energy, bond_force, box_commands,
-                             by_id, contact_energy, contact_force, fmt, global_vector,
-                             minimum_image)
+from ljbreak.potential import B_OVER_A, bond_energy, bond_force
+from ljbreak_testlib import (THERMO_EXACT, box_commands, by_id, contact_energy, contact_force, fmt,
+                             global_vector, minimum_image)
 
 D, A, B = 1.0, 1.0, 1.1
 HALF_BOX = 4.0  # box [-4, 4]: longer than 2 b in every periodic direction

@@ -10,8 +10,9 @@ witness pair makes the same trips and must still be bonded.
 import numpy as np
 import pytest
 
-from ljbreak_testlib import (THERMO_EXACT, all_thermo_rows, bond_force, box_commands, by_id,
-                             contact_force, fmt, global_vector, run_deck)
+from ljbreak.potential import bond_force
+from ljbreak_testlib import (THERMO_EXACT, all_thermo_rows, box_commands, by_id, contact_force,
+                             fmt, global_vector, run_deck)
 
 D, A, B = 1.0, 1.0, 1.1
 SKIN = 0.3  # the pair is in the list while r < b + skin = 1.4

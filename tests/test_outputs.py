@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 from lammps import LMP_STYLE_ATOM, LMP_STYLE_GLOBAL, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
-from conftest import run_deck, thermo_blocks
+from ljbreak.potential import B_OVER_A, bond_energy
+from ljbreak_testlib import fmt, pairs_within, run_deck, thermo_blocks
 from force_styles import cases, deck
 from ljbreak.dumpio import read_frames
-from ljbreak_testlib import B_OVER_A, bond_energy, fmt, pairs_within
 
 CASE = cases.load("hex-2d-hot")
 HOT_STEPS = CASE["run_steps"]

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from force_styles import deck
-from ljbreak_testlib import (all_thermo_rows, bond_energy, bond_force, pairs_within, read_dump,
-                             run_deck)
+from ljbreak.potential import bond_energy, bond_force
+from ljbreak_testlib import all_thermo_rows, pairs_within, read_dump, run_deck
 
 HALF_BOX = 4.0  # the tests' box: [-4, 4] in each direction
 

@@ -20,7 +20,7 @@ import math
 
 import pytest
 
-from ljbreak.potential import bond_energy, critical_distance
+from ljbreak.potential import bond_energy, bond_force, critical_distance
 
 SQ3 = math.sqrt(3.0)
 A_VALUES = (0.5, 0.7, 1.0, 1.4)                   # the issue's a-study
@@ -98,7 +98,7 @@ def measured(make_lmp, a, D, m):
 @pytest.fixture(scope="module")
 def results():
     """Measured and expected values for every a, both ways (one LAMMPS sheet per strain)."""
-    from conftest import new_lammps
+    from ljbreak_testlib import new_lammps
     made = []
 
     def factory(*args):
@@ -121,6 +121,23 @@ def test_stiffness_is_72_D_over_a2(a, way):
     """potential.py's Pi has the bond stiffness C = 72 D/a^2 (the deck's formula)."""
     D, m = material(a, way)
     assert expected(a, D, m)["C"] == pytest.approx(72 * D / a ** 2, rel=1e-6)
+
+
+@pytest.mark.python_only
+@pytest.mark.parametrize("a", A_VALUES)
+def test_potential_py_against_its_definition(a):
+    """potential.py, which the tests take the model from, against numbers derived here: Pi has
+    its minimum -D at a, its force is -Pi', and b is where Pi'' changes sign (Pi'' = 0 gives
+    (a/b)^6 = 7/13)."""
+    D = 1.3
+    assert bond_energy(a, D, a) == pytest.approx(-D, rel=1e-15)
+    assert bond_force(a, D, a) == pytest.approx(0.0, abs=1e-12)
+    for r in (0.9 * a, 1.05 * a, 1.3 * a):
+        assert bond_force(r, D, a) == pytest.approx(-tension(r, D, a), rel=1e-7)
+    b, h = critical_distance(a), 1e-3 * a
+    curvature = [second_derivative(lambda r: bond_energy(r, D, a), x, 1e-5 * a)
+                 for x in (b - h, b + h)]
+    assert curvature[0] > 0 > curvature[1]
 
 
 @pytest.mark.parametrize("way", ["fixed", "scaled"])

@@ -14,11 +14,10 @@ import subprocess
 
 import pytest
 
-from conftest import FLAVOR
 from ljbreak_sweeplib import REPO
 
-pytestmark = pytest.mark.skipif(FLAVOR != "debian", reason="setup.sh is tested once, with the "
-                                "Debian flavour (it sets up both builds)")
+pytestmark = pytest.mark.flavor("debian", reason="setup.sh is tested once, with the Debian "
+                                                  "flavour (it sets up both builds)")
 
 #: What setup.sh reuses from a set-up checkout (build/ holds other work too).
 KEPT_BUILDS = ("debian", "current", "lammps-20210929-src")

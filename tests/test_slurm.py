@@ -17,7 +17,7 @@ import sys
 
 import pytest
 
-from conftest import FLAVOR, child_env
+from ljbreak_testlib import FLAVOR, child_env
 from ljbreak_sweeplib import DECK, REPO, TINY, table_without_timing, wait_for
 from slurm_cluster import ClusterError, SlurmCluster
 from test_stage2_resume import result
@@ -36,7 +36,7 @@ def ljbreak(*args, env=None, timeout=300):
 
 
 #: The long SLURM tests run on one build (CI time); each build runs its ranks under SLURM.
-current_only = pytest.mark.skipif(FLAVOR != "current", reason="on the current build only (CI time)")
+current_only = pytest.mark.flavor("current", reason="CI time")
 
 
 @pytest.fixture(scope="module")

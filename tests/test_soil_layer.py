@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import FLAVOR, child_env, mpirun_prefix
+from ljbreak_testlib import FLAVOR, child_env, mpirun_prefix
 from ljbreak.dumpio import read_frames
 from ljbreak.logio import parse_log
 

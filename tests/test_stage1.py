@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import child_env, mpirun_prefix, new_lammps
+from ljbreak_testlib import child_env, mpirun_prefix, new_lammps
 
 REPO = Path(__file__).resolve().parents[1]
 DECK = REPO / "inputs" / "soil_layer.in"

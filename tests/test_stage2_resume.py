@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import child_env, mpirun_prefix, new_lammps
+from ljbreak_testlib import child_env, mpirun_prefix, new_lammps
 from ljbreak_sweeplib import DECK, TINY, wait_for
 
 VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
@@ -210,6 +210,6 @@ def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
     before = sorted(p.name for p in src.iterdir())
     p = deck(out, cache, resume=src, **({"gap": 10} if case == "other" else {}))
     assert p.returncode != 0
-    assert f"ERROR: soil_layer.in:" in p.stdout + p.stderr and words in p.stdout + p.stderr, \
+    assert "ERROR: soil_layer.in:" in p.stdout + p.stderr and words in p.stdout + p.stderr, \
         (p.stdout + p.stderr)[-1500:]
     assert sorted(q.name for q in src.iterdir()) == before

@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-from conftest import child_env
+from ljbreak_testlib import child_env
 from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, wait_for
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]

@@ -19,12 +19,12 @@ import time
 
 import pytest
 
-from conftest import FLAVOR, child_env
+from ljbreak_testlib import child_env
 from ljbreak_sweeplib import (REPO, TINY, ljbreak, runner_processes, table_without_timing,
                               wait_for)
 
-pytestmark = pytest.mark.skipif(FLAVOR != "current", reason="the sweep's kill-and-resume stress "
-                                "runs once, with the current build")
+pytestmark = pytest.mark.flavor("current", reason="the sweep's kill-and-resume stress runs "
+                                                   "once")
 
 
 def sweep_args(*grid):

@@ -17,6 +17,8 @@ import math
 import numpy as np
 import pytest
 
+from ljbreak.potential import bond_force, critical_distance
+
 D, A, M = 1.0, 1.0, 1.0
 C = 72.0 * D / A ** 2
 SQ3 = math.sqrt(3.0)
@@ -24,12 +26,7 @@ C11, C12, C66, K = 3 * SQ3 / 4 * C, SQ3 / 4 * C, SQ3 / 4 * C, SQ3 / 2 * C
 E_YOUNG, NU = 2 * C / SQ3, 1.0 / 3.0
 T0 = 2 * math.pi * math.sqrt(M / C)
 DT_BOUND = 2.0 / math.sqrt(6 * C / M)
-B = A * (13.0 / 7.0) ** (1.0 / 6.0)
-
-
-def f_pair(r):
-    s = A / r
-    return 12 * D / A * (s ** 13 - s ** 7)
+B = critical_distance(A)
 
 
 def lattice(make_lmp, nx=4, ny=3, triclinic=False):
@@ -152,7 +149,7 @@ def test_ideal_strength_uniaxial_strain(make_lmp, direction):
         x, y = (bx * (1 + eps_f), by) if direction == "x" else (bx, by * (1 + eps_f))
         r = math.hypot(x, y)
         comp = x if direction == "x" else y
-        sig += -f_pair(r) * comp * comp / r
+        sig += -bond_force(r, D, A) * comp * comp / r
     sig /= SQ3 / 2 * A * A * (1 + eps_f)
     idx = 0 if direction == "x" else 1
     assert before[idx] == pytest.approx(sig, rel=1e-5)

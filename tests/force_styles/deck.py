@@ -1,6 +1,7 @@
 """The one place that turns a force-style case into LAMMPS commands.
 
-The driver (``tests/test_force_styles.py``) and the behavioural tests that need their
+The driver (``force_styles/driver.py``, run by ``tests/test_force_styles.py`` and
+``tests/test_gpu_force_styles.py``) and the behavioural tests that need their
 own script (``test_restart.py``, ``test_outputs.py``) all build their decks here: a
 :func:`head` (system, pair style, computes, thermo, integrator) to which they append
 their own run lines.
@@ -9,7 +10,7 @@ their own run lines.
 import numpy as np
 
 from force_styles.cases import TWO_M16, pair_coeffs, system, type_coeffs
-from ljbreak_testlib import THERMO_EXACT, fmt, write_data
+from ljbreak_testlib import THERMO_EXACT, fmt, gpu_deck_head, write_data
 
 #: Global vector of ``compute pair lj/break``, per-atom sums of ``compute lj/break/atom``
 #: and the pair virial (pressure times volume), as thermo columns.
@@ -61,7 +62,7 @@ def damped(case):
 
 def head(case, *, style="lj/break", newton="on", source="case.data", coeffs=True,
          processors=None, columns=(), variables=(), thermo=None, atom_map="array",
-         integrate=True):
+         integrate=True, device="cpu"):
     """Deck lines of ``case`` up to its first run.
 
     Parameters
@@ -88,12 +89,18 @@ def head(case, *, style="lj/break", newton="on", source="case.data", coeffs=True
         ``atom_modify map`` (``yes`` or ``array``: ``fx[k]`` in variables needs one).
     integrate : bool
         ``fix nve`` on all atoms (``False``: only what the caller moves moves).
+    device : {"cpu", "gpu"}
+        ``gpu``: the style's ``/gpu`` variant (:func:`ljbreak_testlib.gpu_deck_head`), which
+        needs ``newton`` off.
     """
     restart = source.endswith(".restart")
     dim, flag = case["dimension"], case["boundary"]
     if thermo is None:
         thermo = case.get("thermo_every", case.get("run_steps", 0))
-    lines = ["units lj", f"dimension {dim}",
+    if device == "gpu" and newton != "off":
+        raise ValueError("the GPU package runs newton pair off")
+    lines = gpu_deck_head().split("\n") if device == "gpu" else []
+    lines += ["units lj", f"dimension {dim}",
              # 2D: z periodic, as LAMMPS requires
              f"boundary {flag} {flag} {'p' if dim == 2 else flag}",
              f"newton {newton}", "atom_style atomic", f"atom_modify map {atom_map}",

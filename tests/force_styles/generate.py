@@ -22,7 +22,8 @@ import numpy as np
 import yaml
 
 from force_styles.cases import HERE, input_text, load, names, pair_coeffs, system, type_coeffs
-from ljbreak_testlib import bond_energy, bond_force, minimum_image
+from ljbreak.potential import bond_energy, bond_force
+from ljbreak_testlib import minimum_image
 
 #: Voigt order of LAMMPS's virial and pressure vectors.
 VOIGT = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
