@@ -48,7 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchlib import DECK, REPO, new_lmp, run_lmp
+from benchlib import DECK, REPO, new_lmp, report_check, run_lmp
 SQ3 = math.sqrt(3.0)
 S_ROW = SQ3 / 2                      # row spacing of the triangular lattice (a = 1)
 C_BOND = 72.0                        # Pi''(a) for D = a = 1
@@ -598,11 +598,38 @@ def main():
     t0 = time.time()
     lattice_series(res, [3, 8, 20] if args.quick else [2, 3, 5, 8, 12, 20, 30], t0)
     packing_series(res, out / "work", [1] if args.quick else [1, 2, 3],
-                   [32, 96, 160] if args.quick else [24, 32, 48, 64, 96, 128, 160], t0)
+                   [32, 96] if args.quick else [24, 32, 48, 64, 96, 128, 160], t0)
     res["seconds"] = time.time() - t0
     res["unconverged"] = list(UNCONVERGED)
     print(write_results(res, out / "beam", markdown, plot))
+    return report_check(out, "beam", *expected(res))
+
+
+def expected(res):
+    """What every run must show (benchlib.report_check): each relaxation converged; the
+    lattice broke nothing, a packing at most one bond per 100 particles; the lattice sags
+    within 25 % of the fitted clamped-Timoshenko line (docs/beam.md: within 2 % beyond the
+    shortest spans, 15 % at the bonded L/h = 3); the packing's sag is 0.3-3 times clamped
+    Timoshenko with the layer's own modulus (docs/beam.md: 0.89-1.83), whose E is positive
+    and at most the lattice's."""
+    failed = [f"relaxation did not converge: {u}" for u in res["unconverged"]]
+    values = {}
+    for name, rows in res["series"].items():
+        for r in rows:
+            tag = f"{name}, L {r['L']}"
+            # the perfect lattice breaks nothing; a packing's bonds born near b may break
+            packing = "nsoil" in r
+            values[f"{tag}: broken bonds per particle"] = (
+                r["broken"] / (r["nsoil"] if packing else r["natoms"]), 0, 0.01 if packing else 0)
+            if r.get("ratio_fit") is not None:
+                values[f"{tag}: sag / fit"] = (r["ratio_fit"], 0.75, 1.25)
+            if r.get("ratio_t_layer") is not None:
+                values[f"{tag}: sag / Timoshenko (layer E)"] = (r["ratio_t_layer"], 0.3, 3.0)
+                values[f"{tag}: layer E"] = (r["E_layer"], 1e-3, 83.2)   # at most the lattice's
+            if r.get("breaks_match") is False:
+                failed.append(f"{tag}: breaks in the relaxation and the opening disagree")
+    return values, failed
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

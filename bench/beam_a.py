@@ -2,7 +2,9 @@
 """The stacked layer's static sag as a -> 0 with D = m = a^2 (issue 12, section 1).
 
     scripts/with-lammps debian python bench/beam_a.py [--a 0.5,0.7,1,1.4] [--seeds 6]
-                                                       [-j 2] [--docs] [--out DIR]
+                                                       [-j 2] [--docs] [--out DIR] [--quick]
+
+--quick (the suite's smoke test): a = 1 and 1.4, one seed, W 100, gap 40.
 
 Scaling D and m with a^2 keeps the lattice's E, the density and the ideal strength (the
 same material, resolved finer or coarser: tests/test_scaling_a.py), so at one geometry in
@@ -24,6 +26,7 @@ import argparse
 import math
 import multiprocessing
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -32,7 +35,7 @@ import numpy as np
 import beam
 from beam import (S_ROW, gravity_for, mean_sd, packing_beam, packing_layer_stiffness, progress, stage1_packing,
                   write_results)
-from benchlib import REPO
+from benchlib import REPO, report_check
 from tension import SEEDS
 
 KEYS = ("sag", "ratio_t", "ratio_t_layer", "E_layer", "h", "prestress_drop")
@@ -187,7 +190,10 @@ def main():
     ap.add_argument("-j", "--jobs", type=int, default=2, help="cases at once (one core each)")
     ap.add_argument("--docs", action="store_true", help="also write the figure to docs/beam_a.png")
     ap.add_argument("--out", default=str(REPO / "build" / "beam_a"))
+    ap.add_argument("--quick", action="store_true", help="a = 1, 1.4; 1 seed; W 100, gap 40")
     args = ap.parse_args()
+    if args.quick:
+        args.a, args.seeds, args.W, args.gap = "1,1.4", 1, 100.0, 40.0
     avals = [float(x) for x in args.a.split(",")]
     out = Path(args.out).resolve()
     (out / "work").mkdir(parents=True, exist_ok=True)
@@ -219,7 +225,29 @@ def main():
     if args.docs:
         plot(res, REPO / "docs" / "beam_a.png")
     print(md)
+    return report_check(out, "beam_a", *expected(res))
+
+
+def expected(res):
+    """Every case relaxed to its tolerance and broke at most one bond per 100 particles (bonds
+    born within a few per cent of b break under any load: docs/regime.md); the sag is
+    positive, below the
+    thickness (an elastic sag), and 0.3-3
+    times clamped Timoshenko with the layer's own E (docs/regime.md: 1.49 at a = 0.5), whose
+    E is at most the lattice's, whatever a (the same material at every a)."""
+    failed = [f"a {u['a']:g} seed {u['seed']}: FIRE stopped at |F| = {u['f_over_tol']:.3g} x tolerance"
+              for u in res["unconverged"]]
+    values = {}
+    for r in res["cases"]:
+        tag = f"a {r['a']:g} seed {r['seed']}"
+        values[f"{tag}: broken bonds per particle"] = (r["broken"] / r["nsoil"], 0, 0.01)
+        values[f"{tag}: sag (below H)"] = (r["sag"], 1e-9, res["geometry"]["H"])
+        values[f"{tag}: sag / Timoshenko (layer E)"] = (r["ratio_t_layer"], 0.3, 3.0)
+        values[f"{tag}: layer E"] = (r["E_layer"], 1e-3, 83.2)
+        if not r["breaks_match"]:
+            failed.append(f"{tag}: breaks in the relaxation and the opening disagree")
+    return values, failed
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -48,18 +48,16 @@ import sys
 import time
 from pathlib import Path
 
-try:
-    from ljbreak.deck import LOAD_LINE
-    from ljbreak.logio import parse_log
-    from ljbreak.potential import bond_energy, bond_force, critical_distance
-except ImportError:  # outside scripts/with-lammps: only --combine works
-    LOAD_LINE = None
+from benchlib import report_check
+from ljbreak.deck import LOAD_LINE
+from ljbreak.logio import parse_log
+from ljbreak.potential import bond_energy, bond_force, critical_distance
 
 REPO = Path(__file__).resolve().parent.parent
 
 # Model constants (a = D = 1, LJ units).
 A = 1.0
-B = critical_distance(A) if LOAD_LINE else None   # 1.1086834...: inflection, critical distance
+B = critical_distance(A)                          # 1.1086834...: inflection, critical distance
 B_STR = "1.1086834"                          # the value written into the decks
 SIGMA = 2.0 ** (-1.0 / 6.0)                  # LJ sigma with its minimum at a
 SIGMA_STR = "0.8908987181403393"
@@ -306,7 +304,7 @@ def run_env():
     return env
 
 
-def parse_log(text):
+def timed_run(text):
     """Numbers of the timed run (the last run in the log)."""
     idx = text.rfind("BENCH_TIMED_RUN")
     if idx < 0:
@@ -598,8 +596,6 @@ def main(argv=None):
 
     if args.combine:
         return combine(args.combine, out)
-    if LOAD_LINE is None:
-        sys.exit("ljbreak is not importable: run inside scripts/with-lammps FLAVOR")
 
     flavor = os.environ.get("LJBREAK_FLAVOR", "unknown")
     size = "quick" if args.quick else "full"
@@ -679,7 +675,7 @@ def main(argv=None):
                 log = work / f"{s}-{v}-r{rep}.log"
                 try:
                     text, wall = run_one(args.lmp, decks[s, v], log, args.cpu, args.timeout)
-                    rec = parse_log(text)
+                    rec = timed_run(text)
                 except (RuntimeError, subprocess.TimeoutExpired, OSError) as exc:
                     msg = f"{s}/{v} repeat {rep}: {exc}"
                     print(f"[bench] FAILED {msg}", flush=True)
@@ -742,7 +738,22 @@ def main(argv=None):
     (out / f"results-{flavor}.md").write_text(md)
     print_table(res)
     print(f"[bench] wrote {out / f'results-{flavor}.json'} and {out / f'results-{flavor}.md'}")
-    return 1 if failures else 0
+    return report_check(out, "bench_pair", expected_ranges(res), failures, name=f"check-{flavor}.json")
+
+
+def expected_ranges(res):
+    """The numbers of a run and the ranges they must lie in (:func:`benchlib.report_check`):
+    every variant ran at a finite positive speed and memory, and the paired ratios are within
+    a factor 10 of one (a wrong network or a runaway neighbour list is far outside; a busy
+    machine slows the interleaved variants alike)."""
+    values = {}
+    for s, scene in res["scenes"].items():
+        for v, summ in scene["summary"].items():
+            values[f"{s}/{v} steps/s"] = (summ["steps_per_s"]["median"], 1e-3, 1e9)
+            values[f"{s}/{v} MB per rank"] = (summ["mem_mb"], 1e-3, 1e5)
+        for key, ratio in scene["ratios"].items():
+            values[f"{s}: {key}"] = ((ratio["paired"] or {}).get("median"), 0.1, 10.0)
+    return values
 
 
 def combine(paths, out):

@@ -68,3 +68,35 @@ def med(values):
 def fmt_spread(ms, f="{:.3g}"):
     """``median (min–max)`` of a :func:`med` result, or a dash."""
     return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})" if ms else "—"
+
+
+def report_check(out, script, values, failed=(), name="check.json"):
+    """Write ``OUT/NAME``, a script's verdict on its own run, and return an exit status.
+
+    ``values`` maps a name to ``(number, lo, hi)``: a result and the range that the script
+    itself expects it in, wide enough for any machine (no timing bound a busy machine could
+    miss) and narrow enough that a broken run falls outside. ``failed`` lists the runs that
+    failed, as text. A number that is missing, not finite or out of range fails the check,
+    and so does any failed run; tests/test_bench.py runs each script's ``--quick`` and reads
+    this file. The status is 0 when everything passed, 1 otherwise, for ``sys.exit``.
+    """
+    import json
+    import math
+    checks = []
+    for quantity, (value, lo, hi) in values.items():
+        value = None if value is None else float(value)     # numpy scalars too
+        ok = value is not None and math.isfinite(value) and lo <= value <= hi
+        checks.append(dict(name=quantity, value=value, lo=lo, hi=hi, ok=ok))
+    verdict = dict(script=script, failed=list(failed), checks=checks,
+                   ok=not failed and all(c["ok"] for c in checks))
+    Path(out).mkdir(parents=True, exist_ok=True)
+    (Path(out) / name).write_text(json.dumps(verdict, indent=1))
+    for c in checks:
+        if not c["ok"]:
+            print(f"[{script}] check failed: {c['name']} = {c['value']} outside [{c['lo']}, {c['hi']}]",
+                  file=sys.stderr)
+    for f in failed:
+        print(f"[{script}] failed run: {f}", file=sys.stderr)
+    print(f"[{script}] check: {sum(c['ok'] for c in checks)} of {len(checks)} numbers in range, "
+          f"{len(failed)} failed runs -> {'ok' if verdict['ok'] else 'FAILED'} ({Path(out) / name})")
+    return 0 if verdict["ok"] else 1

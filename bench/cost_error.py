@@ -1,8 +1,12 @@
 #!/usr/bin/env python3
 """Run time against error for the soil-layer scenario (issue 5, "Run time against error").
 
-    scripts/with-lammps current python bench/cost_error.py [--quick] [--out DIR] [--seeds N]
-        [--D D] [--size small|default]
+    scripts/with-lammps current python bench/cost_error.py [--quick | --fewer] [--out DIR]
+        [--seeds N] [--D D] [--size small|default]
+
+--fewer: 5 seeds and fewer settings (~1 min); --quick: the suite's smoke test (2 seeds, four
+dt values, one skin and one rebuild setting, one stage-1 variant; well under a minute): its
+numbers show the script works, not the trade-off.
 
 --D sets the bond energy of the scene (default 1, "strong"; 0.2 is the "weak" preset) and
 --size the deck size (default small; "default" is the 4,600-particle layer, W 200, gap 60,
@@ -53,7 +57,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, LOAD_LINE, REPO, fmt_spread as fmt, med, parse_runs, run_lmp
+from benchlib import DECK, LOAD_LINE, REPO, fmt_spread as fmt, med, parse_runs, report_check, run_lmp
 
 B = (13.0 / 7.0) ** (1.0 / 6.0)
 T_REMOVE, T_BEAM = 20.0, 25.0
@@ -177,30 +181,32 @@ def deck_dt_messages(work, ratios):
                                  "-var", "stage", "2", "-var", "dt", f"{dt:.6g}"],
                                 d / "log.txt", timeout=60)
         text = (d / "log.txt").read_text() if (d / "log.txt").exists() else ""
-        msgs = [l.strip() for l in (text + out).splitlines()
-                if l.strip().startswith(("WARNING", "ERROR")) and ("dt" in l or "stab" in l)]
+        # the folder names hold "dt" too: judge the message without them
+        msgs = [l.strip().replace(str(d), "DIR") for l in (text + out).splitlines()]
+        msgs = [l for l in msgs if l.startswith(("WARNING", "ERROR")) and re.search(r"\bdt\b|stab", l)]
         res.append(dict(ratio=r, dt=dt, rc=rc, messages=msgs[:3]))
         shutil.rmtree(d, ignore_errors=True)
     return res
 
 
 def deck_run(work, name, extra, timeout=300):
+    """One full deck run into a fresh cache (so that its stage 1 is computed, and timed)."""
     d = work / f"deck-{name}"
     shutil.rmtree(d, ignore_errors=True)
+    shutil.rmtree(work / f"cache-{name}", ignore_errors=True)
     rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d), "-var", "cache",
                              str(work / f"cache-{name}"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
                              "-var", "dump_bonds", "no", "-var", "restart_dt", "0"] + extra,
                             "none", timeout=timeout)
     log = d / "log.lammps"
     text = log.read_text() if log.exists() else ""
-    runs = parse_runs(text)
     r = dict(name=name, extra=extra, rc=rc, wall=wall)
-    # stage 1 = all runs before the lj/break "run 0"; read them by position: the deck's
-    # stage-1 runs are 1a, 1b; then run 0, run to t_remove, run to t_end
-    # the deck's log after its "clear" holds only stage 2 (run 0, to t_remove, to t_end):
-    # stage-1 cost = process wall time - stage-2 loop times (includes start-up, ~0.3 s)
-    if rc == 0 and runs:
-        r["stage1_loop"] = wall - sum(x["loop"] for x in runs)
+    # stage 1 = the runs between the deck's "computing" and "written" lines (1a, 1b at dt_stack)
+    m = re.search(r"^soil_layer: stage 1: computing.*?^soil_layer: stage 1 written", text, re.M | re.S)
+    stage1 = parse_runs(m.group(0)) if m else []
+    if rc == 0 and stage1:
+        r["stage1_loop"] = sum(x["loop"] for x in stage1)
+        r["stage1_steps"] = sum(x["steps"] for x in stage1)
     tail = text.split("t = 0 network", 1)[-1]
     rows = re.findall(r"^[ \t]*(\d+)[ \t]+(25(?:\.0*)?)[ \t]+\S+[ \t]+\S+[ \t]+\S+[ \t]+\S+[ \t]+(\S+)", tail, re.M)
     r["sag_beam"] = float(rows[0][2]) if rows else None
@@ -214,9 +220,11 @@ def deck_run(work, name, extra, timeout=300):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="5 seeds, fewer points (~1.5 min)")
+    ap.add_argument("--fewer", action="store_true", help="5 seeds, fewer settings (~1 min)")
+    ap.add_argument("--quick", action="store_true", help="smoke test: 2 seeds, the fewest settings")
     ap.add_argument("--out", default=str(REPO / "build" / "cost_error"))
-    ap.add_argument("--seeds", type=int, default=None, help="seeds per setting (default 5 quick, 12)")
+    ap.add_argument("--seeds", type=int, default=None,
+                    help="seeds per setting (default 12; 5 with --fewer, 2 with --quick)")
     ap.add_argument("--D", type=float, default=1.0, help="bond energy (default 1; weak preset 0.2)")
     ap.add_argument("--size", choices=sorted(SCALES), default="small")
     a = ap.parse_args()
@@ -224,7 +232,8 @@ def main():
     out = Path(a.out).resolve()
     work = out / "work"
     work.mkdir(parents=True, exist_ok=True)
-    nseeds = a.seeds or (5 if a.quick else 12)
+    nseeds = a.seeds or (2 if a.quick else 5 if a.fewer else 12)
+    few = a.fewer or a.quick
     t_start = time.time()
 
     print(f"cost_error: reference deck run ({SIZE}, D = {D_BOND}, dt 0.005) ...", flush=True)
@@ -236,18 +245,20 @@ def main():
     D = dict(dt=DT_DEFAULT, skin=0.3, every=1, check="yes", cutoff=None)
     settings = {}
     settings["default"] = dict(D, group="default")
-    ratios = [0.005, 0.01, 0.02, 0.05, 0.075, 0.1, 0.13, 0.2] if a.quick else \
-        [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.12, 0.13, 0.15, 0.2]
+    ratios = ([0.005, 0.02, 0.05, 0.13] if a.quick else [0.005, 0.01, 0.02, 0.05, 0.075, 0.1, 0.13, 0.2]
+              if a.fewer else [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.12, 0.13, 0.15, 0.2])
     for r in ratios:
         settings[f"dt/T0={r}"] = dict(D, dt=dt_for(r), group="dt")
-    for sk in ([0.1, 0.6] if a.quick else [0.1, 0.2, 0.5, 0.8]):
+    for sk in ([0.1] if a.quick else [0.1, 0.6] if a.fewer else [0.1, 0.2, 0.5, 0.8]):
         settings[f"skin={sk}"] = dict(D, skin=sk, group="skin")
-    for ev, ch in ([(5, "yes"), (20, "no")] if a.quick else [(5, "yes"), (10, "yes"), (10, "no"), (20, "no")]):
+    for ev, ch in ([(5, "yes")] if a.quick else [(5, "yes"), (20, "no")] if a.fewer
+                   else [(5, "yes"), (10, "yes"), (10, "no"), (20, "no")]):
         settings[f"every={ev},check={ch}"] = dict(D, every=ev, check=ch, group="rebuild")
-    for rc_ in ([1.5] if a.quick else [1.25, 1.5]):
-        settings[f"cutoff={rc_}"] = dict(D, cutoff=rc_, group="cutoff")
-    # the shipped skin at the largest stable dt fraction and a cheaper combination
-    settings["dt/T0=0.05,skin=0.1"] = dict(D, dt=dt_for(0.05), skin=0.1, group="combo")
+    if not a.quick:
+        for rc_ in ([1.5] if a.fewer else [1.25, 1.5]):
+            settings[f"cutoff={rc_}"] = dict(D, cutoff=rc_, group="cutoff")
+        # the shipped skin at the largest stable dt fraction and a cheaper combination
+        settings["dt/T0=0.05,skin=0.1"] = dict(D, dt=dt_for(0.05), skin=0.1, group="combo")
 
     print("cost_error: dt/16 reference for the beam ...", flush=True)
     refbeam = run_setting(work, "ref-dt16", dict(D, dt=DT_REF, fracture=False), 0, restart, 600)
@@ -312,10 +323,11 @@ def main():
 
     print("cost_error: stage-1 strategy (full deck runs) ...", flush=True)
     stage1 = [dict(ref, name="ke_rest=1e-12,stack_factor=10 (shipped)")]
-    s1list = [("ke_rest=1e-9", ["-var", "ke_rest", "1e-9"]),
-              ("ke_rest=1e-6", ["-var", "ke_rest", "1e-6"]),
-              ("stack_factor=3", ["-var", "stack_factor", "3"])]
+    s1list = [("ke_rest=1e-6", ["-var", "ke_rest", "1e-6"])]
     if not a.quick:
+        s1list[:0] = [("ke_rest=1e-9", ["-var", "ke_rest", "1e-9"])]
+        s1list.append(("stack_factor=3", ["-var", "stack_factor", "3"]))
+    if not few:
         s1list.insert(1, ("ke_rest=1e-10", ["-var", "ke_rest", "1e-10"]))
         s1list.append(("stack_factor=1", ["-var", "stack_factor", "1"]))
     for name, extra in s1list:
@@ -325,10 +337,10 @@ def main():
         shutil.rmtree(d, ignore_errors=True)
 
     print("cost_error: deck messages for large dt ...", flush=True)
-    deckmsg = deck_dt_messages(work, [0.01, 0.1, 0.13, 0.2])
+    deckmsg = deck_dt_messages(work, [0.01, 0.13] if a.quick else [0.01, 0.1, 0.13, 0.2])
 
     meta = dict(date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), D=D_BOND, size=SIZE,
-                load=os.getloadavg(), quick=a.quick, seeds=nseeds, T0=T0, dt_stab=DT_STAB,
+                load=os.getloadavg(), quick=a.quick, fewer=a.fewer, seeds=nseeds, T0=T0, dt_stab=DT_STAB,
                 dt_ref=DT_REF, sag_ref=sag_ref, fbroken_ref=fref, refname=refname,
                 lammps=subprocess.run(["lmp", "-h"], capture_output=True, text=True).stdout.split("\n")[1:3],
                 runtime_s=time.time() - t_start)
@@ -337,6 +349,37 @@ def main():
     write_md(out, meta, table, stage1, deckmsg)
     plot(out, table, meta)
     print(f"cost_error: wrote {out}/cost_error.md, .json, _pareto.png ({time.time() - t_start:.0f} s)")
+    return report_check(out, "cost_error", *expected(table, stage1, deckmsg))
+
+
+def expected(table, stage1, deckmsg):
+    """The numbers that must hold and the runs that must not fail (benchlib.report_check).
+
+    Below half the velocity-Verlet bound every run ends, with a finite sag whose error
+    against dt/16 is below 1e-3 (measured 7e-6 to 9e-4 up to dt/T0 = 0.075, docs/cost_error.md)
+    and a broken fraction in [0, 1]; the shipped stage 1 takes steps; the deck speaks up (a
+    warning or an error naming dt) at and beyond the bound, and stays silent at dt/T0 = 0.01.
+    """
+    values, failed = {}, []
+    for r in table:
+        if r["dt"] > 0.5 * DT_STAB:
+            continue
+        if r["n_ok"] < r["n"] or r["nan"]:
+            failed.append(f"{r['setting']}: {r['n'] - r['n_ok']} of {r['n']} runs failed "
+                          f"({'; '.join(r['errors']) or 'NaN'})")
+        values[f"{r['setting']}: sag rel. error"] = (r.get("sag_err_rel"), 0.0, 1e-3)
+        values[f"{r['setting']}: broken fraction"] = (r.get("fbroken_mean"), 0.0, 1.0)
+    shipped = stage1[0]
+    if shipped["rc"] != 0:
+        failed.append(f"stage 1 {shipped['name']}: rc {shipped['rc']}")
+    values["shipped stage-1 steps"] = (shipped.get("stage1_steps"), 1, 1e8)
+    values["shipped stage-1 loop s"] = (shipped.get("stage1_loop"), 0.0, 1e5)
+    for m in deckmsg:
+        beyond = m["dt"] >= DT_STAB
+        if beyond != bool(m["messages"]):
+            failed.append(f"deck at dt/T0 = {m['ratio']}: " + (
+                "no dt message beyond the bound" if beyond else f"unexpected {m['messages']}"))
+    return values, failed
 
 
 def write_md(out, meta, table, stage1, deckmsg):
@@ -367,12 +410,12 @@ def write_md(out, meta, table, stage1, deckmsg):
                  f"{fmt(r['steps_per_cpu_s'], '{:.0f}')} | {fmt(r['cpu'], '{:.0f}')} | {se} | {fb} | {dfb} | "
                  f"{front} | {', '.join(notes)} |")
     L += ["", f"## Stage-1 strategy (full deck runs, size {SIZE})", "",
-          "| stage 1 | stage-1 wall s (process − stage-2 loops) | stage-1 steps | t_stack at rest | sag(25) | Δ sag vs shipped | broken fraction t_end |",
+          "| stage 1 | stage-1 loop s (runs 1a + 1b) | stage-1 steps (at dt_stack) | t_stack at rest | sag(25) | Δ sag vs shipped | broken fraction t_end |",
           "|---|---|---|---|---|---|---|"]
     s0 = stage1[0].get("sag_beam")
     for r in stage1:
         ds = (f"{(r['sag_beam'] - s0) / s0:+.2%}" if r.get("sag_beam") is not None and s0 else "—")
-        L.append(f"| {r['name']} | {r.get('stage1_loop', float('nan')):.2f} | {round(r['t_stack'] / DT_DEFAULT) if r.get('t_stack') else '—'} | "
+        L.append(f"| {r['name']} | {r.get('stage1_loop', float('nan')):.2f} | {r.get('stage1_steps', '—')} | "
                  f"{r.get('t_stack')} | {r.get('sag_beam')} | {ds} | {r.get('fbroken')} |"
                  + ("" if r["rc"] == 0 else f" rc={r['rc']}"))
     L += ["", "## What the shipped deck says for large dt", ""]
@@ -424,4 +467,4 @@ def plot(out, table, meta):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -29,7 +29,8 @@ which is not uniform because obstacle-obstacle pairs are excluded), ave/max/min 
 
 Writes DIR/decomposition.json (every case, every statistic) and DIR/decomposition.md
 (default DIR = build/decomposition). Full run ~4-5 min (Debian), ~7 min (PyPI/MPICH);
---quick: default layer only, P <= 16, 3 states, no fix balance (~45 s).
+--quick (the suite's smoke test): default layer only, P = 2 and 16, the states t_remove and
+t_end on 4 and 16 slabs, no fix balance (~40 s).
 """
 
 import argparse
@@ -41,7 +42,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, LOAD_LINE, REPO, mpirun_prefix
+from benchlib import DECK, LOAD_LINE, REPO, mpirun_prefix, report_check
 from ljbreak.logio import timings
 from ljbreak.mpirun import MPICH_YIELD
 from scaling import B, SKIN, model, run_case
@@ -185,7 +186,7 @@ def fixbal(work, frac, P, n):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="default layer, P <= 16, 3 states (~2 min)")
+    ap.add_argument("--quick", action="store_true", help="default layer, P = 2 and 16, 2 states (~40 s)")
     ap.add_argument("--out", default=str(REPO / "build" / "decomposition"))
     ap.add_argument("--cache", default=None, help="stage-1 cache folder (default OUT/cache)")
     ap.add_argument("--wide", type=int, default=800, help="width of the wide layer (stage 1 ~45 s at 800)")
@@ -205,12 +206,12 @@ def main():
                                              "-var", "dump_bonds", "no"])[0]
     S = []
     for W in widths:
-        S += settled(work, s1[W], W, [2, 4, 8, 16] if a.quick else
+        S += settled(work, s1[W], W, [2, 16] if a.quick else
                      ([2, 4, 8, 16, 32] if W == 200 else [2, 4, 8, 16, 32, 64]))
     states = [("t0", "t0.restart"), ("t_remove", "t_remove.restart"), ("t30", "restart.6000"),
               ("t60", "restart.12000"), ("t90", "restart.18000"), ("t120", "final.restart")]
     if a.quick:
-        states = [states[i] for i in (0, 1, 5)]
+        states = [states[i] for i in (1, 5)]
     F = fracture(work, frac, [4, 16] if a.quick else [4, 8, 16, 32], states)
     FB = [] if a.quick else [r for P in (8, 16) for r in fixbal(work, frac, P, 20000)]
     meta = dict(date=time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()), flavor=flavor,
@@ -221,6 +222,28 @@ def main():
               indent=1)
     write_md(out, meta, S, F, FB)
     log(f"wrote {out}/decomposition.md ({time.time() - t0:.0f} s)")
+    return report_check(out, "decomposition", *expected(S, F, FB))
+
+
+def expected(S, F, FB):
+    """Every case ran; on the settled slabs the ghost model is within a factor 2 of the count
+    (docs/scaling.md: 0.9-1.1) and the busiest rank holds between 1 and P times the average;
+    each ``balance`` ends with a factor between 1 and P (not always below its start: the shift
+    method can overshoot, docs/decomposition.md)."""
+    failed = [f"{r['tag']}: rc {r['rc']}: {r.get('error', '')}" for r in S + F + FB if r["rc"] != 0]
+    values = {}
+    for r in S:
+        if r["blocks"] and r["grid_kind"] == "slab":
+            b = r["blocks"][0]
+            values[f"{r['tag']}: model/measured ghosts"] = (r["model_ng"] / b["Nghost"]["ave"], 0.5, 2.0)
+            values[f"{r['tag']}: Nlocal max/avg"] = (ratio(b, "Nlocal"), 1.0, r["P"])
+    for r in F:
+        if "variants" not in r:
+            failed.append(f"{r['tag']}: no balance statistics")
+            continue
+        for k, v in r["variants"].items():
+            values[f"{r['tag']} {k}: final factor"] = (v["factor"]["final"], 1.0, r["P"])
+    return values, failed
 
 
 def f2(x, f="{:.2f}"):
@@ -282,4 +305,4 @@ def write_md(out, meta, S, F, FB):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

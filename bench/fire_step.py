@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Why bench/beam.py's FIRE relaxation stalled on the stage-1 packings of issue 12's dt_stack.
 
-    scripts/with-lammps debian python bench/fire_step.py [--out DIR]
+    scripts/with-lammps debian python bench/fire_step.py [--out DIR] [--quick]
 
 On the deck's stage-1 packing (W 400, H 8, seed 1: bench/beam.py's first packing, from the
 same cache), the obstacle under a gap of 96 a goes and FIRE relaxes the layer under its
@@ -17,11 +17,14 @@ the midspan atoms against their weight, the share of |F|^2 on the 12 largest, an
 F.v < 0) and how far |F| spikes. The velocity-Verlet bound of the lattice is
 2/sqrt(6 C/m) = 0.096 (C = 72 D/a^2); last, a clamped perfect-lattice layer (4 rows, L/h = 20)
 is relaxed with FIRE's largest step from 0.05 to 0.2, to find where FIRE stops converging.
-Results in docs/beam.md ("Why FIRE stalled").
+Results in docs/beam.md ("Why FIRE stalled"). --quick (the suite's smoke test): the packing
+W 200, the restored and bench/beam.py's timesteps, at most 2e4 iterations, the lattice at
+FIRE's largest steps 0.05 and 0.2 only.
 """
 
 import argparse
 import re
+import sys
 import time
 from pathlib import Path
 
@@ -30,7 +33,7 @@ import numpy as np
 import beam
 from beam import (REL_TOL, S_ROW, add_gravity, commands, common, gravity_for, lattice_beam, midspan, new_lmp,
                   open_gap, progress, stage1_packing, y_of)
-from benchlib import REPO
+from benchlib import REPO, report_check
 
 GAP = 96
 LATTICE_STEPS = (0.05, 0.06, 0.07, 0.08, 0.1, 0.2)    # FIRE's largest step on the perfect lattice
@@ -93,11 +96,16 @@ def stalled_state(lmp, r, log):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(REPO / "build" / "beam"))
+    ap.add_argument("--quick", action="store_true", help="W 200, 2 timesteps, 2e4 iterations")
     args = ap.parse_args()
+    global MAXIT, VARIANTS, LATTICE_STEPS
+    if args.quick:
+        MAXIT, VARIANTS, LATTICE_STEPS = 20000, VARIANTS[::2][:2], (0.05, 0.2)
     out = Path(args.out).resolve()
     (out / "work").mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    restart = stage1_packing(out / "work", 1, W=400, H=8)
+    restart = stage1_packing(out / "work", 1, W=200 if args.quick else 400, H=8)
+    checks = {}
     md = [f"# FIRE on the stage-1 packing W 400, H 8, seed 1, gap {GAP} "
           f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n\n"
           "| timestep | FIRE's largest step (tmax x dt) | iterations (gap open) | |F| / tolerance | midspan drop |\n"
@@ -106,6 +114,8 @@ def main():
         lmp, r = relaxed(restart, extra)
         lmp.close()
         tmax = 2.5 if "tmax" in extra else 10
+        if "beam.py" in name:
+            checks["bench/beam.py's timestep: |F| / tolerance"] = (r["f_over_tol"], 0.0, 1.0)
         md.append(f"| {name}: {r['dt']:g} | {tmax * r['dt']:.3g} | {r['iterations']} | {r['f_over_tol']:.3g} | "
                   f"{r['drop']:.6f} |\n")
         progress(t0, md[-1].strip())
@@ -123,13 +133,18 @@ def main():
     for step in LATTICE_STEPS:
         before = len(beam.UNCONVERGED)
         r = lattice_beam(4, 69, "clamped", extra=f"\ntimestep {step / 10!r}")
+        checks[f"lattice, FIRE step {step:g}: converged"] = (
+            float(len(beam.UNCONVERGED) == before), *((1, 1) if step <= 0.05 else (0, 0)))
         md.append(f"| {step:g} | {r['iterations']} | {('no', 'yes')[len(beam.UNCONVERGED) == before]} |\n")
         progress(t0, md[-1].strip())
     md.append(f"\n{time.time() - t0:.0f} s\n")
     text = "".join(md)
     (out / "fire_step.md").write_text(text)
     print(text)
+    # what docs/beam.md concludes: bench/beam.py's timestep converges, and FIRE converges on
+    # the lattice at its largest step 0.05 but not at 0.2
+    return report_check(out, "fire_step", checks)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

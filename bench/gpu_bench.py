@@ -34,8 +34,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_pair import LOAD_LINE, bond_counts, make_deck, parse_log  # noqa: E402
-from benchlib import REPO, fmt_spread as text, med as spread  # noqa: E402
+from bench_pair import LOAD_LINE, bond_counts, check_run, make_deck, timed_run  # noqa: E402
+from ljbreak.logio import timings  # noqa: E402
+from benchlib import REPO, fmt_spread as text, med as spread, report_check  # noqa: E402
 from ljbreak.mpirun import mpirun_prefix  # noqa: E402
 
 GPU_ARGS = ["-sf", "gpu", "-pk", "gpu", "1", "neigh", "no"]
@@ -91,13 +92,13 @@ def run_variant(variant, scene, c, folder, cpu_ranks, timeout):
         errors = [line for line in (screen + proc.stderr).splitlines() if "ERROR" in line]
         raise RuntimeError(f"{variant} {scene}: lmp exited {proc.returncode}: "
                            + (errors[-1] if errors else proc.stderr[-500:]))
-    res = parse_log(log)
+    res = timed_run(log)
     res["wall_s"] = wall
     res["atom_steps_per_s"] = res["atoms"] * res["steps_per_s"]
     res["bonds"] = bond_counts("ljcut" if variant == "ljcut-gpu" else "ljbreak", res, log)
     if gpu:
         dev = device_block(screen)
-        loops = sum(float(m) for m in re.findall(r"Loop time of ([0-9.eE+-]+) on", log))
+        loops = sum(t.loop for t in timings(log))
         moved = dev.get("Data Transfer", 0.0) + dev.get("Neighbor copy", 0.0)
         res["device"] = dev
         res["transfer_share"] = moved / loops if loops > 0 else None
@@ -175,24 +176,37 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=4928459)
     ap.add_argument("--timeout", type=float, default=3600, help="per run, seconds")
     ap.add_argument("--out", default=str(REPO / "build" / "bench-gpu"))
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke test: 4,000 atoms, 500 steps, one repeat, fracturing pre-stretch "
+                         "1.06 as bench_pair.py's (the suite runs it)")
     args = ap.parse_args(argv)
     if os.environ.get("LJBREAK_FLAVOR") != "gpu":
         sys.exit("run inside scripts/with-lammps gpu")
+    if args.quick:
+        args.atoms, args.steps, args.repeats = "4000", 500, 1
     out = Path(args.out)
     variants = [v for v in args.variants.split(",") if v]
-    results = dict(device=device_name(), variants=variants, cases=[],
+    failures = []
+    results = dict(device=device_name(), variants=variants, cases=[], failures=failures,
                    command=" ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
                    prec=os.environ.get("LJBREAK_GPU_PREC", "double"))
     for atoms in [int(float(a)) for a in args.atoms.split(",")]:
         for scene in [s for s in args.scenes.split(",") if s]:
             c, n = scene_size(atoms, args.atom_steps, args.steps)
-            c.update(seed=args.seed, prestrain=1.05, rate=0.004)
+            c.update(seed=args.seed, prestrain=1.06 if args.quick else 1.05, rate=0.004)
             runs = {v: [] for v in variants}
             for rep in range(args.repeats):
                 order = variants[rep % len(variants):] + variants[:rep % len(variants)]
                 for v in order:
-                    r = run_variant(v, scene, c, out / f"{n}-{scene}-{v}-{rep}",
-                                    args.cpu_ranks, args.timeout)
+                    try:
+                        r = run_variant(v, scene, c, out / f"{n}-{scene}-{v}-{rep}",
+                                        args.cpu_ranks, args.timeout)
+                    except (RuntimeError, subprocess.TimeoutExpired, OSError) as exc:
+                        failures.append(f"{n} atoms {scene} {v} repeat {rep + 1}: {exc}")
+                        print(f"[gpu_bench] FAILED {failures[-1]}", flush=True)
+                        continue
+                    failures += [f"{n} atoms {scene} {v} repeat {rep + 1}: {p}"
+                                 for p in check_run(scene, v.split("-")[0], r, c)]
                     runs[v].append(r)
                     print(f"[gpu_bench] {n} atoms {scene} {v} repeat {rep + 1}/{args.repeats}: "
                           f"{r['atom_steps_per_s'] / 1e6:.3g} Matom-step/s"
@@ -205,7 +219,26 @@ def main(argv=None):
     (out / "results.md").write_text(markdown(results, args))
     print(markdown(results, args))
     print(f"[gpu_bench] {out}/results.md, results.json")
+    return report_check(out, "gpu_bench", expected_ranges(results), failures)
+
+
+def expected_ranges(results):
+    """Every variant ran at a finite positive speed; lj/break/gpu breaks as many bonds as
+    CPU lj/break in the same scene (within 2 %: the same forces in another summation order)
+    and its speed is within a factor 100 of both references (PoCL is a CPU device)."""
+    values = {}
+    for case in results["cases"]:
+        s, tag = case["summary"], f"{case['atoms']} {case['scene']}"
+        for v in results["variants"]:
+            values[f"{tag} {v} atom-steps/s"] = ((s[v]["atom_steps_per_s"] or {}).get("median"), 1.0, 1e12)
+        for ratio in ("ljbreak-gpu/ljcut-gpu", "ljbreak-gpu/ljbreak-cpu"):
+            if ratio in s:
+                values[f"{tag} {ratio}"] = ((s[ratio] or {}).get("median"), 0.01, 100.0)
+        gpu, cpu = (s.get(v, {}).get("broken_timed") for v in ("ljbreak-gpu", "ljbreak-cpu"))
+        if gpu and cpu and cpu["median"]:
+            values[f"{tag} broken bonds gpu / cpu"] = (gpu["median"] / cpu["median"], 0.98, 1.02)
+    return values
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -7,11 +7,14 @@
 #                                     gpu flavour's LAMMPS, the plugin and every shared
 #                                     library they need that is not glibc's, with Open
 #                                     MPI's runtime, into build/gpu-device/ (< 64 MiB)
-#   bash bench/gpu_device.sh run [ARGS]  there, from the repository root with
+#   bash bench/gpu_device.sh run [quick | ARGS]  there, from the repository root with
 #                                     build/gpu-device carried: checks the OpenCL
 #                                     device, runs the benchmark, writes $OUT/bench-gpu;
-#                                     ARGS replace gpu_bench.py's sizes (a check here:
-#                                     run --atoms 4000 --atom-steps 1e6 --cpu-ranks 2)
+#                                     ARGS replace gpu_bench.py's sizes; "quick" is
+#                                     gpu_bench.py --quick on 2 CPU ranks, which the suite
+#                                     runs here on PoCL from a copy of the pack
+#                                     (tests/test_gpu_bench.py)
+# LJBREAK_GPU_PACK=DIR names another pack folder than build/gpu-device, for both.
 #
 # NVIDIA's OpenCL comes with the driver (libnvidia-opencl.so.1), listed by an .icd
 # file under /etc/OpenCL/vendors; where none is, one is written into a private
@@ -20,7 +23,7 @@ set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
-pack=$repo/build/gpu-device
+pack=${LJBREAK_GPU_PACK:-$repo/build/gpu-device}
 multiarch=x86_64-linux-gnu
 say() { echo "[gpu_device] $*"; }
 
@@ -53,6 +56,7 @@ pack() {
 run() {
     local args=("$@")
     ((${#args[@]})) || args=(--atoms 1e5,1e6,1e7 --cpu-ranks "$(nproc)" --atom-steps 1e9)
+    [[ ${args[*]} != quick ]] || args=(--quick --cpu-ranks 2)
     [[ -x $pack/bin/lmp ]] || { echo "[gpu_device] no $pack: run 'bench/gpu_device.sh pack' first" >&2; exit 1; }
     local out=${OUT:-$repo/build}/bench-gpu
     export PATH=$pack/bin:$pack/usr/bin:$PATH
@@ -63,7 +67,9 @@ run() {
     export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
     if ! ls /etc/OpenCL/vendors/*.icd >/dev/null 2>&1 && [[ -z ${OCL_ICD_VENDORS:-} ]]; then
         local icd
-        icd=$(ldconfig -p | awk '/libnvidia-opencl\.so\.1 / {print $NF; exit}')
+        # the whole list into awk (an awk that exits early would kill ldconfig: SIGPIPE
+        # under pipefail)
+        icd=$(ldconfig -p | awk '/libnvidia-opencl\.so\.1 / && !found {print $NF; found = 1}')
         [[ -n $icd ]] || { echo "[gpu_device] no OpenCL ICD and no libnvidia-opencl.so.1" >&2; exit 1; }
         mkdir -p "$pack/vendors"
         echo "$icd" > "$pack/vendors/nvidia.icd"

@@ -1,6 +1,6 @@
 """Issue 12's studies: the regime map over D and gap/H against strength theory, and what a means.
 
-    scripts/with-lammps debian python bench/regime.py map|map-a1.4|map-default|a-paper|a-scaled|all [-j 2]
+    scripts/with-lammps debian python bench/regime.py map|map-a1.4|map-default|a-paper|a-scaled|all|map-quick [-j 2]
                                                       [--out DIR]
                                                       [--docs]
 
@@ -24,6 +24,8 @@ map-default (regime_map_default.toml): the intact/cracked boundary (gap/H = 1-3)
 a-paper (a_paper_small.toml): a in {0.5, 0.7, 1, 1.4} at D = m = 1.
 a-scaled (a_scaled_small.toml): the same a with D = D_stack = m = a^2 (E, density and
   ideal strength fixed, fracture energy per crack length ~ a).
+map-quick (regime_map_quick.toml): the suite's smoke test, 4 runs of the map's pipeline (not
+  part of "all").
 """
 
 import argparse
@@ -36,13 +38,14 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import REPO
+from benchlib import REPO, report_check
 from tension import tension
 
 SWEEPS = REPO / "inputs" / "sweeps"
 STUDIES = {"map": "regime_map_small.toml", "map-a1.4": "regime_map_a1.4_small.toml",
            "map-default": "regime_map_default.toml",
            "a-paper": "a_paper_small.toml", "a-scaled": "a_scaled_small.toml"}
+QUICK = {"map-quick": "regime_map_quick.toml"}
 OUTCOMES = {"intact": "tab:green", "cracked": "tab:orange", "broke-through": "tab:red"}
 CLAMP_OFFSET = 0.39          # docs/beam.md: the bonded support's clamp beyond the gap edge, in H
 SIZES = {"small": dict(W=100, H=10, g=0.02), "default": dict(W=200, H=20, g=0.01)}   # the deck's
@@ -52,7 +55,7 @@ def run_sweep(out, study, jobs):
     folder = out / study
     t = time.time()
     rc = subprocess.run([sys.executable, "-m", "ljbreak", "sweep", str(folder), "--file",
-                         str(SWEEPS / STUDIES[study]), "-j", str(jobs), "--no-report"]).returncode
+                         str(SWEEPS / {**STUDIES, **QUICK}[study]), "-j", str(jobs), "--no-report"]).returncode
     return folder, time.time() - t, rc
 
 
@@ -189,7 +192,7 @@ def a_study(folder, figdir, study):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("study", choices=[*STUDIES, "all"])
+    ap.add_argument("study", choices=[*STUDIES, "all", *QUICK])
     ap.add_argument("-j", type=int, default=2)
     ap.add_argument("--out", default=str(REPO / "build" / "regime"))
     ap.add_argument("--docs", action="store_true", help="write the figures into docs/")
@@ -197,6 +200,7 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     figdir = REPO / "docs" if args.docs else out
+    values, failed = {}, []
     for study in (STUDIES if args.study == "all" else [args.study]):
         folder, wall, rc = run_sweep(out, study, args.j)
         res = (map_study(folder, figdir, study.replace("-", "_").replace(".", "")) if study.startswith("map")
@@ -209,7 +213,33 @@ def main():
             print(f"packing strength s1 = {res['s1']:.4f} ± {res['s1_sd']:.4f}, H = {res['H_stacked']:.3f}; "
                   "runs on the predicted side: " + ", ".join(f"{k} {v:.2f}" for k, v in res["agreement"].items()))
             print("D_crit (static): " + ", ".join(f"gap {k}: {v:.3f}" for k, v in res["d_crit"].items()))
+        expected(folder, study, res, values, failed)
+    return report_check(out, "regime", values, failed)
+
+
+def expected(folder, study, res, values, failed):
+    """Every run of the sweep ended (exit 0, each row ok) with an outcome of the three; for a
+    map, each packing's tensile strength is below the ideal lattice's 4.05 D/a^2, the stacked
+    layer at least as thick as a perfect one of its rows and at most 1.5 times it, the
+    critical D positive, and each agreement a fraction (benchlib.report_check)."""
+    rows = table(folder)
+    if res["rc"] != 0:
+        failed.append(f"{study}: the sweep exited {res['rc']}")
+    failed += [f"{study} {r['run_id']}: {r['status']}" for r in rows if r["status"] != "ok"]
+    failed += [f"{study} {r['run_id']}: outcome {r['outcome']!r}" for r in rows
+               if r["status"] == "ok" and r["outcome"] not in OUTCOMES]
+    if not study.startswith("map"):
+        return
+    geo = SIZES[rows[0]["size"]]
+    H_perfect = round(geo["H"] / (res["a"] * math.sqrt(3) / 2)) * res["a"] * math.sqrt(3) / 2
+    for i, (s1, height) in enumerate(res["strengths"]):
+        values[f"{study} packing {i}: strength (D/a^2)"] = (s1, 1e-3, 4.06)
+        values[f"{study} packing {i}: stacked H / perfect H"] = (height / H_perfect, 0.9, 1.5)
+    for gap, d in res["d_crit"].items():
+        values[f"{study} gap {gap}: D_crit"] = (d, 1e-6, 1e6)
+    for k, v in res["agreement"].items():
+        values[f"{study}: agreement {k}"] = (v, 0.0, 1.0)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

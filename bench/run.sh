@@ -4,9 +4,10 @@
 #   bench/run.sh [--quick] [--repeats N] [--out DIR] [other bench_pair.py options]
 #
 # Runs bench/bench_pair.py once per build (debian, then current), each inside
-# scripts/with-lammps FLAVOR, writing DIR/results-FLAVOR.{json,md} (default
-# DIR = build/bench), then DIR/results.{md,json} with both. Exits non-zero if
-# a build's run had failures (the combined report is still written).
+# scripts/with-lammps FLAVOR, writing DIR/results-FLAVOR.{json,md} and its own
+# verdict DIR/check-FLAVOR.json (default DIR = build/bench), then
+# DIR/results.{md,json} with both. Exits non-zero if a build's run had failures
+# or numbers out of their range (the combined report is still written).
 set -uo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 from benchlib import (DECK, LOAD_LINE, REPO, SECTIONS, fmt_spread as fmt, med, mpirun_prefix,
-                      parse_runs, run_lmp)
+                      parse_runs, report_check, run_lmp)
 
 B = (13.0 / 7.0) ** (1.0 / 6.0)
 SKIN = 0.3
@@ -226,7 +226,8 @@ def large_only(out, work, cache, reps):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="2 repeats, 200 lattice steps (~1.5 min)")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke test: 1 repeat, 200 lattice steps (~40 s); --repeats 2 as before")
     ap.add_argument("--large", action="store_true",
                     help="only the deck at size large, stage 2 to t = 30 (its stage-1 packing in --cache)")
     ap.add_argument("--out", default=str(REPO / "build" / "scaling"))
@@ -237,7 +238,7 @@ def main():
     work = out / "work"
     work.mkdir(parents=True, exist_ok=True)
     cache = Path(a.cache).resolve() if a.cache else out / "cache"
-    reps = a.repeats or (2 if a.quick else 3)
+    reps = a.repeats or (1 if a.quick else 3)
     nsteps = 200 if a.quick else 500
     if a.large:
         return large_only(out, work, cache, reps)
@@ -290,6 +291,25 @@ def main():
     write_md(out, meta, S, eff, M)
     plot(out, M, meta)
     print(f"scaling: wrote {out}/scaling.md ({time.time() - t0:.0f} s)")
+    return report_check(out, "scaling", *expected(S, eff, M, t_a, deck + strong + weak))
+
+
+def expected(S, eff, M, t_a, cases):
+    """Every case ran on 1 and 2 ranks; the serial cost per atom-step is 1 ns-10 us (35-50 ns
+    measured: docs/scaling.md; a busy machine slows it, never by 200x) and the 1 -> 2 rank
+    efficiencies are positive and below 1.5 (wall clock on a shared machine: no tighter);
+    the model's efficiencies lie in (0, 1] and fall with P."""
+    failed = [f"{c['tag']}: rc {c['rc']} {c.get('error', '')}" for c in cases if c["rc"] != 0]
+    failed += [f"{k}: no runs on {n} rank(s)" for k, by_n in S.items() for n in (1, 2) if n not in by_n]
+    values = {"t_a (s per atom-step)": (t_a, 1e-9, 1e-5)}
+    for k, e in eff.items():
+        values[f"{k}: efficiency 1 -> 2 (wall)"] = (e["eff"], 0.01, 1.5)
+    for m in M:
+        effs = [r["eff"] for r in m["rows"]]
+        values[f"model {m['layer']} {m['grid']}: min efficiency"] = (min(effs), 1e-6, 1.0)
+        values[f"model {m['layer']} {m['grid']}: efficiency falls with P"] = (
+            float(all(x >= y - 1e-12 for x, y in zip(effs, effs[1:]))), 1, 1)
+    return values, failed
 
 
 def case_table(S, titles):
@@ -350,4 +370,4 @@ def plot(out, M, meta):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -2,6 +2,10 @@
 
     scripts/with-lammps FLAVOR python bench/stage1.py [--sizes small,default] [--seeds 3]
                                                        [--repeats 3] [--large NP] [--out DIR]
+                                                       [--quick]
+
+--quick (the suite's smoke test): size small, one seed, one repeat, the variants dt_stack
+0.005, 0.02 and drag x0.5 only.
 
 Issue 12 section 3: stage 1's loop time against stage 2's, with packings as good. For each
 size and jitter seed, every variant of stage 1 is run by the deck itself (`-var stage 1`
@@ -36,10 +40,11 @@ import json
 import math
 import re
 import statistics
+import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, REPO, new_lmp, parse_runs, run_lmp
+from benchlib import DECK, REPO, new_lmp, parse_runs, report_check, run_lmp
 from tension import SEEDS, tension, thermo_rows
 
 SIZES = {"small": 0.5, "default": 1.0}
@@ -365,7 +370,10 @@ def main():
     ap.add_argument("--large", type=int, default=0, metavar="NP",
                     help="also the large size on NP ranks (about 10 min on 2 ranks)")
     ap.add_argument("--out", default=str(REPO / "build" / "stage1"))
+    ap.add_argument("--quick", action="store_true", help="small, 1 seed, 1 repeat, 3 variants")
     args = ap.parse_args()
+    if args.quick:
+        args.sizes, args.seeds, args.repeats = "small", 1, 1
     work = Path(args.out)
     work.mkdir(parents=True, exist_ok=True)
     import platform
@@ -376,7 +384,8 @@ def main():
     res = dict(lammps=version, machine=f"{platform.node()} ({__import__('os').cpu_count()} cores, shared)",
                date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), seeds=seeds, repeats=args.repeats, sizes={})
     for size in filter(None, args.sizes.split(",")):
-        res["sizes"][size] = bench_size(work, size, seeds, args.repeats if size == "small" else 1, size == "small")
+        res["sizes"][size] = bench_size(work, size, seeds, args.repeats if size == "small" else 1,
+                                        size == "small" and not args.quick)
     if args.large:
         res["large"] = bench_large(work, args.large)
     res["wall"] = time.time() - t0
@@ -385,7 +394,37 @@ def main():
     (work / f"stage1-{version}.md").write_text(md)
     print(md)
     print(f"stage1: {res['wall']:.0f} s")
+    return report_check(work, "stage1", *expected(res))
+
+
+def expected(res):
+    """Every variant stacked every seed; its packing at rest (reaction = weight within 1e-4),
+    as dense as a stacked packing is (0.7-1 of a perfect one: docs/soil_layer.md gives
+    about 0.87), with 3-6 bonds per particle and a tensile strength below the ideal
+    lattice's 4.05 D/a^2; the presets' broken fractions are fractions; stage 1 costs more
+    than nothing and less than 100 stage 2s."""
+    values, failed = {}, []
+    for size, rows in res["sizes"].items():
+        for name, row in rows.items():
+            if name == "relax":
+                continue
+            tag = f"{size} {name}"
+            if row["failed"]:
+                failed.append(f"{tag}: {row['failed']} seed(s) failed")
+            mean = lambda key: (row.get(key) or {}).get("mean")  # noqa: E731
+            values[f"{tag}: density"] = (mean("density"), 0.7, 1.0)
+            values[f"{tag}: |reaction - weight| / weight"] = (mean("react_1b"), 0.0, 1e-4)
+            values[f"{tag}: coordination"] = (mean("coordination"), 3.0, 6.0)
+            values[f"{tag}: strength (D/a^2)"] = (mean("strength"), 1e-3, 4.06)
+            for preset, p in row.get("presets", {}).items():
+                values[f"{tag}: {preset} broken fraction"] = ((p["broken_fraction"] or {}).get("mean"), 0.0, 1.0)
+            if "stage1_over_stage2" in row:
+                values[f"{tag}: stage 1 / stage 2"] = (mean("stage1_over_stage2"), 1e-3, 100.0)
+        for k in ("dynamics", "fire"):
+            values[f"{size} relax {k}: reaction error"] = (
+                (rows["relax"][k]["reaction_error"] or {}).get("mean"), 0.0, 1e-2)
+    return values, failed
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

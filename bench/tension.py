@@ -1,7 +1,7 @@
 """Direct tension test of the deck's stacked packing, against the ideal lattice.
 
     scripts/with-lammps FLAVOR python bench/tension.py [--size small|default] [--seeds 3]
-                                                        [--D 1] [--out DIR]
+                                                        [--D 1] [--out DIR] [--quick]
 
 The packing is the deck's stage-1 restart (inputs/soil_layer.in -var stage 1, one per
 jitter seed). The obstacle is deleted and gravity is off; lj/break (D, a = 1) bonds every
@@ -16,7 +16,8 @@ particle above the obstacle's top row, the same thickness as the deck's density 
 Reference: the ideal triangular lattice under uniaxial strain along a bond direction fails
 at sigma = 4.052 D/a^2 (docs/validation.md, from f(b)); the packing has vacancies, grain
 boundaries and a third of the lattice's stiffness (docs/beam.md), so it is weaker.
-Writes DIR/tension-<lammps version>.{json,md} (default DIR = build/tension).
+Writes DIR/tension-<lammps version>.{json,md} (default DIR = build/tension). --quick (the
+suite's smoke test): one seed at strain rate 1e-3.
 """
 
 import argparse
@@ -26,7 +27,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, REPO, new_lmp, run_lmp
+from benchlib import DECK, REPO, new_lmp, report_check, run_lmp
 from ljbreak.logio import parse_log
 from validate import ideal_strength_theory
 
@@ -98,7 +99,10 @@ def main():
     ap.add_argument("--D", type=float, default=1.0)
     ap.add_argument("--rate", type=float, default=3e-4)
     ap.add_argument("--out", default=str(REPO / "build" / "tension"))
+    ap.add_argument("--quick", action="store_true", help="one seed, strain rate 1e-3")
     args = ap.parse_args()
+    if args.quick:
+        args.seeds, args.rate = 1, 1e-3
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     theory = ideal_strength_theory("x", D=args.D)[0]["sigma_peak"]
@@ -124,7 +128,14 @@ def main():
            f"{theory:.4f}; packing / lattice = {mean / theory:.3f}"]
     (out / f"tension-{version}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
+    # a packing with vacancies and grain boundaries is weaker than the ideal lattice, never
+    # stronger; it fails at a positive strain below the lattice's (0.109 along a bond)
+    values = {}
+    for r in rows:
+        values[f"seed {r['seed']}: peak stress / lattice"] = (r["sigma_peak"] / theory, 1e-3, 1.0)
+        values[f"seed {r['seed']}: strain at peak"] = (r["strain_peak"], 1e-4, 0.15)
+    return report_check(out, "tension", values)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

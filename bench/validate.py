@@ -31,8 +31,8 @@ import time
 
 import numpy as np
 
-from benchlib import new_lmp
-from ljbreak.potential import B_OVER_A, bond_energy as Pi, bond_force as force
+from benchlib import new_lmp, report_check
+from ljbreak.potential import B_OVER_A, bond_force as force
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -752,7 +752,41 @@ def main():
     files = plots(res, args.out, tag)
     print(md)
     print("[validate] wrote", args.out, *[os.path.basename(f) for f in files])
+    return report_check(args.out, "validate", *expected(res))
+
+
+def expected(res):
+    """Each section against its theory (benchlib.report_check), with margins far wider than
+    docs/validation.md's measured errors (1e-7 to 1e-4) and far narrower than a wrong force or
+    stiffness: elastic constants within 1e-3, long waves within 1 % of the lattice dispersion,
+    the ideal strength within 1e-3, energy within 1 % of KE0 at dt/T0 = 0.005, the measured
+    velocity-Verlet limit within 10 % of 2/omega_max; a finished run is never NaN."""
+    values, failed = {}, []
+    if "elasticity" in res:
+        el = res["elasticity"]
+        for k, v in el["amplitude"][0]["relerr"].items():
+            if "oneside" not in k:
+                values[f"elasticity {k} rel. error"] = (abs(v), 0.0, 1e-3)
+        values["uniaxial E rel. error"] = (abs(el["uniaxial_stress"][0]["relerr_E"]), 0.0, 1e-3)
+    for w in res.get("waves", []):
+        values[f"wave {w['pol']} {w['ncells']} cells vs lattice"] = (abs(w["relerr_vs_lattice"]), 0.0, 1e-2)
+    for d, st in res.get("strength", {}).items():
+        values[f"strength {d} eps_fail rel. error"] = (abs(st["relerr_eps_fail"]), 0.0, 1e-3)
+        values[f"strength {d} sigma_at_fail rel. error"] = (abs(st["relerr_sigma_at_fail"]), 0.0, 1e-3)
+    if "energy" in res:
+        r = res["energy"]["intact"][0]
+        values["energy: intact max |dE|/KE0"] = (r["max_dev"] / r["ke0"] if r["finished"] else None, 0.0, 1e-2)
+    if "stability" in res:
+        lat = res["stability"]["lattice"]
+        values["stable dt / 2/omega_max"] = (lat["blowup"]["dt_T0_stable"] / lat["theory_dt_T0"], 0.9, 1.0)
+        values["unstable dt / 2/omega_max"] = (lat["blowup"]["dt_T0_unstable"] / lat["theory_dt_T0"], 1.0, 1.1)
+    if "soil" in res:
+        values["soil deck: largest stable dt"] = (res["soil"]["largest_dt"], 1e-4, 1.0)
+    for h in res.get("hostile", []):
+        if h["finished"] and h["nan"]:
+            failed.append(f"hostile {h['name']}: finished with NaN")
+    return values, failed
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -22,8 +22,10 @@ if [[ -n $extra && $extra != gpu ]] || [[ $gpu_prec != double && $gpu_prec != mi
 fi
 
 # --- a. Debian packages ------------------------------------------------------
+# valgrind: bench/callgrind.py (its quick mode is in the suite)
 apt_packages=(lammps liblammps-dev python3-lammps openmpi-bin libopenmpi-dev
-              python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils munge slurm-wlm)
+              python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils munge slurm-wlm
+              valgrind)
 # the gpu flavour: OpenCL's loader and headers, PoCL (a CPU OpenCL device), Python headers
 [[ ${1:-} != gpu ]] || apt_packages+=(ocl-icd-opencl-dev opencl-headers pocl-opencl-icd
                                       clinfo python3-dev)
@@ -119,7 +121,8 @@ make_venv() {
 # verified to install on Debian 12's Python 3.11; Pillow comes with matplotlib.
 post=(mdanalysis==2.11.0 matplotlib==3.11.2 tqdm==4.70.1 pyyaml==6.0.3)
 make_venv debian --system-site-packages -- pytest numpy "${post[@]}"
-make_venv current -- lammps==2025.7.22.4.0 mpich==5.0.2 pytest numpy "${post[@]}"
+# ruff: the linter scripts/test.sh runs (rules in pyproject.toml)
+make_venv current -- lammps==2025.7.22.4.0 mpich==5.0.2 pytest numpy ruff==0.17.8 "${post[@]}"
 
 # --- d. the plugin, once per LAMMPS build ------------------------------------
 # CMake refuses a build folder whose cache names another source or build folder

@@ -5,8 +5,8 @@
 # `scripts/setup.sh gpu`: 4 min on an idle 2-core machine, 17 min on a busy one;
 # LJBREAK_TEST_GPU=0 leaves it out; LJBREAK_TEST_GPU_MIXED=1 builds the mixed
 # precision too, whose test is skipped otherwise).
-# Extra arguments go to pytest. Fails if any run fails, collects no tests, or
-# passes none.
+# Extra arguments go to pytest. Fails if the linter (ruff) finds a problem, or if
+# any run fails, collects no tests, or passes none.
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -25,6 +25,16 @@ results=build/test-results
 mkdir -p "$results"
 failed=0 total_passed=0 total_failed=0 total_skipped=0
 summary=()
+
+# The linter first: an undefined or redefined name fails CI here, not in a benchmark run.
+echo "[test] lint: ruff check python bench tests scripts (rules: pyproject.toml)"
+if .venv/current/bin/ruff check python bench tests scripts; then
+    summary+=("lint ok")
+else
+    echo "[test] lint: ruff found problems (above)" >&2
+    summary+=("lint FAILED")
+    failed=1
+fi
 for flavor in "${flavors[@]}"; do
     xml=$results/$flavor.xml
     rm -f "$xml"
