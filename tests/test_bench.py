@@ -10,15 +10,12 @@ guard against a hang.
 """
 
 import json
-import os
 import re
 import sys
 
 import pytest
 
 from ljbreak_benchlib import BENCH, assert_check, run
-
-FLAVOR = os.environ.get("LJBREAK_FLAVOR", "unknown")
 
 #: script -> (its quick-mode arguments, the build it runs on here). One build each, spread
 #: over the two so that neither suite run carries all of them; bench_pair.py runs on both
@@ -39,6 +36,7 @@ QUICK = {
 ELSEWHERE = {"bench_pair.py": "test_run_sh_quick", "gpu_bench.py": "tests/test_gpu_bench.py"}
 
 
+@pytest.mark.python_only
 def test_every_benchmark_has_a_quick_test():
     """A new bench script must join this suite: none is left out."""
     scripts = {p.name for p in BENCH.glob("*.py") if "__main__" in p.read_text()}
@@ -47,20 +45,17 @@ def test_every_benchmark_has_a_quick_test():
         assert "--quick" in (BENCH / name).read_text() or name == "regime.py", name
 
 
-@pytest.mark.parametrize("script", sorted(QUICK))
+@pytest.mark.parametrize("script", [pytest.param(name, marks=pytest.mark.flavor(flavor))
+                                    for name, (_, flavor) in sorted(QUICK.items())])
 def test_quick_mode(script, tmp_path):
-    args, flavor = QUICK[script]
-    if FLAVOR != flavor:
-        pytest.skip(f"{script} runs on the {flavor} build")
-    proc = run([sys.executable, str(BENCH / script), *args, "--out", str(tmp_path)])
+    proc = run([sys.executable, str(BENCH / script), *QUICK[script][0], "--out", str(tmp_path)])
     assert_check(tmp_path, script, proc)
 
 
+@pytest.mark.flavor("debian", reason="bench/run.sh runs both builds itself: once")
 def test_run_sh_quick(tmp_path):
     """bench/run.sh --quick, the command behind the README's performance table: both
     builds, each judged by its check, and their combined report."""
-    if FLAVOR != "debian":
-        pytest.skip("bench/run.sh runs both builds itself: once, from the debian suite")
     proc = run(["bash", "bench/run.sh", "--quick", "--repeats", "1", "--out", str(tmp_path)])
     for flavor in ("debian", "current"):
         assert_check(tmp_path, "bench_pair.py", proc, f"check-{flavor}.json")
@@ -72,10 +67,9 @@ def test_run_sh_quick(tmp_path):
             assert {"ljbreak", "ljcut", "emulation"} <= set(res["scenes"][scene]["summary"]), (flavor, scene)
 
 
+@pytest.mark.flavor("current")
 def test_factors_quick():
     """inputs/bench/factors.sh --quick: every row measured, every factor finite."""
-    if FLAVOR != "current":
-        pytest.skip("factors.sh runs on the current build here")
     proc = run(["bash", "inputs/bench/factors.sh", "--quick"])
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     rows = re.findall(r"^\| (.+?) \| ([0-9.]+) \| ([0-9.]+) \| ([0-9.]+) \|$", proc.stdout, re.M)

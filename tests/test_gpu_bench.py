@@ -14,8 +14,7 @@ import pytest
 
 from ljbreak_benchlib import BENCH, assert_check, run
 
-pytestmark = pytest.mark.skipif(os.environ.get("LJBREAK_FLAVOR") != "gpu",
-                                reason="the gpu flavour (scripts/setup.sh gpu)")
+pytestmark = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 PACK_LIMIT = 64 * 2**20     # what the device tool carries
 
 
