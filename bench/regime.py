@@ -39,6 +39,7 @@ import time
 from pathlib import Path
 
 from benchlib import REPO, report_check
+from ljbreak import boundary
 from tension import tension
 
 SWEEPS = REPO / "inputs" / "sweeps"
@@ -135,23 +136,31 @@ def map_study(folder, figdir, tag):
     plt.close(fig)
     # how well each line separates the intact runs (no bond broke) from the rest, and the
     # runs that broke through from the rest: the fraction of runs on the predicted side
-    agree = {}
+    # and, beside it, the scores that do not reward an unbalanced table (balanced accuracy,
+    # MCC), with the baselines such a line must beat (ljbreak.boundary)
+    agree, skill = {}, {}
+    table_rows = [dict(D=float(r["D"]), gap_over_H=float(r["gap"]) / geo["H"],
+                       **{o: r["outcome"] == o for o in ("intact", "broke-through")}) for r in rows]
     for name, factor in (("static", 1), ("dynamic", 2)):
         for regime in ("intact", "broke-through"):
             below = [float(r["D"]) < factor * d_crit(float(r["gap"])) for r in rows]
-            if regime == "intact":
-                ok = sum((r["outcome"] == "intact") != b for r, b in zip(rows, below))
-            else:
-                ok = sum((r["outcome"] == "broke-through") == b for r, b in zip(rows, below))
-            agree[f"{name}, {regime}"] = ok / len(rows)
+            predicted = [not b for b in below] if regime == "intact" else below
+            s = boundary.scores(predicted, [r[regime] for r in table_rows])
+            agree[f"{name}, {regime}"] = s["accuracy"]
+            skill[f"{name}, {regime}"] = s
+    for regime in ("intact", "broke-through"):
+        if len({r[regime] for r in table_rows}) == 2:
+            skill.update({f"baseline {regime}: {k}": v for k, v in boundary.baselines(table_rows, regime).items()})
     md = ["| D \\ gap/H | " + " | ".join(f"{x / geo['H']:g}" for x in gaps) + " |",
           "|---|" + "---|" * len(gaps)]
     for D in reversed(Ds):
         md.append(f"| {D:g} | " + " | ".join(
             "".join({"intact": "I", "cracked": "C", "broke-through": "B"}.get(o, "?") for o in sorted(cells.get((D, x), [])))
             for x in gaps) + " |")
+    md += ["", "| rule | accuracy | balanced accuracy | MCC |", "|---|---|---|---|"]
+    md += [f"| {k} | {v['accuracy']:.3f} | {v['balanced_accuracy']:.3f} | {v['mcc']:.3f} |" for k, v in skill.items()]
     return dict(runs=len(rows), a=a, m=m, D_stack=D_stack, s1=s1, s1_sd=s1_sd, strengths=strengths, H_stacked=Hs, w=w,
-                d_crit={f"{x:g}": d_crit(x) for x in gaps}, agreement=agree, table="\n".join(md))
+                d_crit={f"{x:g}": d_crit(x) for x in gaps}, agreement=agree, skill=skill, table="\n".join(md))
 
 
 def a_study(folder, figdir, study):
@@ -239,6 +248,9 @@ def expected(folder, study, res, values, failed):
         values[f"{study} gap {gap}: D_crit"] = (d, 1e-6, 1e6)
     for k, v in res["agreement"].items():
         values[f"{study}: agreement {k}"] = (v, 0.0, 1.0)
+    for k, v in res["skill"].items():
+        values[f"{study}: {k}: balanced accuracy"] = (v["balanced_accuracy"], 0.0, 1.0)
+        values[f"{study}: {k}: MCC"] = (v["mcc"], -1.0, 1.0)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,97 @@
+"""ljbreak.boundary on synthetic run tables whose answer is known by construction."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ljbreak.boundary import (baselines, best_threshold, cluster_bootstrap, fit_logistic, mcnemar,
+                              scores)
+
+pytestmark = pytest.mark.python_only
+
+
+def synthetic(rng, D50, width, Ds, packings, spread=0.0):
+    """Runs of ``packings`` packings at each D: cracked with P = 1/(1 + (D/D50_k)^(1/width)),
+    where packing k's own D50_k is D50 e^(spread z_k) (its flaws: z_k standard normal)."""
+    rows = []
+    for seed in range(packings):
+        own = D50 * math.exp(spread * rng.standard_normal())
+        for D in Ds:
+            p = 1 / (1 + (D / own) ** (1 / width))
+            rows.append(dict(seed=seed, D=D, cracked=bool(rng.random() < p)))
+    return rows
+
+
+def test_logistic_fit_recovers_d50_and_width():
+    rng = np.random.default_rng(1)
+    rows = synthetic(rng, D50=0.5, width=0.3, Ds=np.geomspace(0.1, 2.5, 12), packings=2000)
+    fit = fit_logistic([r["D"] for r in rows], [r["cracked"] for r in rows])
+    assert not fit["separated"] and fit["sign"] == -1      # stronger bonds crack less
+    assert fit["D50"] == pytest.approx(0.5, rel=0.03)
+    assert fit["width"] == pytest.approx(0.3, rel=0.05)
+
+
+def test_separated_outcomes_give_the_gap_not_a_divergent_fit():
+    fit = fit_logistic([0.1, 0.2, 0.4, 0.8], [1, 1, 0, 0])
+    assert fit == dict(D50=pytest.approx(math.sqrt(0.2 * 0.4)), width=0.0, sign=-1, separated=True)
+    with pytest.raises(ValueError, match="all the same"):
+        fit_logistic([0.1, 0.2], [1, 1])
+
+
+def test_cluster_bootstrap_covers_the_true_d50():
+    """95 % intervals over packings cover the true D50 in about 95 % of studies of 20
+    packings x 8 D whose packings differ (spread 0.2 in ln D50); at least 85 % of 60."""
+    rng = np.random.default_rng(7)
+
+    def d50(rows):
+        return fit_logistic([r["D"] for r in rows], [r["cracked"] for r in rows])["D50"]
+
+    covered = 0
+    for study in range(60):
+        rows = synthetic(rng, D50=0.5, width=0.25, Ds=np.geomspace(0.15, 1.6, 8), packings=20, spread=0.2)
+        _, low, high, used = cluster_bootstrap(rows, d50, n=300, rng=study)
+        assert used >= 290
+        covered += low <= 0.5 <= high
+    assert covered >= 51
+
+
+def test_scores_against_hand_counts():
+    # tp 6, tn 3, fp 1, fn 2
+    predicted = [1] * 6 + [0] * 3 + [1] + [0] * 2
+    observed = [1] * 6 + [0] * 3 + [0] + [1] * 2
+    s = scores(predicted, observed)
+    assert (s["tp"], s["tn"], s["fp"], s["fn"]) == (6, 3, 1, 2)
+    assert s["accuracy"] == pytest.approx(9 / 12)
+    assert s["balanced_accuracy"] == pytest.approx((6 / 8 + 3 / 4) / 2)
+    assert s["mcc"] == pytest.approx((6 * 3 - 1 * 2) / math.sqrt(7 * 8 * 4 * 5))
+    perfect = scores(observed, observed)
+    assert perfect["balanced_accuracy"] == 1 and perfect["mcc"] == pytest.approx(1)
+
+
+def test_always_the_majority_scores_high_accuracy_and_nothing_else():
+    """The issue's table: 107 runs, 11 intact: "never intact" is right 89.7 % of the time,
+    yet its balanced accuracy is 0.5 and its MCC 0."""
+    rows = [dict(intact=k < 11, D=1.0, gap_over_H=1.0) for k in range(107)]
+    s = baselines(rows, "intact")["always the majority"]
+    assert s["accuracy"] == pytest.approx(96 / 107)
+    assert s["balanced_accuracy"] == 0.5 and s["mcc"] == 0.0
+
+
+def test_best_threshold_finds_a_separating_cut():
+    x = [0.1, 0.2, 0.3, 0.7, 0.8, 0.9]
+    t, direction, s = best_threshold(x, [0, 0, 0, 1, 1, 1])
+    assert direction == ">" and 0.3 < t < 0.7 and s["mcc"] == pytest.approx(1)
+    t, direction, s = best_threshold(x, [1, 1, 1, 0, 0, 0])
+    assert direction == "<" and 0.3 < t < 0.7
+
+
+def test_mcnemar_exact_p_values():
+    # the issue's count: the line gains 6 runs and loses 3 against "always not intact"
+    gains = [True] * 6 + [False] * 3 + [True] * 90
+    loses = [False] * 6 + [True] * 3 + [True] * 90
+    b, c, p = mcnemar(gains, loses)
+    assert (b, c) == (6, 3)
+    assert p == pytest.approx(2 * (1 + 9 + 36 + 84) / 2 ** 9)     # 0.508
+    assert mcnemar([True] * 5, [True] * 5) == (0, 0, 1.0)
+    assert mcnemar([True] * 10, [False] * 10)[2] == pytest.approx(2 / 2 ** 10)
