@@ -170,7 +170,7 @@ def a_study(folder, figdir, study):
     for r in rows:
         by_a.setdefault(float(r["a"]), []).append(r)
     import numpy as np
-    from ljbreak.results import RunResults
+    from ljbreak.series import RunResults
 
     def elastic_sag(r):
         """Sag 5 time units after the removal: the elastic response, before most breaks."""

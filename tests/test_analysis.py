@@ -227,7 +227,7 @@ import json  # noqa: E402
 from ljbreak import scenario  # noqa: E402
 from ljbreak.dumpio import read_bond_dump  # noqa: E402
 from ljbreak.logio import read_log  # noqa: E402
-from ljbreak.params import RunParams  # noqa: E402
+from ljbreak.runparams import RunParams  # noqa: E402
 from ljbreak.postprocess import stage2_thermo  # noqa: E402
 
 

@@ -29,3 +29,15 @@ def test_the_layout_names_its_files():
 @pytest.mark.parametrize("module", sorted(p.name for p in PACKAGE.glob("*.py") if p.name != "layout.py"))
 def test_no_module_spells_a_folder_path_itself(module):
     assert spelled_names(PACKAGE / module) == []
+
+
+@pytest.mark.python_only
+def test_a_module_named_like_a_file_is_about_that_file():
+    """No double meanings: a module of the package whose name is a layout file's stem
+    (``series.py``, ``series.npz``) owns that file, and its docstring names it (as params.py
+    did not for params.json, results.py for results.csv, jobs.py for slurm/jobs.json)."""
+    for name in sorted(FILE_NAMES):
+        module = PACKAGE / f"{Path(name).stem}.py"
+        if module.is_file():
+            doc = ast.get_docstring(ast.parse(module.read_text())) or ""
+            assert name in doc, f"{module.name} is not about {name}"

@@ -195,6 +195,26 @@ def test_folder_holding_another_sweep(tmp_path):
     assert [p.name for p in other.iterdir()] == ["notes.txt"]
 
 
+@pytest.mark.python_only
+def test_status_and_report_read_a_folder_alike(tmp_path):
+    """One reader of sweep.json (Sweep.open): the same refusal from status and report."""
+    from ljbreak.sweep import Sweep, build_runs
+    plain, damaged, moved = tmp_path / "plain", tmp_path / "damaged", tmp_path / "moved"
+    plain.mkdir()
+    damaged.mkdir()
+    (damaged / "sweep.json").write_text('{"deck": "x", "nprocs": 1, "runs": "none"}')
+    Sweep(moved, build_runs({"D": ["0.1", "0.2"]})).write_manifest()
+    manifest = json.loads((moved / "sweep.json").read_text())
+    manifest["runs"][0]["vars"]["D"] = "0.3"              # an ID that its variables do not give
+    (moved / "sweep.json").write_text(json.dumps(manifest))
+    for folder, words in ((tmp_path / "missing", "no such folder"),
+                          (plain, "no sweep.json: not a sweep folder"),
+                          (damaged, "damaged sweep manifest"),
+                          (moved, "run IDs do not match")):
+        for command in ("status", "report"):
+            _error(ljbreak(command, folder), f"{folder}", words)
+
+
 def _copy(tiny_weak_run, tmp_path):
     rd = tmp_path / "run"
     shutil.copytree(tiny_weak_run, rd)

@@ -67,7 +67,7 @@ class ReferenceNetwork:
     def __init__(self, positions, cutoff, box=None):
         if cutoff is None:
             raise ValueError("the bond network needs cutoff= (the run's critical distance b, "
-                             "ljbreak.params.RunParams.b)")
+                             "ljbreak.runparams.RunParams.b)")
         self.cutoff = float(cutoff)
         self.box = box
         pairs, _ = self_capped_distance(_xyz(positions),

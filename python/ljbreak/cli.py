@@ -111,12 +111,20 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         if why:
             raise LJBreakInputError(f"--gpu {args.gpu}: {why}")
     if args.scheduler == "slurm":
-        return slurm.cli_submit(folder, runs, deck, nprocs, args)
-    slurm.refuse_local(Path(folder), args)
+        opts = _slurm_options(args, nprocs)
+        slurm.check(opts)
+    else:
+        given = [f"--{k}" for k in SLURM_ONLY if getattr(args, k, None) is not None]
+        if given:
+            raise LJBreakInputError(f"{', '.join(given)}: only with --scheduler slurm (this "
+                                    f"sweep would run here)")
+        slurm.refuse_if_active(Path(folder))
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
-    jobs = int(jobs or _default_jobs(nprocs))
     if not sweep.resuming:
         check_values(sweep.deck, runs)
+    if args.scheduler == "slurm":
+        return _submit(sweep, opts, args)
+    jobs = int(jobs or _default_jobs(nprocs))
     timeout = DEFAULT_RUN_TIMEOUT if args.run_timeout is None else args.run_timeout
     state = "resuming" if sweep.resuming else "starting"
     print(f"[ljbreak] {state} sweep of {len(runs)} run(s) in {sweep.folder} "
@@ -148,6 +156,34 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         print(f"[ljbreak] failed: {s.get('run_id')}: {s.get('reason')}", file=sys.stderr)
     print(f"[ljbreak] output folder: {sweep.folder}")
     return 1 if failed else 0
+
+
+#: Options of ``--scheduler slurm`` that a local sweep refuses.
+SLURM_ONLY = ("partition", "time", "nodes", "account", "sbatch")
+
+
+def _slurm_options(args, nprocs):
+    """:class:`ljbreak.slurm.Options` from the command line."""
+    import shlex
+
+    from .slurm import Options
+    return Options(ranks=nprocs, partition=args.partition, time=args.time, nodes=args.nodes,
+                   account=args.account, extra=shlex.split(args.sbatch or ""),
+                   launcher=args.launcher, throttle=args.jobs)
+
+
+def _submit(sweep, opts, args):
+    """``--scheduler slurm``: submit what is left of the sweep and return; exit status 0."""
+    from .slurm import submit
+
+    res = submit(sweep, opts, retry_failed=args.retry_failed,
+                 log=lambda line: print(line, file=sys.stderr))
+    print(f"[ljbreak] {len(res['submitted'])} run(s) submitted, {len(res['active'])} still "
+          f"queued or running, {res['finished']} finished, in {sweep.folder}", file=sys.stderr)
+    print(f"[ljbreak] follow: ljbreak status {sweep.folder}; when done: ljbreak report "
+          f"{sweep.folder}")
+    print(f"[ljbreak] output folder: {sweep.folder}")
+    return 0
 
 
 def cmd_sweep(args):

@@ -8,7 +8,7 @@ of the bond length scale, time dimensionless, t = 0 at the start of stage 2).
 The snapshots follow the paper's Figs. 2 and 3: the layer at several times,
 one row per time, coloured by damage (``compute lj/break/atom``) or by
 displacement since t = 0; the remaining obstacle is drawn in grey. Every
-figure draws a run's analysis results (:class:`ljbreak.results.RunResults`,
+figure draws a run's analysis results (:class:`ljbreak.series.RunResults`,
 its ``series.npz``), never its dumps.
 """
 
@@ -24,7 +24,7 @@ from matplotlib.collections import EllipseCollection  # noqa: E402
 
 from . import layout  # noqa: E402
 from .fileio import read_json  # noqa: E402
-from .results import RunResults  # noqa: E402
+from .series import RunResults  # noqa: E402
 
 X_LABEL = "x (length, LJ units)"
 Y_LABEL = "y (length, LJ units)"
@@ -42,7 +42,7 @@ class Run:
 
     Attributes
     ----------
-    results : ljbreak.results.RunResults
+    results : ljbreak.series.RunResults
     label : str
     """
 

@@ -22,7 +22,7 @@
     RUN/stdout.txt          the runner's output
     RUN/out/                the deck's outdir (scenario: log.lammps, dumps, COMPLETED)
     RUN/summary.json        status and the table's numbers (ljbreak.postprocess)
-    RUN/series.npz          the analysis results (ljbreak.results)
+    RUN/series.npz          the analysis results (ljbreak.series)
 
 A deck run by hand (``lmp -in soil_layer.in -var outdir DIR``) makes DIR,
 which is its own outdir: :func:`outdir` accepts both.

@@ -5,12 +5,12 @@ deck's outdir run by hand) holds the deck's outputs. :func:`summarize_run`
 checks that they are whole, reads the stage-2 thermo data from the log
 (exact: the plugin's own counts) and the soil particles from the dumps
 (MDAnalysis, :mod:`ljbreak.analysis`), with the run's parameters from
-:class:`ljbreak.params.RunParams`, and writes:
+:class:`ljbreak.runparams.RunParams`, and writes:
 
 * ``summary.json``: status, parameters, the table's numbers (final and peak
   sag, broken-bond fraction, fragment count, time of first break, wall
   time, LAMMPS and plugin versions), and a one-word outcome;
-* ``series.npz``: the analysis results (:class:`ljbreak.results.RunResults`),
+* ``series.npz``: the analysis results (:class:`ljbreak.series.RunResults`),
   which the figures and the report draw.
 
 :func:`finish_run` is what the runner calls as its last step.
@@ -28,8 +28,8 @@ from .dumpio import open_dump, read_bond_dump, read_frames
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .logio import last_error, read_log
-from .params import RunParams
-from .results import RunResults
+from .runparams import RunParams
+from .series import RunResults
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3

@@ -10,24 +10,14 @@ import time
 from pathlib import Path
 
 from . import figures, layout
-from .errors import LJBreakInputError
-from .fileio import read_json, write_atomic
+from .fileio import write_atomic
 from .postprocess import MIN_FRAGMENT
+from .sweep import Sweep
 from .table import read_table
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",
            "fragments", "first_break_time", "outcome", "wall_time")
-
-
-def _runs(folder):
-    manifest = folder / layout.MANIFEST
-    if not manifest.is_file():
-        raise LJBreakInputError(f"{folder}: no {layout.MANIFEST}: not a sweep folder")
-    runs = read_json(manifest).get("runs")
-    if not isinstance(runs, list):
-        raise LJBreakInputError(f"{manifest}: damaged sweep manifest (no list of runs)")
-    return runs
 
 
 def make_figures(folder, times=None, movie=True, log=print):
@@ -52,10 +42,10 @@ def make_figures(folder, times=None, movie=True, log=print):
     folder = Path(folder)
     out = {"sweep": [], "runs": {}, "notes": []}
     ok = []
-    for r in _runs(folder):
-        rd = layout.run_dir(folder, r["run_id"])
-        s = read_json(rd / layout.SUMMARY, corrupt={})
-        if s.get("status") == "ok":
+    sweep = Sweep.open(folder)
+    for r in sweep.runs:
+        rd = sweep.run_dir(r)
+        if (sweep.summary(r) or {}).get("status") == "ok":
             ok.append((r, figures.Run(rd)))      # each run's results loaded once
     if not ok:
         out["notes"].append("no run finished successfully: no figures")
@@ -74,8 +64,8 @@ def make_figures(folder, times=None, movie=True, log=print):
     add(out["sweep"], "Midspan sag and broken bonds against time",
         figures.curves(runs, fig_dir / "curves.png", runs[0].results.t_remove))
     for r, run in ok:
-        mine = out["runs"].setdefault(r["run_id"], [])
-        base = fig_dir / r["run_id"]
+        mine = out["runs"].setdefault(r.run_id, [])
+        base = fig_dir / r.run_id
         add(mine, "Snapshots, damage",
             figures.snapshot_panels(run, base / "snapshots-damage.png", times, "damage"))
         add(mine, "Snapshots, displacement",
@@ -85,11 +75,11 @@ def make_figures(folder, times=None, movie=True, log=print):
         add(mine, "Energy budget", figures.energy_plot(run, base / "energy.png"))
     if movie:
         r, run = ok[0]
-        gif = figures.movie(run, fig_dir / r["run_id"] / "movie.gif")
+        gif = figures.movie(run, fig_dir / r.run_id / "movie.gif")
         if gif is None:
             out["notes"].append("movie skipped: matplotlib has no Pillow writer here")
         else:
-            add(out["runs"][r["run_id"]], "Movie", gif)
+            add(out["runs"][r.run_id], "Movie", gif)
     return out
 
 
@@ -103,7 +93,7 @@ def sections(folder, figs, title):
     """
     folder = Path(folder)
     rows = read_table(folder / layout.TABLE)
-    manifest = read_json(folder / layout.MANIFEST)
+    manifest = Sweep.open(folder).recorded
     params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS)
               and c not in ("lammps_version", "plugin_version")] if rows else []
     cols = ["name", *params, *COLUMNS[1:]]

@@ -45,7 +45,6 @@ import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from . import layout
 from .errors import LJBreakInputError
@@ -223,20 +222,6 @@ def active_runs(folder):
     return {rid: states[j["job"]] for rid, j in jobs.items() if states.get(j["job"]) in ACTIVE}
 
 
-def load_sweep(folder):
-    """The :class:`ljbreak.sweep.Sweep` that ``folder/sweep.json`` describes."""
-    from .sweep import Sweep, build_runs
-
-    manifest = Path(folder) / layout.MANIFEST
-    if not manifest.is_file():
-        raise LJBreakInputError(f"{folder}: no sweep.json: not a sweep folder")
-    data = read_json(manifest)
-    runs = build_runs(runs=[{"name": r["name"], **r["vars"]} for r in data["runs"]])
-    if [r.run_id for r in runs] != [r["run_id"] for r in data["runs"]]:
-        raise LJBreakInputError(f"{manifest}: its run IDs do not match its runs' variables")
-    return Sweep(folder, runs, deck=data["deck"], nprocs=data["nprocs"], gpus=data.get("gpus", 0))
-
-
 @contextmanager
 def _flock(path, block=True):
     """Hold an exclusive ``flock`` on ``path`` (yields False if taken and ``block`` is False)."""
@@ -366,40 +351,9 @@ def _write_jobs(folder, jobs):
     write_atomic(layout.slurm_dir(folder) / layout.SLURM_JOBS, json.dumps(jobs, indent=2, sort_keys=True) + "\n")
 
 
-def options_from_args(args, nprocs):
-    """:class:`Options` from the ``ljbreak sweep`` command line."""
-    return Options(ranks=nprocs, partition=args.partition, time=args.time, nodes=args.nodes,
-                   account=args.account, extra=shlex.split(args.sbatch or ""),
-                   launcher=args.launcher, throttle=args.jobs)
-
-
-def cli_submit(folder, runs, deck, nprocs, args):
-    """``ljbreak sweep|presets ... --scheduler slurm``: check, plan, submit; exit status."""
-    from .precheck import check_values
-    from .sweep import Sweep
-
-    opts = options_from_args(args, nprocs)
-    check(opts)
-    sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
-    if not sweep.resuming:
-        check_values(sweep.deck, runs)
-    res = submit(sweep, opts, retry_failed=args.retry_failed,
-                 log=lambda line: print(line, file=sys.stderr))
-    print(f"[ljbreak] {len(res['submitted'])} run(s) submitted, {len(res['active'])} still "
-          f"queued or running, {res['finished']} finished, in {sweep.folder}", file=sys.stderr)
-    print(f"[ljbreak] follow: ljbreak status {sweep.folder}; when done: ljbreak report "
-          f"{sweep.folder}")
-    print(f"[ljbreak] output folder: {sweep.folder}")
-    return 0
-
-
-def refuse_local(folder, args):
-    """A local sweep takes no SLURM options, and must not run runs that SLURM tasks hold."""
-    given = [f"--{k}" for k in ("partition", "time", "nodes", "account", "sbatch")
-             if getattr(args, k, None) is not None]
-    if given:
-        raise LJBreakInputError(f"{', '.join(given)}: only with --scheduler slurm (this sweep "
-                                f"would run here)")
+def refuse_if_active(folder):
+    """A local sweep must not run runs that SLURM tasks hold: refuse while any is queued or
+    running (the folder has no SLURM jobs, or no ``squeue`` here: nothing to refuse)."""
     if not (layout.slurm_dir(folder) / layout.SLURM_JOBS).is_file() or not shutil.which("squeue"):
         return
     active = active_runs(folder)
@@ -417,7 +371,9 @@ def run_task(folder, index, launcher="auto", retry_failed=False):
     1: the run failed (recorded); 128 + signal: stopped by the scheduler, left
     unfinished (no summary), so that the next submission runs it again.
     """
-    sweep = load_sweep(folder)
+    from .sweep import Sweep
+
+    sweep = Sweep.open(folder, check_deck=True)
     if not 0 <= index < len(sweep.runs):
         raise LJBreakInputError(f"task {index}: the sweep has runs 0..{len(sweep.runs) - 1}")
     run = sweep.runs[index]

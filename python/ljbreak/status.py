@@ -14,6 +14,7 @@ import shutil
 
 from . import layout, slurm
 from .errors import LJBreakInputError
+from .sweep import Sweep
 
 STATES = ("done", "failed", "running", "queued", "unfinished")
 
@@ -34,7 +35,7 @@ def _local_sweep_running(folder):
 
 def sweep_status(folder):
     """One dict per run: ``run_id``, ``label``, ``state`` (one of :data:`STATES`), ``detail``."""
-    sweep = slurm.load_sweep(folder)
+    sweep = Sweep.open(folder)
     jobs = slurm.read_jobs(sweep.folder)
     states = {}
     if jobs and shutil.which("squeue"):

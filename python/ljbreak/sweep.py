@@ -1,7 +1,7 @@
 """A sweep in its folder: create or resume it, run its runs side by side, keep its table.
 
 The runs come from :mod:`ljbreak.plan`, the folder layout from
-:mod:`ljbreak.layout`, the processes from :mod:`ljbreak.jobs`, the table
+:mod:`ljbreak.layout`, the processes from :mod:`ljbreak.processes`, the table
 from :mod:`ljbreak.table`. Every run is its own process
 (:mod:`ljbreak.runner`), at most ``jobs`` at a time, or each under
 ``mpirun -np N``. A run is finished once its ``summary.json`` exists:
@@ -10,6 +10,11 @@ last ``ERROR`` line). A restarted sweep skips finished runs, clears and
 redoes unfinished ones. Runs that share every stage-1 variable share one
 stage-1 restart: the first of them runs alone and computes it, the others
 start once it is there.
+
+What a sweep is (deck and its hash, ranks, runs) is its folder's ``sweep.json``, written
+once by :meth:`Sweep.write_manifest` and read only by :func:`read_manifest`: on a resume,
+and by :meth:`Sweep.open`, which ``status``, ``report`` and the SLURM tasks use; the
+sweep process running in the folder holds its ``sweep.lock`` (:meth:`Sweep.lock`).
 """
 
 import fcntl
@@ -21,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import jobs as _jobs
+from . import processes
 from . import layout, scenario, table
 from .deckvars import check_names
 from .errors import LJBreakInputError
@@ -34,6 +39,31 @@ from .table import METRICS, read_table  # noqa: F401  (the sweep's public names)
 
 def deck_hash(deck):
     return hashlib.sha256(Path(deck).read_bytes()).hexdigest()
+
+
+def read_manifest(folder):
+    """``folder/sweep.json``, checked: the one reader of it (:meth:`Sweep.open` and a resume).
+
+    Raises
+    ------
+    LJBreakInputError
+        No such folder, no manifest (not a sweep folder), or a damaged one (naming it).
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise LJBreakInputError(f"{folder}: no such folder" if not folder.exists()
+                                else f"{folder} is a file, not a sweep folder")
+    path = folder / layout.MANIFEST
+    if not path.is_file():
+        raise LJBreakInputError(f"{folder}: no {layout.MANIFEST}: not a sweep folder")
+    data = read_json(path)
+    runs = data.get("runs") if isinstance(data, dict) else None
+    if (not isinstance(runs, list) or not all(isinstance(r, dict) and {"run_id", "name", "vars"}
+                                              <= r.keys() for r in runs)
+            or not isinstance(data.get("deck"), str) or not isinstance(data.get("nprocs"), int)):
+        raise LJBreakInputError(f"{path}: damaged sweep manifest (no deck, nprocs or list of runs "
+                                f"with run_id, name, vars); restore it, or give a new folder")
+    return data
 
 
 class Sweep:
@@ -77,6 +107,45 @@ class Sweep:
             self.identity["gpus"] = self.gpus
         self._check_folder()
 
+    @classmethod
+    def open(cls, folder, check_deck=False):
+        """The sweep of an existing folder, as its ``sweep.json`` describes it.
+
+        For ``status``, ``report`` and a SLURM task. The deck is read only with
+        ``check_deck`` (a task about to run it: it must be the deck the sweep was made with);
+        a report or a status needs only the folder, which may have moved off the machine
+        that ran it.
+
+        Raises
+        ------
+        LJBreakInputError
+            Not a sweep folder, a damaged manifest, run IDs that do not match their
+            variables, or (``check_deck``) a deck changed since.
+        """
+        folder = Path(folder).resolve()
+        data = read_manifest(folder)
+        runs = build_runs(runs=[{"name": r["name"], **r["vars"]} for r in data["runs"]])
+        manifest = folder / layout.MANIFEST
+        if [r.run_id for r in runs] != [r["run_id"] for r in data["runs"]]:
+            raise LJBreakInputError(f"{manifest}: its run IDs do not match its runs' variables")
+        if check_deck:
+            if not Path(data["deck"]).is_file():
+                raise LJBreakInputError(f"{manifest}: its deck {data['deck']} is gone")
+            if deck_hash(data["deck"]) != data.get("deck_sha256"):
+                raise LJBreakInputError(f"{data['deck']} changed since this sweep was made "
+                                        f"({manifest}: deck_sha256); restore it")
+        self = cls.__new__(cls)
+        self.folder, self.deck, self.runs = folder, Path(data["deck"]), runs
+        self.nprocs, self.gpus = data["nprocs"], int(data.get("gpus", 0))
+        self.stage1_vars = tuple(data.get("stage1_vars")
+                                 or scenario.stage1_variables(self.deck))
+        self.identity = {k: data.get(k) for k in ("deck", "deck_sha256", "nprocs", "runs")}
+        if self.gpus:
+            self.identity["gpus"] = self.gpus
+        self.recorded = data
+        self.resuming = True
+        return self
+
     # -- the folder -------------------------------------------------------------
     @property
     def manifest(self):
@@ -97,7 +166,7 @@ class Sweep:
             raise LJBreakInputError(
                 f"{f} is not empty and holds no {layout.MANIFEST}: it is not a sweep folder; "
                 f"give a new or empty folder")
-        old = read_json(self.manifest)
+        old = read_manifest(f)
         mine = self.identity
         theirs = {k: old.get(k) for k in mine}
         if mine != theirs:
@@ -168,7 +237,7 @@ class Sweep:
         """Clear an unfinished attempt, write ``params.json`` and ``command.txt``; the argv."""
         rd = self.run_dir(run)
         if rd.exists():  # an unfinished attempt: clear it (nothing finished is in it)
-            _jobs.stop_leftovers(rd)
+            processes.stop_leftovers(rd)
             shutil.rmtree(rd)
         rd.mkdir(parents=True)
         write_atomic(rd / layout.PARAMS, json.dumps(
@@ -179,7 +248,7 @@ class Sweep:
         return cmd
 
     def _start(self, run):
-        return _jobs.start(self.prepare_run(run), self.run_dir(run))
+        return processes.start(self.prepare_run(run), self.run_dir(run))
 
     def record(self, run, rc, wall, timed_out=None):
         """Record a run whose process ended (or was stopped after ``timed_out`` s); its summary."""
@@ -197,7 +266,7 @@ class Sweep:
             runner = read_json(rd / layout.RUNNER, corrupt={})
             reason = (reason or last_error(rd / layout.OUT / scenario.LOG)
                       or last_error(rd / layout.STARTUP) or runner.get("reason")
-                      or _jobs.reason_from_output(rd / layout.STDOUT))
+                      or processes.reason_from_output(rd / layout.STDOUT))
             if not reason and rc == 0:
                 reason = "the runner exited without writing summary.json"
             code = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
@@ -273,7 +342,7 @@ class Sweep:
                     if rc is None and not late:
                         continue
                     if late:
-                        _jobs.stop(proc)
+                        processes.stop(proc)
                         rc = proc.returncode
                     del running[rid]
                     s = self.record(r, rc, time.time() - t0, timed_out=run_timeout if late else None)
@@ -291,7 +360,7 @@ class Sweep:
                 time.sleep(0.1)
         except BaseException:
             for r, proc, _ in running.values():
-                _jobs.stop(proc)
+                processes.stop(proc)
             try:
                 self.write_table()
             except OSError:

@@ -5,7 +5,11 @@ run, :mod:`ljbreak.runner`) or, for a deck run by hand, from its
 ``soil_layer: parameters:`` log line. :class:`RunParams` maps the deck's
 names (``Wb``, ``Heff``, ``xmid``, ...) to fields once; the post-processing,
 the figures and the report take it (or its fields) as arguments and never
-read those files or guess a default themselves.
+read a parameter from those files or guess a default themselves.
+(:func:`ljbreak.postprocess.summarize_run` does read ``runner.json`` for what
+is not a parameter: wall time, versions, the build's flavour.) Not to be
+confused with a run folder's ``params.json``, which the sweep writes: the
+``-var`` values it was given, its label, deck and ranks.
 """
 
 from dataclasses import asdict, dataclass
