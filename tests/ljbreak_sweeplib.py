@@ -19,8 +19,13 @@ DECK = REPO / "inputs" / "soil_layer.in"
 TINY = {"size": "small", "W": "30", "H": "4", "gap": "12", "t_remove": "2", "t_end": "30",
         "dump_dt": "1"}
 
+#: Seconds any one wait of these tests may take: a guard against a hang, never a timing.
+#: CI machines are often loaded (a TINY run that takes 5 s here has taken minutes there),
+#: so a test waits for a state (a file, a process gone, a queue empty), with this limit.
+HANG = 1200
 
-def ljbreak(*args, timeout=300, **kw):
+
+def ljbreak(*args, timeout=HANG, **kw):
     """Run the ``ljbreak`` command (as ``python -m ljbreak``) and return the CompletedProcess."""
     return subprocess.run([sys.executable, "-m", "ljbreak", *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO,
@@ -40,7 +45,7 @@ def tiny_run(folder, preset="weak", nprocs=1, **extra):
     for k, v in {**variables, "outdir": str(folder / "out"),
                  "cache": str(folder.parent / "stage1-cache")}.items():
         cmd += ["--var", k, v]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, stdin=subprocess.DEVNULL,
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=HANG, stdin=subprocess.DEVNULL,
                           env=child_env())
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     return folder
@@ -80,8 +85,11 @@ def runner_processes(folder, parent=None):
     return found
 
 
-def wait_for(pred, timeout):
-    """Poll ``pred`` every 50 ms until it is true (True) or ``timeout`` seconds pass (False)."""
+def wait_for(pred, timeout=HANG):
+    """Poll ``pred`` every 50 ms until it is true (True) or ``timeout`` seconds pass (False).
+
+    ``timeout`` is a guard against a hang (:data:`HANG`); a test waits for a state, not a time.
+    """
     import time
     end = time.time() + timeout
     while time.time() < end:

@@ -19,6 +19,9 @@ import time
 from pathlib import Path
 
 DAEMONS = ("munged", "slurmctld", "slurmd")
+#: squeue's %T of a job that has ended for good (MinJobAge keeps ended jobs listed).
+ENDED = {"COMPLETED", "CANCELLED", "FAILED", "TIMEOUT", "NODE_FAIL", "PREEMPTED", "BOOT_FAIL",
+         "DEADLINE", "OUT_OF_MEMORY"}
 
 
 class ClusterError(RuntimeError):
@@ -47,6 +50,7 @@ class SlurmCluster:
         self.socket = self.root / "munge.socket"
         self.host = socket.gethostname().split(".")[0]
         self.procs = {}
+        self.squeue_error = ""
 
     # -- the daemons ---------------------------------------------------------------
     def _binaries(self):
@@ -122,8 +126,9 @@ PartitionName=debug Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
         raise ClusterError(f"{name} {state}; its log:\n{_tail(self.root / 'log' / f'{name}.out')}"
                            f"\n{_tail(log) if log else ''}")
 
-    def start(self, timeout=60):
-        """Start the three daemons; wait until the node is idle.
+    def start(self, timeout=600):
+        """Start the three daemons; wait until the node is idle (``timeout``: a guard against a
+        hang per daemon; one that exits fails at once).
 
         Raises
         ------
@@ -136,7 +141,7 @@ PartitionName=debug Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
         self._spawn("munged", [bins["munged"], "--foreground", "--force", f"--socket={self.socket}",
                                f"--key-file={r}/munge.key", f"--pid-file={r}/munged.pid",
                                f"--seed-file={r}/munged.seed", f"--log-file={r}/log/munged.log"])
-        self._wait("munged", self.socket.exists, 20, r / "log" / "munged.log")
+        self._wait("munged", self.socket.exists, timeout, r / "log" / "munged.log")
         self._spawn("slurmctld", [bins["slurmctld"], "-D", "-c", "-f", str(self.conf)])
         self._wait("slurmctld", lambda: self._sinfo() is not None, timeout,
                    r / "log" / "slurmctld.log")
@@ -157,8 +162,8 @@ PartitionName=debug Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
         if "slurmd" in self.procs and self.procs["slurmd"].poll() is None:
             subprocess.run(["scancel", "-u", "root"], env=self.env(),
                            capture_output=True, timeout=30)
-            end = time.time() + 20
-            while time.time() < end and self.squeue("%i"):
+            end = time.time() + 120
+            while time.time() < end and not self.idle():
                 time.sleep(0.3)
         for name in reversed(DAEMONS):
             proc = self.procs.pop(name, None)
@@ -176,12 +181,32 @@ PartitionName=debug Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
         """``base`` (default ``os.environ``) with ``SLURM_CONF`` naming this cluster."""
         return {**(os.environ if base is None else base), "SLURM_CONF": str(self.conf)}
 
-    def squeue(self, fmt="%i|%T"):
-        """Lines of ``squeue`` (pending and running array tasks one per line)."""
-        p = subprocess.run(["squeue", "-h", "-r", "-o", fmt], capture_output=True, text=True,
-                           env=self.env(), timeout=30, stdin=subprocess.DEVNULL)
-        return p.stdout.split() if p.returncode == 0 else []
+    def squeue(self, fmt="%i|%T", states=None):
+        """Lines of ``squeue`` (pending, running and completing jobs, or ``states``: squeue's
+        ``-t``; array tasks one per line).
+
+        None when squeue does not answer (a controller busy on a loaded machine times out),
+        which is not an empty queue; the last such error is in :meth:`logs`.
+        """
+        cmd = ["squeue", "-h", "-r", "-o", fmt, *(["-t", states] if states else [])]
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True,
+                               env=self.env(), timeout=60, stdin=subprocess.DEVNULL)
+        except subprocess.TimeoutExpired:
+            self.squeue_error = "squeue: no answer in 60 s"
+            return None
+        if p.returncode != 0:
+            self.squeue_error = p.stderr.strip() or f"squeue: exit status {p.returncode}"
+            return None
+        return p.stdout.split()
+
+    def idle(self):
+        """Has every job ended? squeue answered, and lists each job (ended ones too) as ended:
+        not pending, running or completing (a job's end is not over until its tasks are)."""
+        states = self.squeue("%T", states="all")
+        return states is not None and set(states) <= ENDED
 
     def logs(self):
         """The ends of the daemons' logs, for a failing test's message."""
-        return "\n".join(f"--- {n}\n{_tail(self.root / 'log' / f'{n}.log')}" for n in DAEMONS)
+        text = "\n".join(f"--- {n}\n{_tail(self.root / 'log' / f'{n}.log')}" for n in DAEMONS)
+        return text + (f"\n--- last squeue error: {self.squeue_error}" if self.squeue_error else "")

@@ -18,7 +18,7 @@ import sys
 import pytest
 
 from ljbreak_testlib import FLAVOR, child_env
-from ljbreak_sweeplib import DECK, REPO, TINY, table_without_timing, wait_for
+from ljbreak_sweeplib import DECK, HANG, REPO, TINY, table_without_timing, wait_for
 from slurm_cluster import ClusterError, SlurmCluster
 from test_stage2_resume import result
 
@@ -29,7 +29,7 @@ RUNS = {"weakA": "preset=weak", "longA": "preset=weak t_end=100",
 SWEEP = [*SET, *[a for n, v in RUNS.items() for a in ("--run", f"name={n} {v}")], "--no-progress"]
 
 
-def ljbreak(*args, env=None, timeout=300):
+def ljbreak(*args, env=None, timeout=HANG):
     return subprocess.run([sys.executable, "-m", "ljbreak", *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO,
                           env=env or child_env())
@@ -63,8 +63,10 @@ def _summary(folder, run_id):
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def _wait_idle(cluster, timeout=600):   # a guard against a hang, not a timing
-    assert wait_for(lambda: not cluster.squeue(), timeout), (cluster.squeue(), cluster.logs())
+def _wait_idle(cluster):
+    """Until every job has ended, by squeue's answer: one that fails (it can time out on a
+    busy machine) is no answer, not an empty queue, and a completing job has not ended."""
+    assert wait_for(cluster.idle), (cluster.squeue(states="all"), cluster.logs())
 
 
 def _task_lines(folder, run_id):
@@ -98,12 +100,15 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     second = jobs[ids["longA"]]["job"].split("_")[0]
     assert second != first and jobs[ids["weakB"]]["job"] == f"{second}_3"
 
-    # at once: a local sweep in the folder refuses; status names the jobs
+    # at once: a local sweep in the folder refuses; status names the jobs of the runs not
+    # finished yet (a loaded machine may be slower than the runs: weakA done, badB failed)
     local_here = ljbreak("sweep", out, *SWEEP, "--no-report", env=env)
     assert local_here.returncode == 2 and "queued or running on SLURM" in local_here.stderr
     states, text = _status(out, env)
     assert all(re.search(rf"  (queued|running)  .*\(job {jobs[rid]['job']} [A-Z]+\)$|  done  ",
-                         states[rid]) for rid in ids.values()), text
+                         states[rid]) for rid in ids.values() if rid != ids["badB"]), text
+    assert re.search(rf"  (queued|running)  .*\(job {jobs[ids['badB']]['job']} [A-Z]+\)$"
+                     r"|  failed  .*stack_tmax = 20", states[ids["badB"]]), text
     assert re.search(r"\d+ (queued|running)", text.splitlines()[-1]), text
     # submitted again at once: everything is queued, running or finished, nothing goes twice
     again = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
@@ -113,8 +118,8 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     # cancel longA while its LAMMPS runs
     long_dir = out / "runs" / ids["longA"]
     job = jobs[ids["longA"]]["job"]
-    assert wait_for(lambda: f"{job}|RUNNING" in cluster.squeue()
-                    and (long_dir / "out" / "log.lammps").is_file(), 120), cluster.squeue()
+    assert wait_for(lambda: f"{job}|RUNNING" in (cluster.squeue() or [])
+                    and (long_dir / "out" / "log.lammps").is_file()), cluster.squeue()
     subprocess.run(["scancel", job], env=env, check=True)
     _wait_idle(cluster)
     states, text = _status(out, env)
@@ -166,10 +171,11 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
 
 
 def chain_script():
-    """docs/cluster.md's soil_layer_chain.sh, its #SBATCH resources set for one core here."""
+    """docs/cluster.md's soil_layer_chain.sh, its #SBATCH resources set for one core here (and
+    a time limit no part reaches on a loaded machine: the test cancels part 1 itself)."""
     text = (REPO / "docs" / "cluster.md").read_text()
     script = re.search(r"```bash\n(#!/bin/bash\n# soil_layer_chain\.sh.*?)```", text, re.S).group(1)
-    return re.sub(r"(?m)^#SBATCH .*$", "#SBATCH --job-name=soil-chain --ntasks=1 --time=5", script)
+    return re.sub(r"(?m)^#SBATCH .*$", "#SBATCH --job-name=soil-chain --ntasks=1 --time=60", script)
 
 
 @current_only
@@ -183,12 +189,12 @@ def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
     full = tmp_path / "full"
     p = subprocess.run(["lmp", "-in", DECK, *variables, "-var", "outdir", full, "-var", "cache",
                         tmp_path / "cache", "-log", "none", "-nocite"], capture_output=True,
-                       text=True, env=env, cwd=tmp_path, timeout=300)
+                       text=True, env=env, cwd=tmp_path, timeout=HANG)
     assert p.returncode == 0, p.stdout[-2000:]
     first = subprocess.run(["sbatch", "--parsable", "soil_layer_chain.sh"], capture_output=True,
                            text=True, env=env, cwd=tmp_path, check=True).stdout.strip()
     # the first job ends after its first restart, as at its time limit (SIGTERM, then SIGKILL)
-    assert wait_for(lambda: (run / "part-1" / "restart.200").is_file(), 120), cluster.squeue()
+    assert wait_for(lambda: (run / "part-1" / "restart.200").is_file()), cluster.squeue()
     subprocess.run(["scancel", first], env=env, check=True)
     _wait_idle(cluster)
     assert not (run / "part-1" / "COMPLETED").exists()
