@@ -12,12 +12,11 @@ import re
 import shutil
 import subprocess
 import threading
-import time
 
 import pytest
 
 from ljbreak_testlib import FLAVOR, child_env
-from ljbreak_sweeplib import DECK, TINY, ljbreak, table_without_timing, tiny_run
+from ljbreak_sweeplib import DECK, HANG, TINY, ljbreak, table_without_timing, tiny_run
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 
@@ -28,7 +27,7 @@ def _lmp_tiny(outdir, cache, nprocs=1, **extra):
     cmd = [*mpirun_prefix(nprocs), "lmp", "-in", DECK.name, "-log", "none", "-nocite"]
     for k, v in {**TINY, "preset": "weak", "outdir": outdir, "cache": cache, **extra}.items():
         cmd += ["-var", k, str(v)]
-    return subprocess.run(cmd, cwd=DECK.parent, capture_output=True, text=True, timeout=120,
+    return subprocess.run(cmd, cwd=DECK.parent, capture_output=True, text=True, timeout=HANG,
                           stdin=subprocess.DEVNULL, env=child_env())
 
 
@@ -91,7 +90,7 @@ def test_damaged_cache_fails_the_sweep_run_by_name(tmp_path):
     restart.write_bytes(data)
     (summary,) = out.glob("runs/*/summary.json")
     summary.unlink()                                  # the run is redone on resume
-    p = ljbreak(*args, "--run-timeout", "120")
+    p = ljbreak(*args, "--run-timeout", str(HANG // 2))     # a hang: a "timed out" row
     assert p.returncode == 1, p.stderr[-2000:]
     (row,) = table_without_timing(out / "results.csv")
     assert row["status"] == "failed"
@@ -99,7 +98,7 @@ def test_damaged_cache_fails_the_sweep_run_by_name(tmp_path):
 
 
 HANG_DECK = """\
-variable pause index 600
+variable pause index 86400
 variable outdir index /tmp
 variable cache index /tmp
 shell sleep ${pause}
@@ -110,11 +109,11 @@ def test_a_hanging_run_times_out_and_the_sweep_goes_on(tmp_path):
     deck = tmp_path / "hang.in"
     deck.write_text(HANG_DECK)
     out = tmp_path / "s"
-    t0 = time.time()
-    # 15 s: a run that does nothing takes 4 s on Debian's LAMMPS on a loaded machine
-    p = ljbreak("sweep", out, "--deck", deck, "--grid", "pause=600,0", "--run-timeout", "15",
+    # the run that sleeps a day ends only by the timeout (else ljbreak's HANG guard fails the
+    # test); 60 s for the run that does nothing (2.3 s on Debian's LAMMPS beside two busy
+    # loops on these 2 cores, 4 s seen on a loaded machine), to be over before the timeout
+    p = ljbreak("sweep", out, "--deck", deck, "--grid", "pause=86400,0", "--run-timeout", "60",
                 "--no-report", "--no-progress", "-j", "1")
-    assert time.time() - t0 < 120
     assert p.returncode == 1, p.stderr[-2000:]
     rows = table_without_timing(out / "results.csv")
     assert [r["status"] for r in rows] == ["failed", "ok"]
@@ -318,7 +317,7 @@ def test_more_ranks_than_cores_runs_on_either_mpi():
     for extra in ([], ["--oversubscribe"]):
         p = subprocess.run([shim, "-np", str(n), *extra, "lmp", "-log", "none", "-nocite"],
                            input="units lj\nregion b block 0 4 0 4 0 4\ncreate_box 1 b\n",
-                           capture_output=True, text=True, timeout=120, env=env)
+                           capture_output=True, text=True, timeout=HANG, env=env)
         assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
         grid = re.search(r"(\d+) by (\d+) by (\d+) MPI processor grid", p.stdout)
         assert grid and math.prod(map(int, grid.groups())) == n, p.stdout[-2000:]
@@ -338,12 +337,12 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
-def _fill_when(flag, disk):
-    """Fill ``disk`` as soon as ``flag`` exists (a thread)."""
+def _fill_when(flag, disk, stop):
+    """Fill ``disk`` as soon as ``flag()`` is true (a thread), unless ``stop`` is set first."""
     def fill():
-        end = time.time() + 120
-        while not flag() and time.time() < end:
-            time.sleep(0.02)
+        while not flag():
+            if stop.wait(0.02):
+                return
         with open(disk / "filler", "wb") as f:
             try:
                 while True:
@@ -360,9 +359,11 @@ def test_full_disk_during_a_sweep(small_disk):
     out = small_disk / "s"
     args = ["sweep", out, *SET, "--grid", "preset=weak,strong", "-j", "1", "--no-report",
             "--no-progress", "--set", "dump_bonds=no", "--set", "restart_dt=0"]
-    filler = _fill_when(lambda: any(out.glob("runs/*/summary.json")), small_disk)
+    stop = threading.Event()
+    filler = _fill_when(lambda: any(out.glob("runs/*/summary.json")), small_disk, stop)
     p = ljbreak(*args)
-    filler.join(timeout=130)
+    stop.set()
+    filler.join()
     assert p.returncode == 4, (p.stdout + p.stderr)[-3000:]
     assert "Traceback" not in p.stderr, p.stderr[-3000:]
     last = p.stderr.strip().splitlines()[-1]
