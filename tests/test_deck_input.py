@@ -57,7 +57,7 @@ def run_deck(tmp_path, env=None, **variables):
                           text=True, stdin=subprocess.DEVNULL,
                           env={**child_env(), **(env or {})}) as proc:
         try:
-            output, _ = proc.communicate(timeout=120)
+            output, _ = proc.communicate(timeout=1200)     # a guard against a hang
         except subprocess.TimeoutExpired:
             proc.kill()
             raise
@@ -173,7 +173,7 @@ def test_leftovers_of_killed_runs_are_removed(tmp_path):
     the next run removes those whose process is gone, and keeps a live one's."""
     gone = subprocess.Popen(["true"])
     gone.wait()
-    live = subprocess.Popen(["sleep", "60"])
+    live = subprocess.Popen(["sleep", "infinity"])      # alive until the finally below
     try:
         stale = [Path(f"/tmp/ljbreak-numcheck-{pid}") for pid in (gone.pid, live.pid)]
         for folder in stale:

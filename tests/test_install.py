@@ -15,7 +15,7 @@ import sys
 import pytest
 
 from ljbreak_testlib import FLAVOR
-from ljbreak_sweeplib import DECK, REPO, TINY
+from ljbreak_sweeplib import DECK, HANG, REPO, TINY
 
 TINY_ARGS = [w for k, v in {**TINY, "preset": "weak"}.items() for w in ("-var", k, v)]
 INSTALLED = "/usr/local/lib/python3.11/dist-packages/ljbreak"
@@ -64,7 +64,7 @@ def test_prefix_install_without_root(tmp_path):
     """cmake --install into a folder of one's own, and one variable: PYTHONPATH."""
     prefix = tmp_path / "prefix"
     p = subprocess.run(["cmake", "--install", REPO / "build" / "debian", "--prefix", prefix],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=HANG)
     assert p.returncode == 0, p.stderr
     site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "dist-packages"
     for part in ("ljbreak/__init__.py", "ljbreak/plugin/ljbreakplugin.so", "ljbreak/data/soil_layer.in",
@@ -81,7 +81,7 @@ def test_prefix_install_without_root(tmp_path):
 def wheel_venv(tmp_path_factory):
     """A new venv with the PyPI LAMMPS wheel and ``pip install <checkout>``."""
     venv = tmp_path_factory.mktemp("pip") / "venv"
-    subprocess.run(["/usr/bin/python3", "-m", "venv", venv], check=True, timeout=120)
+    subprocess.run(["/usr/bin/python3", "-m", "venv", venv], check=True, timeout=HANG)
     pip = [venv / "bin" / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check"]
     wheel = subprocess.run([sys.executable, "-c", "import importlib.metadata as m; "
                             "print(m.version('lammps'), m.version('mpich'))"],

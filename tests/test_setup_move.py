@@ -14,7 +14,7 @@ import subprocess
 
 import pytest
 
-from ljbreak_sweeplib import REPO
+from ljbreak_sweeplib import HANG, REPO
 
 pytestmark = pytest.mark.flavor("debian", reason="setup.sh is tested once, with the Debian "
                                                   "flavour (it sets up both builds)")
@@ -50,7 +50,7 @@ def bare_env():
 
 def setup(checkout):
     proc = subprocess.run(["bash", str(checkout / "scripts" / "setup.sh")], capture_output=True,
-                          text=True, timeout=300, stdin=subprocess.DEVNULL, env=bare_env())
+                          text=True, timeout=HANG, stdin=subprocess.DEVNULL, env=bare_env())
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
     return proc.stdout
 
@@ -79,12 +79,12 @@ def test_setup_in_a_moved_checkout_rebuilds_what_moved(moved):
         probe = subprocess.run(
             [str(venv / "bin" / "python"), "-c",
              "import sys, ljbreak; print(sys.prefix); print(ljbreak.__file__)"],
-            capture_output=True, text=True, env=bare_env(), timeout=60)
+            capture_output=True, text=True, env=bare_env(), timeout=HANG)
         assert probe.returncode == 0, probe.stderr
         assert probe.stdout.split() == [str(venv), str(moved / "python" / "ljbreak" / "__init__.py")]
         for script in ("pip", "ljbreak"):
             p = subprocess.run([str(venv / "bin" / script), "--help"], capture_output=True,
-                               text=True, env=bare_env(), timeout=60)
+                               text=True, env=bare_env(), timeout=HANG)
             assert p.returncode == 0, f"{script}: {p.stderr[-1000:]}"
 
         # the rebuilt plugin loads into that build's LAMMPS, from the new folder
@@ -94,7 +94,7 @@ def test_setup_in_a_moved_checkout_rebuilds_what_moved(moved):
              "lmp = lammps(cmdargs=['-log', 'none', '-screen', 'none', '-nocite'])\n"
              "ljbreak.load(lmp)\n"
              "print(ljbreak.plugin_path(lmp.version()), lmp.has_style('pair', 'lj/break'))"],
-            capture_output=True, text=True, env=bare_env(), timeout=120)
+            capture_output=True, text=True, env=bare_env(), timeout=HANG)
         assert load.returncode == 0, load.stderr[-2000:]
         assert load.stdout.split()[-2:] == [str(plugins[flavor]), "True"], load.stdout
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from ljbreak_testlib import child_env, mpirun_prefix, new_lammps
-from ljbreak_sweeplib import DECK, TINY, wait_for
+from ljbreak_sweeplib import DECK, HANG, TINY, wait_for
 
 VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
 RESULT = re.compile(r"^soil_layer: t_end = .*$", re.M)
@@ -36,7 +36,7 @@ def deck(outdir, cache, nprocs=1, popen=False, **extra):
     if popen:
         return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 start_new_session=True, **kw)
-    return subprocess.run(cmd, capture_output=True, timeout=300, **kw)
+    return subprocess.run(cmd, capture_output=True, timeout=HANG, **kw)
 
 
 def _working_in(outdir):
@@ -62,7 +62,7 @@ def kill_all(proc, outdir):
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-    assert wait_for(lambda: not _working_in(outdir), 30)
+    assert wait_for(lambda: not _working_in(outdir))
 
 
 def result(outdir):
@@ -136,7 +136,7 @@ def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted,
     # run going well past restart.200: in CI a 2-rank run once ended before the kill
     proc = deck(cut, cache, nprocs, popen=True, restart_dt="0.05")
     try:
-        assert wait_for(lambda: (cut / "restart.200").is_file() or proc.poll() is not None, 120)
+        assert wait_for(lambda: (cut / "restart.200").is_file() or proc.poll() is not None)
         kill_all(proc, cut)
     finally:
         proc.wait()

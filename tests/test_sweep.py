@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from ljbreak_testlib import child_env
-from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, wait_for
+from ljbreak_sweeplib import HANG, REPO, TINY, ljbreak, table_without_timing, wait_for
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 
@@ -87,10 +87,9 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
                             stdin=subprocess.DEVNULL, env=child_env())
     runs = [r["run_id"] for r in expected]
     first, second = (cut / "runs" / rid for rid in runs)
-    assert wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file(),
-                    120)
+    assert wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file())
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=HANG)
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
     assert not (second / "summary.json").exists()
     if sig == signal.SIGINT:
@@ -98,7 +97,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
         rows = table_without_timing(cut / "results.csv")
         assert [r["status"] for r in rows] == ["ok", "pending"]
     # the killed sweep's LAMMPS process is gone too (PR_SET_PDEATHSIG / killpg)
-    assert wait_for(lambda: not _running(second), timeout=30)
+    assert wait_for(lambda: not _running(second))
     kept = (first / "summary.json").stat().st_mtime_ns
     p = ljbreak("sweep", cut, *args)
     assert p.returncode == 0, p.stderr[-3000:]

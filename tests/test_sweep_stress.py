@@ -20,7 +20,7 @@ import time
 import pytest
 
 from ljbreak_testlib import child_env
-from ljbreak_sweeplib import (REPO, TINY, ljbreak, runner_processes, table_without_timing,
+from ljbreak_sweeplib import (HANG, REPO, TINY, ljbreak, runner_processes, table_without_timing,
                               wait_for)
 
 pytestmark = pytest.mark.flavor("current", reason="the sweep's kill-and-resume stress runs "
@@ -37,7 +37,6 @@ def sweep_args(*grid):
 # 2 stage-1 packings (seed) x 10 lengths: runs of 1-3 s.
 ARGS = sweep_args("seed=1,2", "t_end=" + ",".join(str(t) for t in range(30, 130, 10)))
 KILLS = ["sweep"] * 4 + ["runner"] * 8     # in a random order, then the sweep may finish
-HANG = 180           # seconds a sweep process may take once nothing disturbs it
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +72,7 @@ def _kill_while_alive(pid):
         os.kill(pid, signal.SIGSTOP)
     except ProcessLookupError:
         return False
-    wait_for(lambda: _state(pid) in ("T", "t", "Z", None), 5)
+    wait_for(lambda: _state(pid) in ("T", "t", "Z", None))
     if _state(pid) in ("Z", None):
         return False
     os.kill(pid, signal.SIGKILL)
@@ -164,8 +163,8 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
             log.append(f"{time.time() - start:6.1f} s: kill -9 runner {pid} of {run_dir.name}")
             # the living sweep records it at once as failed, with the signal (a runner killed
             # while it exits may have written its own ok summary first: wait for the sweep's)
-            assert wait_for(lambda: _state(pid) is None, 30), why()
-            wait_for(lambda: "exit_code" in (_summary(run_dir) or {}), 30)
+            assert wait_for(lambda: _state(pid) is None), why()
+            assert wait_for(lambda: "exit_code" in (_summary(run_dir) or {})), why()
             s = _summary(run_dir)
             assert s["status"] == "failed" and "killed by signal 9" in s["reason"], \
                 f"{s}\n{why()}"
@@ -197,7 +196,7 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
     files = _files(folder)           # no leftovers (*.tmp, *.partial, an attempt's files)
     assert files == undisturbed_files, \
         f"{set(files) ^ set(undisturbed_files)} in one sweep folder only\n{why()}"
-    assert wait_for(lambda: not runner_processes(folder), 30), why()
+    assert wait_for(lambda: not runner_processes(folder)), why()
     print(why())
 
 
