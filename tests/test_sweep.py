@@ -82,9 +82,12 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
     expected = uninterrupted_table
 
     cut = tmp_path / "cut"
+    # SIGINT at its default, as in a terminal: a suite started in the background (CI, `&`)
+    # inherits it ignored, and the sweep would then rightly run on to the end
     proc = subprocess.Popen([sys.executable, "-m", "ljbreak", "sweep", str(cut), *args], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            stdin=subprocess.DEVNULL, env=child_env())
+                            stdin=subprocess.DEVNULL, env=child_env(),
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     runs = [r["run_id"] for r in expected]
     first, second = (cut / "runs" / rid for rid in runs)
     assert wait_for(lambda: (first / "summary.json").is_file() and (second / "params.json").is_file())
