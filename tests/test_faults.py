@@ -192,6 +192,8 @@ def test_a_hand_run_deck_folder_is_analysable(tiny_weak_run, tmp_path):
                 "first_break_time", "outcome", "N", "D", "a", "gap"):
         assert mine[key] == theirs[key], key
     assert mine["H"] == pytest.approx(theirs["H"], rel=1e-5)    # the log prints it with %.6g
+    # the version from the log's "lj/break v... (git ...)" line, as the sweep's from the library
+    assert mine["plugin_version"] == theirs["plugin_version"] != "unknown"
 
 
 # ---------------------------------------------------------------- damaged files read back

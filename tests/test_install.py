@@ -114,8 +114,8 @@ def test_pip_installed_package_needs_no_checkout(wheel_venv, tmp_path):
             "lmp = ljbreak.load(lammps(cmdargs=['-log', 'none', '-screen', 'none'])); "
             "print(lmp.has_style('pair', 'lj/break'), s.DECK, ljbreak.__file__)")
     # the wheel's Python module finds MPICH's libmpi.so.12 only on LD_LIBRARY_PATH (its lmp
-    # launcher sets it); the plugin needs nothing
-    p = run([python, "-c", code], tmp_path, tmp_path, LD_LIBRARY_PATH=str(wheel_venv / "lib"))
+    # launcher sets it): import ljbreak loads it as the launcher finds it; nothing is set here
+    p = run([python, "-c", code], tmp_path, tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     ok, deck, where = p.stdout.split()
     assert ok == "True" and str(REPO) not in deck + where
@@ -125,6 +125,18 @@ def test_pip_installed_package_needs_no_checkout(wheel_venv, tmp_path):
                         p.stdout), p.stdout + p.stderr
     p = run([wheel_venv / "bin" / "ljbreak", "variables"], tmp_path, tmp_path)
     assert p.returncode == 0 and "preset" in p.stdout, p.stderr
+
+
+@current_only
+def test_the_ljbreak_command_of_a_pip_install_runs_a_sweep(wheel_venv, tmp_path):
+    """The installed ``ljbreak`` command, nothing set by hand (no LD_LIBRARY_PATH): a sweep."""
+    out = tmp_path / "sweep"
+    p = run([wheel_venv / "bin" / "ljbreak", "sweep", out, "--set", "preset=weak",
+             *(w for k, v in TINY.items() for w in ("--set", f"{k}={v}")), "--no-report",
+             "--no-progress"], tmp_path, tmp_path)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
+    (summary,) = out.glob("runs/*/summary.json")
+    assert '"status": "ok"' in summary.read_text()
 
 
 @current_only

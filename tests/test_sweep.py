@@ -217,6 +217,33 @@ def test_status_and_report_read_a_folder_alike(tmp_path):
             _error(ljbreak(command, folder), f"{folder}", words)
 
 
+@pytest.mark.python_only
+def test_a_lammps_that_does_not_start_is_named(tmp_path):
+    """The pip route without MPICH found: the sweep says LAMMPS does not start, not that the
+    deck refuses the values, and writes nothing."""
+    fake = tmp_path / "fake" / "lammps"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text(
+        "class lammps:\n    def __init__(self, *a, **k):\n"
+        "        raise OSError('libmpi.so.12: cannot open shared object file')\n")
+    env = {**child_env(), "PYTHONPATH": f"{fake.parent}:{os.environ.get('PYTHONPATH', '')}"}
+    out = tmp_path / "s"
+    p = subprocess.run([sys.executable, "-m", "ljbreak", "sweep", str(out), *SET], cwd=REPO,
+                       env=env, capture_output=True, text=True, timeout=120)
+    _error(p, "cannot start LAMMPS's Python module", "libmpi.so.12", "nothing was written")
+    assert "refuses" not in p.stderr and not out.exists()
+
+
+@pytest.mark.python_only
+def test_help_shows_the_options_a_newcomer_needs():
+    top = ljbreak("--help").stdout
+    for option in ("--gpu", "--run-timeout", "--retry-failed", "--launcher", "--no-movie"):
+        assert option in top, option
+    report = ljbreak("report", "--help").stdout
+    for option, words in (("--times", "snapshot figures"), ("--no-movie", "no GIF")):
+        assert re.search(rf"^  {option}\b.*{words}", report, re.M), report
+
+
 def _copy(tiny_weak_run, tmp_path):
     rd = tmp_path / "run"
     shutil.copytree(tiny_weak_run, rd)

@@ -3,15 +3,20 @@
 ::
 
     ljbreak sweep OUT [--file sweep.toml] [--grid D=0.1,0.3] [--run "name=weak preset=weak"]
-                      [--set size=small] [-j JOBS] [--np RANKS] [--deck DECK]
+                      [--set size=small] [-j JOBS] [--np RANKS] [--gpu G] [--deck DECK]
+                      [--run-timeout SECONDS] [--retry-failed] [--no-report] [--no-movie]
     ljbreak presets OUT [--size default]    the shipped parameter sets (weak, medium, strong)
-    ljbreak report OUT [--times 20,40,60]   figures and report.md/.html of a sweep folder
+    ljbreak report OUT [--times 20,40,60] [--no-movie]
+                                            figures and report.md/.html of a sweep folder
     ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
     ljbreak check FILE...                   check LAMMPS dumps and logs
     ljbreak variables [--deck DECK]         the deck's overridable variables
     ljbreak status OUT                      each run: queued, running, done, failed
     ljbreak sweep|presets OUT ... --scheduler slurm [--partition P] [--time T] [--nodes N]
-                      [--account A] [--sbatch 'OPTS']   submit as a SLURM job array
+                      [--account A] [--sbatch 'OPTS'] [--launcher auto|srun|mpirun]
+                                            submit as a SLURM job array
+
+``ljbreak COMMAND --help`` lists every option of a command.
 
 Exit status: 0 all runs ok (``check``: every file whole); 1 some runs
 failed (recorded in results.csv); 2 bad input (``check``: a damaged,
@@ -105,11 +110,12 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
     from .precheck import check_values
     from .sweep import Sweep
 
-    if args.gpu:
-        from .runner import gpu_package_missing
-        why = gpu_package_missing()
-        if why:
-            raise LJBreakInputError(f"--gpu {args.gpu}: {why}")
+    from .runner import lammps_problem
+
+    why = lammps_problem(gpu=bool(args.gpu))   # before the deck's checks, which need LAMMPS too
+    if why:
+        raise LJBreakInputError((f"--gpu {args.gpu}: " if args.gpu else "") + why
+                                + " (nothing was written)")
     if args.scheduler == "slurm":
         opts = _slurm_options(args, nprocs)
         slurm.check(opts)
@@ -287,9 +293,15 @@ def _sweep_options(p):
     p.add_argument("--no-progress", action="store_true", help="one line per run, no progress bar")
     p.add_argument("--retry-failed", action="store_true", help="redo runs recorded as failed")
     p.add_argument("--no-report", action="store_true", help="no figures and report")
-    p.add_argument("--no-movie", action="store_true", help="no GIF")
-    p.add_argument("--times", help="snapshot times, comma-separated (default: t_remove to the end)")
+    _report_options(p)
     _scheduler_options(p)
+
+
+def _report_options(p):
+    p.add_argument("--times", metavar="T1,T2,...",
+                   help="times of the snapshot figures, comma-separated (default: from t_remove "
+                        "to the end)")
+    p.add_argument("--no-movie", action="store_true", help="no GIF of the first run's frames")
 
 
 def parser():
@@ -315,9 +327,8 @@ def parser():
     _sweep_options(s)
     s.set_defaults(func=cmd_presets)
     s = sub.add_parser("report", help="figures and report of a sweep folder")
-    s.add_argument("folder")
-    s.add_argument("--times")
-    s.add_argument("--no-movie", action="store_true")
+    s.add_argument("folder", help="a sweep folder (ljbreak sweep OUT)")
+    _report_options(s)
     s.set_defaults(func=cmd_report)
     s = sub.add_parser("analyse", help="post-process one run folder")
     s.add_argument("run_dir")

@@ -24,6 +24,38 @@ FIX = ("pip install <path to the ljbreak source> (PyPI LAMMPS), or cmake --insta
 FIX_CHECKOUT = "bash scripts/setup.sh"
 
 
+def preload_mpich():
+    """Load the PyPI ``mpich`` package's ``libmpi.so.12``, as the wheel's ``lmp`` finds it.
+
+    The wheel's ``liblammps.so`` needs MPICH's ``libmpi.so.12``, which pip puts in the
+    venv's ``lib/``; the wheel's ``lmp`` launcher adds that folder to ``LD_LIBRARY_PATH``
+    before it starts LAMMPS, but a Python process started without it cannot (the loader
+    reads ``LD_LIBRARY_PATH`` once, at start). Loading the library first (``RTLD_GLOBAL``)
+    satisfies ``liblammps.so``'s dependency by its name, and the folder goes on
+    ``LD_LIBRARY_PATH`` for child processes, as the launcher does. Without the ``mpich``
+    package (Debian's LAMMPS, Open MPI, a LAMMPS built from source) nothing happens.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The library loaded.
+    """
+    from importlib import metadata
+    try:
+        files = metadata.files("mpich") or []
+    except metadata.PackageNotFoundError:
+        return None
+    found = [f for f in files if f.name == "libmpi.so.12"]  # (libmpi.so: a linker script)
+    if not found:
+        return None
+    path = Path(found[0].locate()).resolve()
+    ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+    paths = [p for p in os.environ.get("LD_LIBRARY_PATH", "").split(":") if p]
+    if str(path.parent) not in paths:
+        os.environ["LD_LIBRARY_PATH"] = ":".join([*paths, str(path.parent)])
+    return path
+
+
 def installed_plugin_dir():
     """The ``lammps.plugins`` entry point: the folder of the installed plugin.
 

@@ -131,6 +131,8 @@ class LogData:
     path : pathlib.Path
     version : str or None
         E.g. ``"29 Sep 2021"`` or ``"22 Jul 2025 - Update 4"``.
+    plugin_version : str or None
+        What ``pair_style lj/break`` printed of itself, e.g. ``"0.1.0 (git afa70b3b42f4)"``.
     blocks : list of ThermoBlock
     errors : list of str
         ``ERROR`` lines, in order.
@@ -145,6 +147,7 @@ class LogData:
 
     path: Path
     version: str = None
+    plugin_version: str = None
     blocks: list = field(default_factory=list)
     errors: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
@@ -243,6 +246,8 @@ def parse_log(text, path=None):
     else:  # a log opened by the deck's "log" command: the deck prints the version itself
         m = re.search(r"^\w+: LAMMPS (\d{8})\b", text, re.M)
         log.version = m.group(1) if m else None
+    m = re.search(r"^lj/break v(\S+ \(git \S+\)), built for LAMMPS", text, re.M)
+    log.plugin_version = m.group(1) if m else None
     header = rows = None
 
     def close(complete):

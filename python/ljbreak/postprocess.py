@@ -18,6 +18,7 @@ checks that they are whole, reads the stage-2 thermo data from the log
 
 import json
 import re
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from .dumpio import open_dump, read_bond_dump, read_frames
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .logio import last_error, read_log
+from .parts import joined_dumps, run_parts
 from .runparams import RunParams
 from .series import RunResults
 
@@ -113,48 +115,60 @@ def _check_thermo_end(log, time, p):
             f"(any summary.json already there is kept)")
 
 
-def obstacle(out, p, log):
-    """The obstacle at t = 0 and the part of it that the deck deletes at ``t_remove``.
+def obstacle(path, p, logs):
+    """The obstacle at t = 0 (dump ``path``) and the part of it that the deck deletes at
+    ``t_remove``.
 
     The deck deletes the particles of its region block ``|x - xmid| <= gap/2``
-    (bounds included); the count is checked against the log's own line.
+    (bounds included); the count is checked against the line of the log (of
+    ``logs``, the run's parts) that says so.
 
     Returns
     -------
     (numpy.ndarray, numpy.ndarray, numpy.ndarray)
         x, y and the removed mask.
     """
-    path = out / scenario.OBSTACLE
     (frame,) = read_frames(path, item="ATOMS")
     x, y = frame["x"], frame["y"]
     removed = np.abs(x - p.xmid) <= 0.5 * p.gap + 1e-9 * max(1.0, p.W)
-    m = re.search(scenario.REMOVED_LINE, log.path.read_text(errors="replace"), re.M)
-    if m and int(m.group(1)) != int(removed.sum()):
-        raise LJBreakInputError(f"{path}: {int(removed.sum())} obstacle particles lie within "
-                                f"gap/2 of xmid, but the log says {m.group(1)} were removed")
+    for log in logs:
+        m = re.search(scenario.REMOVED_LINE, log.path.read_text(errors="replace"), re.M)
+        if m and int(m.group(1)) != int(removed.sum()):
+            raise LJBreakInputError(f"{path}: {int(removed.sum())} obstacle particles lie within "
+                                    f"gap/2 of xmid, but the log says {m.group(1)} were removed")
     return x, y, removed
 
 
-def analyse(out, p, log, th):
-    """Run the analyses on a finished outdir; (summary numbers, :class:`RunResults`)."""
-    u, columns = open_dump(out / scenario.FRAMES, dt=p.dt, mass=p.m,
+def joined_thermo(logs, parts, dt):
+    """:func:`stage2_thermo` of a run's parts as one series: each part's rows before the
+    step its successor continued from, then the successor's."""
+    series = [stage2_thermo(log, dt) for log in logs]
+    stops = [after.start for after in parts[1:]] + [None]
+    keep = [np.ones(len(th["step"]), bool) if stop is None else th["step"] < stop
+            for th, stop in zip(series, stops)]
+    return {k: np.concatenate([th[k][m] for th, m in zip(series, keep)]) for k in series[0]}
+
+
+def analyse(frames, bonds_file, obstacle_file, p, logs, th):
+    """Run the analyses on a finished run's dumps (joined over its parts, :mod:`ljbreak.parts`);
+    (summary numbers, :class:`RunResults`)."""
+    u, columns = open_dump(frames, dt=p.dt, mass=p.m,
                            required=("id", "type", "x", "y", "z", "damage"), extra=("damage",))
     soil = u.atoms
-    check_dump_end(out / scenario.FRAMES, u.trajectory[-1].time, p.t_end, p.dump_dt, p.dt)
+    check_dump_end(frames, u.trajectory[-1].time, p.t_end, p.dump_dt, p.dt)
     # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
     box = np.array([p.W, 1e6, 1e6, 90, 90, 90])
     sag = MidspanSag(soil, x_mid=p.xmid, width=2 * p.a).run()
     profile = LayerProfile(soil, n_bins=40).run()
     damage = DamageMap(soil, cutoff=p.b, method="columns", grid=(60, 8), columns=columns).run()
     snaps = Snapshots(soil, width=p.W, columns=columns).run()
-    bonds_file = out / scenario.BONDS
-    if bonds_file.is_file():
+    if bonds_file is not None:
         bonds = read_bond_dump(bonds_file, D=p.D, a=p.a)
         frag = Fragments(soil, cutoff=p.b, method="dumped", bonds=bonds,
                          min_size=MIN_FRAGMENT).run()
     else:  # dump_bonds no: rebuild the network from the t = 0 frame
         frag = Fragments(soil, cutoff=p.b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
-    ox, oy, removed = obstacle(out, p, log)
+    ox, oy, removed = obstacle(obstacle_file, p, logs)
     results = RunResults(
         thermo_time=th["time"], thermo_sag=th["sag"], thermo_broken=th["broken"],
         thermo_intact=th["intact"], thermo_kinetic=th["kinetic"],
@@ -206,13 +220,20 @@ def summarize_run(run_dir, write=True):
     runner = read_json(run_dir / layout.RUNNER)
     _check_finished(out, run_dir)
     p = RunParams.from_run_dir(run_dir)
-    log = read_log(out / scenario.LOG)
-    th = stage2_thermo(log, p.dt)
+    parts = run_parts(out)                     # one, unless continued with -var resume
+    # (an earlier part's log ends where its job was stopped)
+    logs = [read_log(part.folder / scenario.LOG, allow_truncated=part is not parts[-1])
+            for part in parts]
+    log = logs[-1]
+    th = joined_thermo(logs, parts, p.dt)
     time, broken, intact, sag = th["time"], th["broken"], th["intact"], th["sag"]
     _check_thermo_end(log, time, p)
     after = time >= p.t_remove - 1e-9
     first = np.nonzero(broken > 0)[0]
-    numbers, results = analyse(out, p, log, th)
+    with tempfile.TemporaryDirectory(prefix="ljbreak-parts-") as joined:
+        numbers, results = analyse(joined_dumps(parts, scenario.FRAMES, joined),
+                                   joined_dumps(parts, scenario.BONDS, joined),
+                                   parts[0].folder / scenario.OBSTACLE, p, logs, th)
     total = intact[-1] + broken[-1]
     summary = {
         "status": "ok",
@@ -230,7 +251,10 @@ def summarize_run(run_dir, write=True):
         "energy_drift_before_removal": float(np.ptp(th["budget"][~after])) if (~after).any() else None,
         "wall_time": runner.get("wall_time"),
         "lammps_version": log.version or str(runner.get("lammps_version", "")),
-        "plugin_version": runner.get("plugin_version", "unknown"),
+        # the log's own line (a deck run by hand has no runner.json), else the library's
+        "plugin_version": next((lg.plugin_version for lg in reversed(logs) if lg.plugin_version),
+                               None) or runner.get("plugin_version") or "unknown",
+        "parts": len(parts),
         "flavor": runner.get("flavor", ""),
         **numbers,
     }

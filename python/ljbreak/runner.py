@@ -99,21 +99,24 @@ def gpu_args(gpus):
     return ["-sf", "gpu", "-pk", "gpu", str(gpus), "neigh", "no"] if gpus else []
 
 
-def gpu_package_missing():
-    """None if this environment's LAMMPS has the GPU package, else why not.
+def lammps_problem(gpu=False):
+    """None if this environment's LAMMPS Python module starts (with ``gpu``: and has the
+    GPU package), else what is wrong, in words.
 
     Asked in a child process: a LAMMPS instance in the sweep's own process
     would leave MPI settings in its environment that confuse later mpiruns.
     """
-    code = ("from lammps import lammps\n"
+    code = ("import ljbreak\n"        # (it loads the wheel's MPICH: ljbreak.loader.preload_mpich)
+            "from lammps import lammps\n"
             "lmp = lammps(cmdargs=['-log', 'none', '-screen', 'none', '-nocite'])\n"
             "print('GPU' in lmp.installed_packages, lmp.version())")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
                        stdin=subprocess.DEVNULL)
     words = p.stdout.split()
     if p.returncode != 0 or not words:
-        return f"cannot start LAMMPS's Python module: {(p.stderr.strip().splitlines() or ['?'])[-1]}"
-    if words[0] != "True":
+        return (f"cannot start LAMMPS's Python module ({sys.executable}): "
+                f"{(p.stderr.strip().splitlines() or ['?'])[-1]}")
+    if gpu and words[0] != "True":
         return (f"this LAMMPS ({words[1]}) has no GPU package: build the gpu flavour "
                 f"(bash scripts/setup.sh gpu) and run inside scripts/with-lammps gpu")
     return None

@@ -1,0 +1,72 @@
+"""``ljbreak analyse`` of a run continued with ``-var resume``: the parts read as one run.
+
+A TINY run's copy is cut back as a job's time limit would leave it (no COMPLETED, its log
+and newest restart cut at t = 8, its frames and bond dumps running on to t_end: the
+overlap the join must drop) and continued into a second part
+(``test_stage2_resume.deck``). ``ljbreak analyse`` on the second part must give the
+uninterrupted run's summary: the same frames, thermo rows and bonds, joined in time order
+once each, the obstacle from the first part, the plugin version from the logs.
+"""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from ljbreak.series import RunResults
+from ljbreak_sweeplib import ljbreak
+from test_stage2_resume import deck, whole_restart
+
+EXACT = ("N", "D", "a", "gap", "t_remove", "t_end", "broken_bonds", "broken_fraction",
+         "broken_before_removal", "first_break_time", "fragments", "debris_particles",
+         "n_frames", "outcome", "plugin_version", "lammps_version")
+
+
+def cut_back(full, cut, step):
+    """A copy of the finished outdir ``full`` as if killed while it wrote restart.<step>."""
+    shutil.copytree(full, cut)
+    for name in ("COMPLETED", "final.restart"):
+        (cut / name).unlink()
+    for p in cut.glob("restart.*"):
+        if int(p.suffix[1:]) > step:
+            p.unlink()
+    data = (cut / f"restart.{step}").read_bytes()
+    (cut / f"restart.{step}").write_bytes(data[:len(data) // 2])
+    log = (cut / "log.lammps").read_text().splitlines(keepends=True)
+    end = next(k for k, s in enumerate(log) if s.split()[:1] == [str(step)])
+    (cut / "log.lammps").write_text("".join(log[:end]))
+
+
+def test_analyse_reads_a_continued_run_as_one(tmp_path):
+    cache = tmp_path / "cache"
+    full = tmp_path / "full"
+    p = deck(full, cache)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    cut_back(full, tmp_path / "part-1", 1600)
+    assert whole_restart(tmp_path / "part-1") == 1400
+    part2 = tmp_path / "part-2"
+    p = deck(part2, cache, resume=tmp_path / "part-1")
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    assert not (part2 / "obstacle.lammpstrj").exists()       # what analyse stumbled on
+
+    summaries = {}
+    for name, folder in (("full", full), ("parts", part2)):
+        p = ljbreak("analyse", folder)
+        assert p.returncode == 0, p.stderr[-3000:]
+        summaries[name] = json.loads((folder / "summary.json").read_text())
+    whole, parts = summaries["full"], summaries["parts"]
+    assert (whole["parts"], parts["parts"]) == (1, 2)
+    assert whole["plugin_version"] != "unknown"
+    for key in EXACT:
+        assert parts[key] == whole[key], key
+    # stage 2 after the restart is the same run to ~1e-13 (docs/soil_layer.md), not bitwise
+    for key in ("final_sag", "peak_sag", "mean_damage", "energy_drift_before_removal"):
+        assert parts[key] == pytest.approx(whole[key], rel=1e-9, abs=1e-12), key
+    series = {n: RunResults.load(f / "series.npz") for n, f in (("full", full), ("parts", part2))}
+    for key in ("thermo_time", "frame_time", "n_fragments", "obstacle_removed"):
+        np.testing.assert_array_equal(getattr(series["parts"], key), getattr(series["full"], key),
+                                      err_msg=key)
+    np.testing.assert_allclose(series["parts"].thermo_sag, series["full"].thermo_sag,
+                               rtol=1e-9, atol=1e-12)
+    assert np.all(np.diff(series["parts"].frame_time) > 0)  # in time order, once each
