@@ -229,7 +229,7 @@ def test_a_lammps_that_does_not_start_is_named(tmp_path):
     env = {**child_env(), "PYTHONPATH": f"{fake.parent}:{os.environ.get('PYTHONPATH', '')}"}
     out = tmp_path / "s"
     p = subprocess.run([sys.executable, "-m", "ljbreak", "sweep", str(out), *SET], cwd=REPO,
-                       env=env, capture_output=True, text=True, timeout=120)
+                       env=env, capture_output=True, text=True, timeout=HANG)
     _error(p, "cannot start LAMMPS's Python module", "libmpi.so.12", "nothing was written")
     assert "refuses" not in p.stderr and not out.exists()
 
