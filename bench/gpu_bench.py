@@ -4,17 +4,24 @@
 Run in the gpu flavour (``scripts/setup.sh gpu``):
 
     scripts/with-lammps gpu python bench/gpu_bench.py [--atoms 10000,40000] [--repeats 3]
-        [--cpu-ranks 1] [--atom-steps 4e7] [--out build/bench-gpu]
+        [--gpu-ranks 1] [--cpu-ranks 1] [--atom-steps 4e7] [--out build/bench-gpu]
+        [--work DIR] [--compare] [--quick]
 
 The scenes and decks are bench_pair.py's (2D triangular lattice, a = 1, NVE,
 skin 0.3; ``intact``: periodic, nothing breaks; ``fracturing``: pre-stretched
 and pulled apart, bonds break during the timed run). Variants, one ``lmp``
 process each, interleaved repeat by repeat in a rotating order:
 
-  ljbreak-gpu   lj/break with ``-sf gpu -pk gpu 1 neigh no`` (lj/break/gpu)
+  ljbreak-gpu   lj/break with ``-sf gpu -pk gpu 1 neigh no`` (lj/break/gpu), on each
+                of --gpu-ranks MPI ranks sharing the one device
   ljcut-gpu     lj/cut at cutoff b with the same switches (lj/cut/gpu): the
-                device reference, no bonds
-  ljbreak-cpu   CPU lj/break on --cpu-ranks MPI ranks (newton on)
+                device reference, no bonds, on the same rank counts
+  ljbreak-cpu   CPU lj/break on each of --cpu-ranks MPI ranks (newton on)
+
+A variant on N ranks is named "VARIANT npN". --compare (the device run's smoke test) adds
+|F| to the thermo rows, ten of them per timed run, and compares lj/break/gpu with CPU
+lj/break on the same rank count row by row: relative energy and |F| differences, and the
+broken-bond series, which must be the same; it ends with one verdict line.
 
 Per run: atom-steps/s of the timed run (atoms x steps/s); the share of the
 GPU package's transfers in its loop time (``Data Transfer`` + ``Neighbor
@@ -67,16 +74,18 @@ def device_block(text):
     return out
 
 
-def run_variant(variant, scene, c, folder, cpu_ranks, timeout):
-    """One lmp process; the numbers of its timed run."""
+def run_variant(variant, scene, c, folder, nprocs, timeout, fnorm=False):
+    """One lmp process of ``variant`` on ``nprocs`` ranks; the numbers of its timed run."""
     folder.mkdir(parents=True, exist_ok=True)
     deck = folder / "in.bench"
     # the plugin by PLUGIN's own command (the gpu flavour has it), not through the
     # load line's embedded Python, which a machine without Debian's Python lacks
     text = make_deck(scene, "ljcut" if variant == "ljcut-gpu" else "ljbreak", c)
+    if fnorm:   # |F| in the rows, and every row at full precision for the comparison
+        text = text.replace("thermo_style custom step temp pe etotal", "thermo_style custom step temp pe fnorm etotal")
+        text = text.replace("thermo_modify norm no lost error", "thermo_modify norm no lost error format float %.16g")
     deck.write_text(text.replace(LOAD_LINE, f"plugin load {os.environ['LJBREAK_PLUGIN']}"))
     gpu = variant.endswith("-gpu")
-    nprocs = 1 if gpu else cpu_ranks
     cmd = [*mpirun_prefix(nprocs), "lmp", "-nocite", "-in", deck.name, "-log", "log.lammps",
            "-screen", "screen.txt"]
     if gpu:
@@ -109,48 +118,83 @@ def run_variant(variant, scene, c, folder, cpu_ranks, timeout):
     return res
 
 
-def summarize(runs, variants):
-    """Per variant: spreads of the measures; ratios of lj/break/gpu, paired by repeat."""
+def labels(variants, gpu_ranks, cpu_ranks):
+    """(label, variant, ranks) of every run of a case: "ljbreak-gpu np4" and so on."""
+    return [(f"{v} np{n}", v, n) for v in variants for n in (gpu_ranks if v.endswith("-gpu") else cpu_ranks)]
+
+
+def summarize(runs):
+    """Per label: spreads of the measures; ratios, paired by repeat: lj/break/gpu over
+    lj/cut/gpu on the same ranks, and the fastest lj/break/gpu over the fastest CPU
+    lj/break (the GPU against the same machine's cores)."""
     out = {}
-    for v in variants:
-        rs = runs[v]
-        out[v] = {key: spread([r.get(key) for r in rs])
-                  for key in ("atom_steps_per_s", "transfer_share", "device_bytes_per_atom",
-                              "host_bytes_per_atom")}
-        out[v]["broken_timed"] = spread([r["bonds"].get("broken_timed") for r in rs])
-    for other in ("ljcut-gpu", "ljbreak-cpu"):
-        if "ljbreak-gpu" in runs and other in runs:
-            out[f"ljbreak-gpu/{other}"] = spread(
-                [a["atom_steps_per_s"] / b["atom_steps_per_s"]
-                 for a, b in zip(runs["ljbreak-gpu"], runs[other])])
+    for label, rs in runs.items():
+        out[label] = {key: spread([r.get(key) for r in rs])
+                      for key in ("atom_steps_per_s", "transfer_share", "device_bytes_per_atom",
+                                  "host_bytes_per_atom")}
+        out[label]["broken_timed"] = spread([r["bonds"].get("broken_timed") for r in rs])
+
+    def paired(a, b):
+        return spread([x["atom_steps_per_s"] / y["atom_steps_per_s"] for x, y in zip(runs[a], runs[b])])
+
+    for label in runs:
+        other = label.replace("ljbreak-gpu", "ljcut-gpu")
+        if label.startswith("ljbreak-gpu") and other in runs:
+            out[f"{label} / {other}"] = paired(label, other)
+
+    def fastest(prefix):
+        have = [k for k in runs if k.startswith(prefix) and runs[k] and out[k]["atom_steps_per_s"]]
+        return max(have, key=lambda k: out[k]["atom_steps_per_s"]["median"]) if have else None
+
+    gpu, cpu = fastest("ljbreak-gpu"), fastest("ljbreak-cpu")
+    if gpu and cpu:
+        out[f"fastest: {gpu} / {cpu}"] = paired(gpu, cpu)
     return out
+
+
+def compare(gpu, cpu):
+    """lj/break/gpu's thermo rows against CPU lj/break's on the same deck: the largest
+    relative differences of the energy and of |F|, and whether the broken-bond series agree."""
+    h = gpu["thermo_header"]
+    assert h == cpu["thermo_header"], (h, cpu["thermo_header"])
+    g, c = (list(zip(*r["thermo_rows"])) for r in (gpu, cpu))
+
+    def rel(name):
+        i = h.index(name)
+        return max(abs(x - y) / max(abs(y), 1e-300) for x, y in zip(g[i], c[i]))
+
+    broken = h.index("c_pb[2]")
+    return dict(rows=len(g[0]), pe=rel("PotEng"), fnorm=rel("Fnorm"),
+                same_breaks=list(g[broken]) == list(c[broken]), broken_end=c[broken][-1])
 
 
 def markdown(results, args):
     lines = [f"# GPU benchmark ({results['device']})", "",
              f"`{results['command']}`", "",
-             f"CPU lj/break on {args.cpu_ranks} MPI rank(s); median (min–max) of "
-             f"{args.repeats} interleaved repeats.", "",
+             f"Median (min–max) of {args.repeats} interleaved repeats; npN: N MPI ranks (sharing "
+             "the one device for the gpu variants).", "",
              "| atoms | scene | variant | Matom-step/s | transfer share | device B/atom "
              "| host B/atom | broken in timed run |",
              "|---|---|---|---|---|---|---|---|"]
-    ratios = ["", "| atoms | scene | lj/break/gpu ÷ lj/cut/gpu | lj/break/gpu ÷ CPU lj/break |",
-              "|---|---|---|---|"]
+    ratios = ["", "| atoms | scene | ratio of atom-steps/s | median (min–max) |", "|---|---|---|---|"]
     scale = dict(median=1e-6, min=1e-6, max=1e-6)
     for case in results["cases"]:
         s = case["summary"]
-        for v in results["variants"]:
-            speed = s[v]["atom_steps_per_s"]
+        for label in case["runs"]:
+            speed = s[label]["atom_steps_per_s"]
             speed = {k: speed[k] * scale[k] for k in scale} if speed else None
-            share = s[v]["transfer_share"]
-            lines.append(f"| {case['atoms']} | {case['scene']} | {v} | {text(speed)} | "
-                         f"{text(share, '{:.1%}')} | {text(s[v]['device_bytes_per_atom'], '{:.0f}')} | "
-                         f"{text(s[v]['host_bytes_per_atom'], '{:.0f}')} | "
-                         f"{text(s[v]['broken_timed'], '{:.0f}')} |")
-        ratios.append(f"| {case['atoms']} | {case['scene']} | "
-                      f"{text(s.get('ljbreak-gpu/ljcut-gpu'))} | "
-                      f"{text(s.get('ljbreak-gpu/ljbreak-cpu'))} |")
-    return "\n".join(lines + ratios) + "\n"
+            share = s[label]["transfer_share"]
+            lines.append(f"| {case['atoms']} | {case['scene']} | {label} | {text(speed)} | "
+                         f"{text(share, '{:.1%}')} | {text(s[label]['device_bytes_per_atom'], '{:.0f}')} | "
+                         f"{text(s[label]['host_bytes_per_atom'], '{:.0f}')} | "
+                         f"{text(s[label]['broken_timed'], '{:.0f}')} |")
+        ratios += [f"| {case['atoms']} | {case['scene']} | {k} | {text(v)} |" for k, v in s.items() if " / " in k]
+    compared = ["", "| atoms | scene | ranks | rows | max rel. diff. energy | max rel. diff. abs(F) | "
+                "same broken-bond series | broken at the end |", "|---|---|---|---|---|---|---|---|"]
+    compared += [f"| {case['atoms']} | {case['scene']} | {n} | {d['rows']} | {d['pe']:.2e} | {d['fnorm']:.2e} | "
+                 f"{'yes' if d['same_breaks'] else 'NO'} | {d['broken_end']:.0f} |"
+                 for case in results["cases"] for n, d in case.get("compare", {}).items()]
+    return "\n".join(lines + ratios + (compared if len(compared) > 2 else [])) + "\n"
 
 
 def device_name():
@@ -170,73 +214,108 @@ def main(argv=None):
     ap.add_argument("--scenes", default=",".join(SCENES))
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--cpu-ranks", type=int, default=1, help="MPI ranks of CPU lj/break")
+    ap.add_argument("--gpu-ranks", default="1", help="comma-separated MPI rank counts of the gpu variants")
+    ap.add_argument("--cpu-ranks", default="1", help="comma-separated MPI rank counts of CPU lj/break")
+    ap.add_argument("--compare", action="store_true",
+                    help="also compare lj/break/gpu with CPU lj/break row by row (the smoke test)")
+    ap.add_argument("--tolerance", type=float, default=None,
+                    help="largest relative energy and |F| difference for --compare "
+                         "(default 1e-10 in double precision, 1e-4 mixed)")
+    ap.add_argument("--work", default=None, help="folder for the runs (default OUT/work)")
     ap.add_argument("--atom-steps", type=float, default=4e7, help="work per timed run")
     ap.add_argument("--steps", type=int, default=None, help="timed steps (overrides --atom-steps)")
     ap.add_argument("--seed", type=int, default=4928459)
     ap.add_argument("--timeout", type=float, default=3600, help="per run, seconds")
     ap.add_argument("--out", default=str(REPO / "build" / "bench-gpu"))
     ap.add_argument("--quick", action="store_true",
-                    help="smoke test: 4,000 atoms, 500 steps, one repeat, fracturing pre-stretch "
-                         "1.06 as bench_pair.py's (the suite runs it)")
+                    help="the suite's test: 4,000 atoms, 500 steps, one repeat, fracturing pre-stretch "
+                         "1.06 as bench_pair.py's, with --compare")
     args = ap.parse_args(argv)
     if os.environ.get("LJBREAK_FLAVOR") != "gpu":
         sys.exit("run inside scripts/with-lammps gpu")
     if args.quick:
-        args.atoms, args.steps, args.repeats = "4000", 500, 1
+        args.atoms, args.steps, args.repeats, args.compare = "4000", 500, 1, True
     out = Path(args.out)
+    work = Path(args.work) if args.work else out / "work"
     variants = [v for v in args.variants.split(",") if v]
+    ranks = {k: [int(n) for n in getattr(args, f"{k}_ranks").split(",")] for k in ("gpu", "cpu")}
+    prec = os.environ.get("LJBREAK_GPU_PREC", "double")
+    tolerance = args.tolerance or (1e-10 if prec == "double" else 1e-4)
     failures = []
-    results = dict(device=device_name(), variants=variants, cases=[], failures=failures,
+    results = dict(device=device_name(), variants=variants, ranks=ranks, tolerance=tolerance, cases=[],
+                   failures=failures,
                    command=" ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
-                   prec=os.environ.get("LJBREAK_GPU_PREC", "double"))
+                   prec=prec)
     for atoms in [int(float(a)) for a in args.atoms.split(",")]:
         for scene in [s for s in args.scenes.split(",") if s]:
             c, n = scene_size(atoms, args.atom_steps, args.steps)
             c.update(seed=args.seed, prestrain=1.06 if args.quick else 1.05, rate=0.004)
-            runs = {v: [] for v in variants}
+            if args.compare:
+                c["thermo"] = max(1, c["steps"] // 10)
+            todo = labels(variants, ranks["gpu"], ranks["cpu"])
+            runs = {label: [] for label, _, _ in todo}
             for rep in range(args.repeats):
-                order = variants[rep % len(variants):] + variants[:rep % len(variants)]
-                for v in order:
+                for label, v, nprocs in todo[rep % len(todo):] + todo[:rep % len(todo)]:
                     try:
-                        r = run_variant(v, scene, c, out / f"{n}-{scene}-{v}-{rep}",
-                                        args.cpu_ranks, args.timeout)
+                        r = run_variant(v, scene, c, work / f"{n}-{scene}-{v}-np{nprocs}-{rep}",
+                                        nprocs, args.timeout, fnorm=args.compare)
                     except (RuntimeError, subprocess.TimeoutExpired, OSError) as exc:
-                        failures.append(f"{n} atoms {scene} {v} repeat {rep + 1}: {exc}")
+                        failures.append(f"{n} atoms {scene} {label} repeat {rep + 1}: {exc}")
                         print(f"[gpu_bench] FAILED {failures[-1]}", flush=True)
                         continue
-                    failures += [f"{n} atoms {scene} {v} repeat {rep + 1}: {p}"
+                    failures += [f"{n} atoms {scene} {label} repeat {rep + 1}: {p}"
                                  for p in check_run(scene, v.split("-")[0], r, c)]
-                    runs[v].append(r)
-                    print(f"[gpu_bench] {n} atoms {scene} {v} repeat {rep + 1}/{args.repeats}: "
+                    runs[label].append(r)
+                    print(f"[gpu_bench] {n} atoms {scene} {label} repeat {rep + 1}/{args.repeats}: "
                           f"{r['atom_steps_per_s'] / 1e6:.3g} Matom-step/s"
                           + (f", transfers {r['transfer_share']:.1%}"
                              if r.get("transfer_share") is not None else ""), flush=True)
-            results["cases"].append(dict(atoms=n, scene=scene, steps=c["steps"],
-                                         summary=summarize(runs, variants), runs=runs))
+            case = dict(atoms=n, scene=scene, steps=c["steps"], summary=summarize(runs), runs=runs)
+            if args.compare:
+                case["compare"] = {k: compare(runs[f"ljbreak-gpu np{k}"][0], runs[f"ljbreak-cpu np{k}"][0])
+                                   for k in sorted(set(ranks["gpu"]) & set(ranks["cpu"]))
+                                   if runs.get(f"ljbreak-gpu np{k}") and runs.get(f"ljbreak-cpu np{k}")}
+            for label in runs.values():
+                for r in label:
+                    r.pop("thermo_rows", None)
+            results["cases"].append(case)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(results, indent=1, default=str))
     (out / "results.md").write_text(markdown(results, args))
     print(markdown(results, args))
     print(f"[gpu_bench] {out}/results.md, results.json")
+    if args.compare:
+        agree = [d for case in results["cases"] for d in case.get("compare", {}).values()]
+        worst = max((max(d["pe"], d["fnorm"]) for d in agree), default=float("nan"))
+        ok = bool(agree) and worst <= tolerance and all(d["same_breaks"] for d in agree) and not failures
+        print(f"[gpu_bench] SMOKE {'PASS' if ok else 'FAIL'}: {len(agree)} comparisons of lj/break/gpu with CPU "
+              f"lj/break on {results['device']} ({prec}): largest relative difference {worst:.2e} "
+              f"(tolerance {tolerance:g}), broken-bond series "
+              f"{'the same' if all(d['same_breaks'] for d in agree) else 'DIFFERENT'}, {len(failures)} failed runs")
     return report_check(out, "gpu_bench", expected_ranges(results), failures)
 
 
 def expected_ranges(results):
-    """Every variant ran at a finite positive speed; lj/break/gpu breaks as many bonds as
-    CPU lj/break in the same scene (within 2 %: the same forces in another summation order)
-    and its speed is within a factor 100 of both references (PoCL is a CPU device)."""
+    """Every run went at a finite positive speed; every ratio is within a factor 100 of one
+    (PoCL is a CPU device; a GPU is faster, not 100 times); lj/break/gpu on N ranks breaks as
+    many bonds as CPU lj/break on N (within 2 %: the same forces in another summation order);
+    with --compare, the energies and |F| agree to the tolerance, the break series exactly."""
     values = {}
     for case in results["cases"]:
         s, tag = case["summary"], f"{case['atoms']} {case['scene']}"
-        for v in results["variants"]:
-            values[f"{tag} {v} atom-steps/s"] = ((s[v]["atom_steps_per_s"] or {}).get("median"), 1.0, 1e12)
-        for ratio in ("ljbreak-gpu/ljcut-gpu", "ljbreak-gpu/ljbreak-cpu"):
-            if ratio in s:
-                values[f"{tag} {ratio}"] = ((s[ratio] or {}).get("median"), 0.01, 100.0)
-        gpu, cpu = (s.get(v, {}).get("broken_timed") for v in ("ljbreak-gpu", "ljbreak-cpu"))
-        if gpu and cpu and cpu["median"]:
-            values[f"{tag} broken bonds gpu / cpu"] = (gpu["median"] / cpu["median"], 0.98, 1.02)
+        for label in case["runs"]:
+            values[f"{tag} {label} atom-steps/s"] = ((s[label]["atom_steps_per_s"] or {}).get("median"), 1.0, 1e12)
+        for key, ratio in s.items():
+            if " / " in key:
+                values[f"{tag} {key}"] = ((ratio or {}).get("median"), 0.01, 100.0)
+        for n in results["ranks"]["gpu"]:
+            gpu, cpu = (s.get(f"{v} np{n}", {}).get("broken_timed") for v in ("ljbreak-gpu", "ljbreak-cpu"))
+            if gpu and cpu and cpu["median"]:
+                values[f"{tag} np{n} broken bonds gpu / cpu"] = (gpu["median"] / cpu["median"], 0.98, 1.02)
+        for n, d in case.get("compare", {}).items():
+            values[f"{tag} np{n} compare: rel. energy difference"] = (d["pe"], 0.0, results["tolerance"])
+            values[f"{tag} np{n} compare: rel. abs(F) difference"] = (d["fnorm"], 0.0, results["tolerance"])
+            values[f"{tag} np{n} compare: same broken-bond series"] = (float(d["same_breaks"]), 1, 1)
     return values
 
 

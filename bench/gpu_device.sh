@@ -1,24 +1,31 @@
 #!/usr/bin/env bash
-# The GPU benchmark on a machine with an NVIDIA GPU and no internet (issue 13):
-# 2D lattices of 10^5, 10^6 and 10^7 atoms, intact and fracturing, lj/break/gpu
-# against lj/cut/gpu and CPU lj/break on all cores with MPI (bench/gpu_bench.py).
+# The GPU benchmark on a lent machine with an NVIDIA GPU and no network (issues 13, 17):
+# lj/break/gpu against CPU lj/break and stock lj/cut/gpu (bench/gpu_bench.py), from a pack
+# built here.
 #
-#   bash bench/gpu_device.sh pack     here, after scripts/setup.sh gpu: gathers the
-#                                     gpu flavour's LAMMPS, the plugin and every shared
-#                                     library they need that is not glibc's, with Open
-#                                     MPI's runtime, into build/gpu-device/ (< 64 MiB)
-#   bash bench/gpu_device.sh run [quick | ARGS]  there, from the repository root with
-#                                     build/gpu-device carried: checks the OpenCL
-#                                     device, runs the benchmark, writes $OUT/bench-gpu;
-#                                     ARGS replace gpu_bench.py's sizes; "quick" is
-#                                     gpu_bench.py --quick on 2 CPU ranks, which the suite
-#                                     runs here on PoCL from a copy of the pack
-#                                     (tests/test_gpu_bench.py)
-# LJBREAK_GPU_PACK=DIR names another pack folder than build/gpu-device, for both.
+#   bash bench/gpu_device.sh pack        here, after scripts/setup.sh gpu: the gpu flavour's
+#                                        LAMMPS, the plugin, Open MPI with PMIx and every
+#                                        shared library they need that is not glibc's, into
+#                                        build/gpu-device/ (< 64 MiB; carry it)
+#   bash bench/gpu_device.sh run smoke   there (<= 90 s): 10^5 atoms, intact and fracturing,
+#                                        lj/break/gpu against CPU lj/break row by row
+#                                        (energy, |F|, the broken-bond series); one verdict
+#   bash bench/gpu_device.sh run main    there (<= 6 min): 10^6 atoms, intact and fracturing,
+#                                        lj/break/gpu and lj/cut/gpu on 1, 4, 8, 16 ranks
+#                                        sharing the GPU, CPU lj/break on 1, 2, 4, 8, 16
+#   bash bench/gpu_device.sh run quick   the suite's test, here on PoCL from a copy of the
+#                                        pack (tests/test_gpu_bench.py): 4,000 atoms
+#   bash bench/gpu_device.sh run ARGS    gpu_bench.py with these arguments
 #
-# NVIDIA's OpenCL comes with the driver (libnvidia-opencl.so.1), listed by an .icd
-# file under /etc/OpenCL/vendors; where none is, one is written into a private
-# OCL_ICD_VENDORS folder. Not yet run on a GPU: see docs/gpu.md.
+# Results: $OUT/bench-gpu/ (results.md, results.json, check.json, run.log: 4 files; the runs'
+# folders go to a temporary folder). LJBREAK_GPU_PACK=DIR names another pack folder.
+#
+# The pack's programs are wrappers that give only themselves the pack's library path, Open
+# MPI's OPAL_PREFIX and PMIx's install prefix: the machine's own python3 (which runs
+# gpu_bench.py) keeps its environment. NVIDIA's OpenCL comes with the driver
+# (libnvidia-opencl.so.1), listed by an .icd file in /etc/OpenCL/vendors; where there is
+# none, the library is looked for in ldconfig's cache, LD_LIBRARY_PATH, /usr/local/nvidia/lib*
+# and /usr/lib/x86_64-linux-gnu, and named in a private OCL_ICD_VENDORS folder.
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -30,22 +37,41 @@ say() { echo "[gpu_device] $*"; }
 # glibc's own libraries: the machine's, never carried
 system_lib() { [[ $1 =~ ^(libc|libm|libdl|librt|libpthread|ld-linux-x86-64|linux-vdso)\. ]]; }
 
+# wrapper NAME DIR: DIR/NAME runs libexec/NAME of the pack with the pack's environment
+wrapper() {
+    local name=$1 dir=$2 up
+    up=$(realpath --relative-to="$pack/$dir" "$pack")
+    cat > "$pack/$dir/$name" <<EOF
+#!/bin/sh
+root=\$(cd "\$(dirname "\$(readlink -f "\$0")")/$up" && pwd)
+LD_LIBRARY_PATH=\$root/lib:\$root/usr/lib/$multiarch/openmpi/lib\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}
+OPAL_PREFIX=\$root/usr PMIX_INSTALL_PREFIX=\$root/usr/lib/$multiarch/pmix2
+export LD_LIBRARY_PATH OPAL_PREFIX PMIX_INSTALL_PREFIX
+exec "\$root/libexec/$name" "\$@"
+EOF
+    chmod +x "$pack/$dir/$name"
+}
+
 pack() {
-    local lmpdir=$repo/build/lammps-gpu/double ompi=/usr/lib/$multiarch/openmpi
+    local lmpdir=$repo/build/lammps-gpu/double libdir=/usr/lib/$multiarch
     [[ -x $lmpdir/lmp && -f build/gpu/ljbreakplugin.so ]] ||
         { echo "[gpu_device] build the gpu flavour first: scripts/setup.sh gpu" >&2; exit 1; }
     rm -rf "$pack"
-    mkdir -p "$pack/bin" "$pack/lib" "$pack/usr/bin" "$pack/usr/lib/$multiarch" "$pack/usr/share"
-    cp "$lmpdir/lmp" "$lmpdir/ocl_get_devices" "$pack/bin/"
+    mkdir -p "$pack/bin" "$pack/lib" "$pack/libexec" "$pack/usr/bin" "$pack/usr/lib/$multiarch" "$pack/usr/share"
+    cp "$lmpdir/lmp" "$lmpdir/ocl_get_devices" "$pack/libexec/"
+    cp -L /usr/bin/orterun /usr/bin/orted "$pack/libexec/"
     cp -L "$lmpdir/liblammps.so.0" build/gpu/ljbreakplugin.so "$pack/lib/"
-    # Open MPI finds its daemon, components and help texts below OPAL_PREFIX, in Debian's layout
-    cp -a "$ompi" "$pack/usr/lib/$multiarch/"
+    # Open MPI finds its components and help texts below OPAL_PREFIX, PMIx its plugins below
+    # PMIX_INSTALL_PREFIX, in Debian's layout
+    cp -a "$libdir/openmpi" "$libdir/pmix2" "$pack/usr/lib/$multiarch/"
     rm -rf "$pack/usr/lib/$multiarch/openmpi/include"
     cp -a /usr/share/openmpi "$pack/usr/share/"
-    cp -L /usr/bin/orterun /usr/bin/orted "$pack/usr/bin/"
-    cp -L /usr/bin/orterun "$pack/usr/bin/mpirun"
+    for name in lmp ocl_get_devices; do wrapper "$name" bin; done
+    for name in orterun orted; do wrapper "$name" usr/bin; done
+    ln -s orterun "$pack/usr/bin/mpirun"
+    ln -s ../usr/bin/orterun "$pack/bin/mpirun"
     # every library those need, transitively, except glibc's
-    local objects=("$pack"/bin/* "$pack"/usr/bin/* "$pack"/lib/*.so* $(find "$pack/usr/lib" -name '*.so*'))
+    local objects=("$pack"/libexec/* "$pack"/lib/*.so* $(find "$pack/usr/lib" -name '*.so*'))
     { ldd "${objects[@]}" 2>/dev/null || true; } | awk '$2 == "=>" && $3 ~ /^\// {print $3}' | sort -u |
         while read -r lib; do
             system_lib "${lib##*/}" || [[ -e $pack/lib/${lib##*/} ]] || cp -L "$lib" "$pack/lib/"
@@ -53,37 +79,54 @@ pack() {
     say "packed $(du -sh "$pack" | cut -f1) into $pack (carry it: build/gpu-device)"
 }
 
+# the first libnvidia-opencl.so.1 that the loader's cache, LD_LIBRARY_PATH or the usual
+# driver folders hold (empty if none)
+nvidia_opencl() {
+    local dirs=() d cache
+    cache=$(ldconfig -p 2>/dev/null || true)     # whole, then parsed: no pipe for SIGPIPE to break
+    d=$(awk '/libnvidia-opencl\.so\.1 / {print $NF}' <<<"$cache")
+    [[ -n $d ]] && dirs+=("$(dirname "${d%%$'\n'*}")")
+    IFS=: read -r -a extra <<<"${LD_LIBRARY_PATH:-}"
+    dirs+=("${extra[@]}" /usr/local/nvidia/lib64 /usr/local/nvidia/lib /usr/lib/$multiarch /usr/lib64)
+    for d in "${dirs[@]}"; do
+        [[ -n $d && -e $d/libnvidia-opencl.so.1 ]] && { echo "$d/libnvidia-opencl.so.1"; return; }
+    done
+}
+
 run() {
-    local args=("$@")
-    ((${#args[@]})) || args=(--atoms 1e5,1e6,1e7 --cpu-ranks "$(nproc)" --atom-steps 1e9)
-    [[ ${args[*]} != quick ]] || args=(--quick --cpu-ranks 2)
+    local args=("$@") work
+    case ${args[*]:-} in
+        smoke) args=(--compare --atoms 1e5 --steps 200 --gpu-ranks 1 --cpu-ranks 1) ;;
+        main) args=(--atoms 1e6 --atom-steps 1e8 --gpu-ranks 1,4,8,16 --cpu-ranks 1,2,4,8,16) ;;
+        quick) args=(--quick --cpu-ranks 1,2) ;;
+        "") echo "usage: bash bench/gpu_device.sh run smoke|main|quick|GPU_BENCH_ARGS" >&2; exit 2 ;;
+    esac
     [[ -x $pack/bin/lmp ]] || { echo "[gpu_device] no $pack: run 'bench/gpu_device.sh pack' first" >&2; exit 1; }
     local out=${OUT:-$repo/build}/bench-gpu
-    export PATH=$pack/bin:$pack/usr/bin:$PATH
-    export LD_LIBRARY_PATH=$pack/lib:$pack/usr/lib/$multiarch/openmpi/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
-    export OPAL_PREFIX=$pack/usr
+    work=$(mktemp -d "${TMPDIR:-/tmp}/ljbreak-gpu-runs.XXXXXX")
+    export PATH=$pack/bin:$pack/usr/bin:$PATH       # usr/bin: orted, which a singleton starts
     export PYTHONPATH=$repo/python
     export LJBREAK_FLAVOR=gpu LJBREAK_PLUGIN=$pack/lib/ljbreakplugin.so LAMMPS_PLUGIN_PATH=$pack/lib
     export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
     if ! ls /etc/OpenCL/vendors/*.icd >/dev/null 2>&1 && [[ -z ${OCL_ICD_VENDORS:-} ]]; then
         local icd
-        # the whole list into awk (an awk that exits early would kill ldconfig: SIGPIPE
-        # under pipefail)
-        icd=$(ldconfig -p | awk '/libnvidia-opencl\.so\.1 / && !found {print $NF; found = 1}')
-        [[ -n $icd ]] || { echo "[gpu_device] no OpenCL ICD and no libnvidia-opencl.so.1" >&2; exit 1; }
-        mkdir -p "$pack/vendors"
-        echo "$icd" > "$pack/vendors/nvidia.icd"
-        export OCL_ICD_VENDORS=$pack/vendors
+        icd=$(nvidia_opencl)
+        [[ -n $icd ]] || { echo "[gpu_device] no OpenCL ICD in /etc/OpenCL/vendors and no libnvidia-opencl.so.1" \
+                                "(ldconfig, LD_LIBRARY_PATH, /usr/local/nvidia/lib*, /usr/lib/$multiarch)" >&2; exit 1; }
+        mkdir -p "$work/vendors"
+        echo "$icd" > "$work/vendors/nvidia.icd"
+        export OCL_ICD_VENDORS=$work/vendors
+        say "OpenCL: $icd (no .icd file in /etc/OpenCL/vendors)"
     fi
     say "glibc $(ldd --version | head -1 | awk '{print $NF}') (the pack was built on 2.36)"
-    nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv || true
+    nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv 2>/dev/null || true
     ocl_get_devices
     mkdir -p "$out"
-    python3 bench/gpu_bench.py --repeats 1 "${args[@]}" --out "$out" 2>&1 | tee "$out/run.log"
+    python3 bench/gpu_bench.py --repeats 1 "${args[@]}" --out "$out" --work "$work" 2>&1 | tee "$out/run.log"
 }
 
 case ${1:-} in
     pack) pack ;;
     run) shift; run "$@" ;;
-    *) echo "usage: bash bench/gpu_device.sh pack|run" >&2; exit 2 ;;
+    *) echo "usage: bash bench/gpu_device.sh pack | run smoke|main|quick|GPU_BENCH_ARGS" >&2; exit 2 ;;
 esac

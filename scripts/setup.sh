@@ -27,8 +27,9 @@ apt_packages=(lammps liblammps-dev python3-lammps openmpi-bin libopenmpi-dev
               python3-venv python3-pip dpkg-dev cmake ninja-build g++ git xz-utils munge slurm-wlm
               valgrind)
 # the gpu flavour: OpenCL's loader and headers, PoCL (a CPU OpenCL device), Python headers
+# (bubblewrap: the sandbox in which tests/test_gpu_bench.py runs the device pack)
 [[ ${1:-} != gpu ]] || apt_packages+=(ocl-icd-opencl-dev opencl-headers pocl-opencl-icd
-                                      clinfo python3-dev)
+                                      clinfo python3-dev bubblewrap)
 missing=()
 for p in "${apt_packages[@]}"; do
     status=$(dpkg-query -W -f='${db:Status-Abbrev}' "$p" 2>/dev/null || true)

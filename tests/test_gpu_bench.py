@@ -1,5 +1,6 @@
 """The GPU benchmarks' quick modes on the gpu flavour (PoCL here): bench/gpu_bench.py, and
-bench/gpu_device.sh, the one prepared command for a GPU machine, from a copy of its pack.
+bench/gpu_device.sh, the prepared command for a GPU machine, from a copy of its pack inside
+a sandbox that hides this machine's Open MPI, PMIx and LAMMPS.
 
 A GPU machine is lent for a few minutes at most, so the device run must not fail there for
 a reason this machine could have shown: both are judged by gpu_bench.py's own check
@@ -12,7 +13,7 @@ import sys
 
 import pytest
 
-from ljbreak_benchlib import BENCH, assert_check, run
+from ljbreak_benchlib import BENCH, assert_check, run, sandbox
 
 pytestmark = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 PACK_LIMIT = 64 * 2**20     # what the device tool carries
@@ -25,7 +26,12 @@ def test_gpu_bench_quick(tmp_path):
 
 def test_gpu_device_run_quick_from_a_copy_of_the_pack(tmp_path):
     """pack, copy the pack elsewhere (as the device tool does), then ``run quick`` from the
-    copy: its LAMMPS, plugin and Open MPI, 2 CPU ranks beside lj/break/gpu."""
+    copy in the sandbox: its LAMMPS, plugin, Open MPI and PMIx, lj/break/gpu against CPU
+    lj/break row by row, and CPU lj/break on 2 ranks through the pack's mpirun."""
+    hidden = run([*sandbox(), "sh", "-c", "! lmp -h >/dev/null 2>&1 && ! /usr/bin/orterun --version >/dev/null 2>&1 "
+                  "&& [ -z \"$(find /usr/lib/x86_64-linux-gnu/openmpi /usr/lib/x86_64-linux-gnu/pmix2 -mindepth 1)\" ] "
+                  "&& echo hidden"])
+    assert hidden.stdout == "hidden\n", f"the sandbox shows this machine's MPI or LAMMPS: {hidden}"
     pack, copy, out = tmp_path / "pack", tmp_path / "carried", tmp_path / "out"
     env = dict(os.environ, LJBREAK_GPU_PACK=str(pack))
     proc = run(["bash", "bench/gpu_device.sh", "pack"], env=env)
@@ -35,5 +41,8 @@ def test_gpu_device_run_quick_from_a_copy_of_the_pack(tmp_path):
     shutil.copytree(pack, copy, symlinks=True)
     shutil.rmtree(pack)
     env.update(LJBREAK_GPU_PACK=str(copy), OUT=str(out))
-    proc = run(["bash", "bench/gpu_device.sh", "run", "quick"], env=env)
+    proc = run([*sandbox(), "bash", "bench/gpu_device.sh", "run", "quick"], env=env)
     assert_check(out / "bench-gpu", "gpu_bench.py", proc)
+    assert "SMOKE PASS" in proc.stdout and "ljbreak-cpu np2" in (out / "bench-gpu" / "results.md").read_text()
+    assert sorted(p.name for p in (out / "bench-gpu").iterdir()) == [
+        "check.json", "results.json", "results.md", "run.log"]     # the device tool returns 8 files
