@@ -225,6 +225,8 @@ def main(argv=None):
     ap.add_argument("--atom-steps", type=float, default=4e7, help="work per timed run")
     ap.add_argument("--steps", type=int, default=None, help="timed steps (overrides --atom-steps)")
     ap.add_argument("--seed", type=int, default=4928459)
+    ap.add_argument("--prestrain", type=float, default=None,
+                    help="fracturing: x stretch before the run (default 1.05; 1.06 with --quick)")
     ap.add_argument("--timeout", type=float, default=3600, help="per run, seconds")
     ap.add_argument("--out", default=str(REPO / "build" / "bench-gpu"))
     ap.add_argument("--quick", action="store_true",
@@ -249,7 +251,7 @@ def main(argv=None):
     for atoms in [int(float(a)) for a in args.atoms.split(",")]:
         for scene in [s for s in args.scenes.split(",") if s]:
             c, n = scene_size(atoms, args.atom_steps, args.steps)
-            c.update(seed=args.seed, prestrain=1.06 if args.quick else 1.05, rate=0.004)
+            c.update(seed=args.seed, prestrain=args.prestrain or (1.06 if args.quick else 1.05), rate=0.004)
             if args.compare:
                 c["thermo"] = max(1, c["steps"] // 10)
             todo = labels(variants, ranks["gpu"], ranks["cpu"])

@@ -96,8 +96,8 @@ nvidia_opencl() {
 run() {
     local args=("$@") work
     case ${args[*]:-} in
-        smoke) args=(--compare --atoms 1e5 --steps 200 --gpu-ranks 1 --cpu-ranks 1) ;;
-        main) args=(--atoms 1e6 --atom-steps 1e8 --gpu-ranks 1,4,8,16 --cpu-ranks 1,2,4,8,16) ;;
+        smoke) args=(--compare --atoms 1e5 --steps 500 --prestrain 1.06 --gpu-ranks 1 --cpu-ranks 1) ;;
+        main) args=(--atoms 1e6 --steps 500 --prestrain 1.06 --gpu-ranks 1,4,8,16 --cpu-ranks 1,2,4,8,16) ;;
         quick) args=(--quick --cpu-ranks 1,2) ;;
         "") echo "usage: bash bench/gpu_device.sh run smoke|main|quick|GPU_BENCH_ARGS" >&2; exit 2 ;;
     esac
