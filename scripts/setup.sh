@@ -157,12 +157,12 @@ if [[ -f CMakeLists.txt ]]; then
     # line imports ljbreak in LAMMPS's python) works in any shell: the package, the
     # plugin and the deck into /usr/local/lib/python3.11/dist-packages/ljbreak (on Debian's
     # sys.path). Without root: cmake --install build/debian --prefix DIR, and
-    # PYTHONPATH=DIR/lib/python3.11/dist-packages (README). LJBREAK_NO_SYSTEM_INSTALL=1 skips it.
+    # PYTHONPATH=DIR/lib/python3.11/dist-packages (docs/install.md). LJBREAK_NO_SYSTEM_INSTALL=1 skips it.
     if ((EUID == 0)) && [[ -z ${LJBREAK_NO_SYSTEM_INSTALL:-} ]]; then
         say "install debian: ljbreak with its plugin into /usr/local/lib/python3.11/dist-packages"
         cmake --install build/debian --prefix /usr/local >/dev/null
     else
-        say "install debian: skipped (not root, or LJBREAK_NO_SYSTEM_INSTALL); see README, Installing"
+        say "install debian: skipped (not root, or LJBREAK_NO_SYSTEM_INSTALL); see docs/install.md"
     fi
 else
     say "no CMakeLists.txt yet: plugin not built"

@@ -20,7 +20,7 @@ if not (CHECKOUT / "CMakeLists.txt").is_file() or not (CHECKOUT / "plugin").is_d
 
 #: What fixes a missing plugin, for an installed package and for a checkout.
 FIX = ("pip install <path to the ljbreak source> (PyPI LAMMPS), or cmake --install "
-       "<build folder> (Debian's LAMMPS, see README)")
+       "<build folder> (Debian's LAMMPS, see docs/install.md)")
 FIX_CHECKOUT = "bash scripts/setup.sh"
 
 
