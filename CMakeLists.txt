@@ -88,7 +88,8 @@ add_library(ljbreakplugin MODULE
   plugin/ljbreakplugin.cpp
   plugin/pair_lj_break.cpp
   plugin/fix_lj_break_bonds.cpp
-  plugin/compute_lj_break_atom.cpp)
+  plugin/compute_lj_break_atom.cpp
+  plugin/ljbreak_deck.cpp)
 set_target_properties(ljbreakplugin PROPERTIES PREFIX "" SUFFIX ".so")
 target_link_libraries(ljbreakplugin PRIVATE LAMMPS::lammps MPI::MPI_CXX)
 target_compile_definitions(ljbreakplugin PRIVATE OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)
@@ -153,6 +154,8 @@ else()
           PATTERN "__pycache__" EXCLUDE PATTERN "*.in" EXCLUDE)
 endif()
 install(TARGETS ljbreakplugin LIBRARY DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/plugin")
-install(FILES inputs/soil_layer.in DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/data")
+# the deck: its entry file soil_layer.in and the include files it finds beside itself
+file(GLOB LJBREAK_DECK_FILES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/inputs/*.in")
+install(FILES ${LJBREAK_DECK_FILES} DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/data")
 configure_file(python/ljbreak/_build_info.py.in "${CMAKE_BINARY_DIR}/_build_info.py" @ONLY)
 install(FILES "${CMAKE_BINARY_DIR}/_build_info.py" DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak")

@@ -12,7 +12,9 @@
 #include "compute_lj_break_atom.h"
 #include "fix_lj_break_bonds.h"
 #include "force.h"
+#include "input.h"
 #include "lammps.h"
+#include "ljbreak_deck.h"
 #include "ljbreak_version.h"
 #include "modify.h"
 #include "pair_lj_break.h"
@@ -49,6 +51,11 @@ static Compute *compute_creator(LAMMPS *lmp, int narg, char **arg)
   return new ComputeLJBreakAtom(lmp, narg, arg);
 }
 
+static Command *deck_creator(LAMMPS *lmp)
+{
+  return new LJBreakDeck(lmp);
+}
+
 /* ---------------------------------------------------------------------- */
 
 extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
@@ -83,6 +90,12 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.info = LJBREAK_INFO("lj/break/atom compute: per-atom intact and broken bonds, damage");
   plugin.creator.v2 = (lammpsplugin_factory2 *) &compute_creator;
   (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "command";
+  plugin.name = LJBreakDeck::STYLE;
+  plugin.info = LJBREAK_INFO("ljbreak/deck command: number and path checks, folders, of a deck");
+  plugin.creator.v1 = (lammpsplugin_factory1 *) &deck_creator;
+  (*register_plugin)(&plugin, lmp);
 }
 
 /* ----------------------------------------------------------------------
@@ -99,6 +112,7 @@ extern "C" int ljbreak_register(void *ptr)
 #endif
   (*lmp->modify->fix_map)[FixLJBreakBonds::STYLE] = &fix_creator;
   (*lmp->modify->compute_map)["lj/break/atom"] = &compute_creator;
+  (*lmp->input->command_map)[LJBreakDeck::STYLE] = &deck_creator;
   return 0;
 }
 

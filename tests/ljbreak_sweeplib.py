@@ -12,9 +12,10 @@ import sys
 from pathlib import Path
 
 from ljbreak_testlib import child_env
+from ljbreak import scenario
 
 REPO = Path(__file__).resolve().parents[1]
-DECK = REPO / "inputs" / "soil_layer.in"
+DECK = scenario.DECK
 
 TINY = {"size": "small", "W": "30", "H": "4", "gap": "12", "t_remove": "2", "t_end": "30",
         "dump_dt": "1"}
@@ -30,6 +31,44 @@ def ljbreak(*args, timeout=HANG, **kw):
     return subprocess.run([sys.executable, "-m", "ljbreak", *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, stdin=subprocess.DEVNULL, cwd=REPO,
                           env=child_env(), **kw)
+
+
+def soil_deck(variables, nprocs=1, cwd=None, env=None, args=(), deck=DECK, timeout=HANG,
+              popen=False):
+    """The one way tests run the soil-layer deck: ``[mpirun -np N] lmp -in DECK``.
+
+    Parameters
+    ----------
+    variables : dict
+        ``-var NAME VALUE`` pairs (values made str; a None value leaves its name out).
+    nprocs : int
+        MPI ranks (1: no mpirun).
+    cwd, env : optional
+        Working folder; extra environment over :func:`conftest.child_env`.
+    args : sequence of str
+        More ``lmp`` arguments (``-screen none``, ``-sf gpu ...``).
+    deck : str or os.PathLike
+        The deck as given to ``-in`` (default :data:`DECK`, ``scenario.DECK``).
+    timeout : float
+        A guard against a hang (:data:`HANG`), not a time limit of the test.
+    popen : bool
+        Return the running :class:`subprocess.Popen` (output discarded, own session).
+
+    Returns
+    -------
+    subprocess.CompletedProcess or subprocess.Popen
+        Text output, stdout and stderr apart.
+    """
+    from ljbreak.mpirun import mpirun_prefix
+    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", str(deck), "-log", "none", "-nocite", *args]
+    for key, value in variables.items():
+        if value is not None:
+            cmd += ["-var", key, str(value)]
+    kw = dict(cwd=cwd, stdin=subprocess.DEVNULL, env={**child_env(), **(env or {})}, text=True)
+    if popen:
+        return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True, **kw)
+    return subprocess.run(cmd, capture_output=True, timeout=timeout, **kw)
 
 
 def tiny_run(folder, preset="weak", nprocs=1, **extra):

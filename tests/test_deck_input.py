@@ -2,22 +2,19 @@
 
 Each case is one ``lmp -in inputs/soil_layer.in`` process at the small size that
 must stop with exit status 1 and the deck's own ``ERROR: soil_layer.in: ...``
-line, having written nothing: no outdir, no cache, nothing in its cwd and no
-leftover of the deck's temporary number-check folder. A control stops at a later
+line, having written nothing: no outdir, no cache, nothing in its cwd. A control stops at a later
 error instead (stage 2 without a cached packing), which shows that the value in
 question passed. Expected numbers come from the problem's definition, not from
 the deck's prints.
 """
 
 import math
-import subprocess
-from pathlib import Path
+import shutil
 
 import pytest
 
-from ljbreak_testlib import child_env
+from ljbreak_sweeplib import DECK, soil_deck
 
-DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
 ERR = "ERROR: soil_layer.in: "
 
 #: Every numeric variable of the deck (its header, "PARAMETERS").
@@ -40,30 +37,13 @@ def particles(W, H, a=1.0):
 
 
 def run_deck(tmp_path, env=None, **variables):
-    """Run the deck in an empty cwd; return (exit status, screen output).
-
-    Also checks that the run left no temporary number-check folder or verdict
-    (/tmp/ljbreak-numcheck-<process id>).
-    """
+    """Run the deck in an empty cwd; return (exit status, screen output)."""
     cwd = tmp_path / "cwd"
     cwd.mkdir(parents=True)
-    cmd = ["lmp", "-in", str(DECK), "-log", "none", "-nocite", "-echo", "none"]
     args = {"size": "small", "outdir": tmp_path / "out", "cache": tmp_path / "cache",
             **variables}
-    args = {key: value for key, value in args.items() if value is not None}
-    for key, value in args.items():
-        cmd += ["-var", key, str(value)]
-    with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, stdin=subprocess.DEVNULL,
-                          env={**child_env(), **(env or {})}) as proc:
-        try:
-            output, _ = proc.communicate(timeout=1200)     # a guard against a hang
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            raise
-    scratch = Path(f"/tmp/ljbreak-numcheck-{proc.pid}")
-    assert not scratch.exists() and not scratch.with_suffix(".in").exists()
-    return proc.returncode, output
+    p = soil_deck(args, cwd=cwd, env=env, args=["-echo", "none"])
+    return p.returncode, p.stdout + p.stderr
 
 
 def error_lines(output):
@@ -168,23 +148,65 @@ def test_output_root_with_dash_and_dot(tmp_path):
     assert not root.exists()
 
 
-def test_leftovers_of_killed_runs_are_removed(tmp_path):
-    """A run killed between the number check and its clean-up leaves its scratch files;
-    the next run removes those whose process is gone, and keeps a live one's."""
-    gone = subprocess.Popen(["true"])
-    gone.wait()
-    live = subprocess.Popen(["sleep", "infinity"])      # alive until the finally below
-    try:
-        stale = [Path(f"/tmp/ljbreak-numcheck-{pid}") for pid in (gone.pid, live.pid)]
-        for folder in stale:
-            folder.mkdir(exist_ok=True)
-            (folder / "D").write_text("1\n")
-            folder.with_suffix(".in").write_text("")
-        assert_passes(tmp_path)
-        assert not stale[0].exists() and not stale[0].with_suffix(".in").exists()
-        assert stale[1].is_dir() and stale[1].with_suffix(".in").is_file()
-    finally:
-        live.kill()
-        live.wait()
-        for folder in stale:
-            subprocess.run(["rm", "-rf", str(folder), str(folder.with_suffix(".in"))])
+def test_the_checks_need_no_scratch_files():
+    """The number and path checks are a command of the plugin (ljbreak/deck): no file of
+    the deck names a scratch folder or /proc, and none runs a shell before its folders."""
+    text = "\n".join(f.read_text() for f in DECK.parent.glob("*.in"))
+    assert "/tmp" not in text and "/proc" not in text
+    head = DECK.read_text().split("include      ${deck}/files.in")[0]
+    assert not [line for line in head.splitlines() if line.split("#")[0].split()[:1] == ["shell"]]
+
+
+# ------------------------------------------------------------------ item 3: paths
+
+ODD = [(" ", "a space"), ('"', "'\"'"), ("'", "'''"), ("$", "'$'"), (";", "';'"), ("#", "'#'"),
+       ("(", "'('"), (",", "','"), ("*", "'*'"), ("\u00e9", "the byte 0xc3")]
+
+
+@pytest.mark.parametrize("name", ["outdir", "cache"])
+@pytest.mark.parametrize("char,said", ODD, ids=repr)
+def test_odd_paths_are_refused_by_name_and_character(tmp_path, name, char, said):
+    """A path LAMMPS or a shell would split or read: refused, naming the variable and the
+    character, before anything is written, by a run and by -var stage check alike."""
+    for stage in ("all", "check"):
+        bad = f"{tmp_path}/{stage}/my{char}runs"
+        rc, output = run_deck(tmp_path / stage, stage=stage, **{name: bad})
+        assert rc == 1, output[-2000:]
+        errors = error_lines(output)
+        assert len(errors) == 1 and errors[0].startswith(f"{ERR}{name} = {bad}: holds {said};"), \
+            errors
+        assert sorted(p.name for p in (tmp_path / stage).iterdir()) == ["cwd"]
+        assert list((tmp_path / stage / "cwd").iterdir()) == []
+
+
+def test_plain_path_characters_pass(tmp_path):
+    assert_passes(tmp_path, outdir=tmp_path / "r-1_a.b+c@d%e=f:g~h" / "out")
+
+
+def test_a_deck_folder_with_a_space_is_refused(tmp_path):
+    """The deck finds its include files through its own folder: a folder that LAMMPS
+    cannot pass to include is named, with what to do, before anything is written."""
+    folder = tmp_path / "my deck"
+    shutil.copytree(DECK.parent, folder, ignore=shutil.ignore_patterns("bench", "sweeps"))
+    p = soil_deck({"size": "small", "stage": "check"}, deck=folder / DECK.name, cwd=tmp_path)
+    assert p.returncode == 1
+    assert error_lines(p.stdout) == [f"{ERR}the deck's folder {folder} holds a space, which "
+                                     "LAMMPS cannot pass to include; copy the deck's files to "
+                                     "another folder"], p.stdout[-2000:]
+
+
+def test_a_copy_of_the_deck_reads_its_own_includes(tmp_path):
+    """Run by path from another folder, the deck reads the include files beside it: a copy
+    whose params.in has another default for D (2: bound 2/sqrt(6*72*2)) checks dt with it."""
+    folder = tmp_path / "copy"
+    shutil.copytree(DECK.parent, folder, ignore=shutil.ignore_patterns("bench", "sweeps"))
+    params = folder / "params.in"
+    text = params.read_text()
+    assert "variable D             index 1.0 " in text
+    params.write_text(text.replace("variable D             index 1.0 ",
+                                   "variable D             index 2.0 "))
+    p = soil_deck({"size": "small", "D": "abc"}, deck=folder / DECK.name, cwd=tmp_path)
+    assert error_lines(p.stdout) == [f"{ERR}D = abc: not a number"]
+    p = soil_deck({"size": "small", "dt": 5}, deck=folder / DECK.name, cwd=tmp_path)
+    assert error_lines(p.stdout)[0].startswith(f"{ERR}dt = 5: beyond the velocity-Verlet "
+                                               "stability bound 2/omega_max = 0.06804"), p.stdout

@@ -16,19 +16,15 @@ import threading
 import pytest
 
 from ljbreak_testlib import FLAVOR, child_env
-from ljbreak_sweeplib import DECK, HANG, TINY, ljbreak, table_without_timing, tiny_run
+from ljbreak_sweeplib import DECK, HANG, TINY, ljbreak, soil_deck, table_without_timing, tiny_run
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 
 
 def _lmp_tiny(outdir, cache, nprocs=1, **extra):
     """The TINY deck run as ``lmp -in`` (optionally under mpirun); the CompletedProcess."""
-    from ljbreak.mpirun import mpirun_prefix
-    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", DECK.name, "-log", "none", "-nocite"]
-    for k, v in {**TINY, "preset": "weak", "outdir": outdir, "cache": cache, **extra}.items():
-        cmd += ["-var", k, str(v)]
-    return subprocess.run(cmd, cwd=DECK.parent, capture_output=True, text=True, timeout=HANG,
-                          stdin=subprocess.DEVNULL, env=child_env())
+    return soil_deck({**TINY, "preset": "weak", "outdir": outdir, "cache": cache, **extra},
+                     nprocs=nprocs, cwd=DECK.parent, deck=DECK.name)
 
 
 @pytest.fixture(scope="module")

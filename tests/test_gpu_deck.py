@@ -7,16 +7,14 @@ for the three presets at ``-var size small``.
 """
 
 import re
-import subprocess
-from pathlib import Path
 
 import pytest
 
-from ljbreak_testlib import GPU_ARGS, child_env, mpirun_prefix
+from ljbreak_sweeplib import soil_deck
+from ljbreak_testlib import GPU_ARGS
 
 pytestmark = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 
-DECK = Path(__file__).resolve().parents[1] / "inputs" / "soil_layer.in"
 # "intact = N, broken = N, broken fraction = F, ..." or "intact=N broken=N broken_fraction=F ..."
 OUTCOME = re.compile(r"soil_layer: t_end = \S+: intact ?= ?(\d+),? broken ?= ?(\d+),? "
                      r"broken[ _]fraction ?= ?([^,\s]+),? sag ?= ?([^,\s]+),? "
@@ -25,14 +23,10 @@ OUTCOME = re.compile(r"soil_layer: t_end = \S+: intact ?= ?(\d+),? broken ?= ?(\
 
 def run_soil_layer(folder, preset, device, nprocs=1):
     """One run of the deck; returns (intact, broken, sag, released) and the screen output."""
-    args = [*mpirun_prefix(nprocs), "lmp", "-in", str(DECK), "-log", "none", "-nocite",
-            "-var", "size", "small", "-var", "preset", preset,
-            "-var", "outdir", str(folder / f"{device}-{preset}-np{nprocs}"),
-            "-var", "cache", str(folder / f"cache-{device}")]
-    if device == "gpu":
-        args += GPU_ARGS
-    proc = subprocess.run(args, cwd=folder, capture_output=True, text=True, timeout=900,
-                          stdin=subprocess.DEVNULL, env=child_env())
+    proc = soil_deck({"size": "small", "preset": preset,
+                      "outdir": folder / f"{device}-{preset}-np{nprocs}",
+                      "cache": folder / f"cache-{device}"}, nprocs=nprocs, cwd=folder,
+                     args=GPU_ARGS if device == "gpu" else (), timeout=900)
     output = proc.stdout + proc.stderr
     assert proc.returncode == 0, output[-3000:]
     match = OUTCOME.search(output)

@@ -15,19 +15,17 @@ weight N m g; the isostatic coordination 2d), never from the deck's own prints.
 """
 
 import math
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ljbreak_testlib import FLAVOR, child_env, mpirun_prefix
+from ljbreak_testlib import FLAVOR
 from ljbreak.dumpio import read_frames
 from ljbreak.logio import parse_log
+from ljbreak_sweeplib import DECK, soil_deck
 
-REPO = Path(__file__).resolve().parents[1]
-INPUTS = REPO / "inputs"
-DECK = INPUTS / "soil_layer.in"
+INPUTS = DECK.parent
 
 #: The small problem (scale 0.5 of the default), as the deck derives it.
 A, M = 1.0, 1.0
@@ -45,13 +43,8 @@ REACTION_RTOL = 1e-3
 
 def run_lmp(args, nprocs=1, cwd=None, timeout=900, screen=False):
     """Run the deck; return (returncode, stdout + stderr)."""
-    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", str(DECK), "-log", "none", "-nocite"]
-    if not screen:
-        cmd += ["-screen", "none"]
-    for key, value in args.items():
-        cmd += ["-var", key, str(value)]
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          stdin=subprocess.DEVNULL, env=child_env())
+    proc = soil_deck(args, nprocs=nprocs, cwd=cwd, timeout=timeout,
+                     args=[] if screen else ["-screen", "none"])
     return proc.returncode, proc.stdout + proc.stderr
 
 

@@ -18,15 +18,13 @@ with their message before anything is written.
 import hashlib
 import math
 import re
-import subprocess
 from pathlib import Path
 
 import pytest
 
-from ljbreak_testlib import child_env, mpirun_prefix, new_lammps
+from ljbreak_testlib import new_lammps
+from ljbreak_sweeplib import soil_deck
 
-REPO = Path(__file__).resolve().parents[1]
-DECK = REPO / "inputs" / "soil_layer.in"
 W, H, G, M, STACK_FACTOR, KE_REST = 100, 10, 0.02, 1.0, 10, 1e-12
 ROWS = round(H / (math.sqrt(3) / 2))
 N = ROWS * W
@@ -36,11 +34,7 @@ DENSITY_TOL, COORDINATION_TOL = 2.5 * 0.011, 2.5 * 0.08
 
 
 def run_deck(variables, nprocs=1):
-    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", str(DECK), "-log", "none", "-nocite"]
-    for key, value in {"size": "small", **variables}.items():
-        cmd += ["-var", key, str(value)]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL,
-                       env=child_env())
+    p = soil_deck({"size": "small", **variables}, nprocs=nprocs)
     return p.returncode, p.stdout + p.stderr
 
 

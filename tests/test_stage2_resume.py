@@ -14,14 +14,13 @@ import os
 import re
 import shutil
 import signal
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ljbreak_testlib import child_env, mpirun_prefix, new_lammps
-from ljbreak_sweeplib import DECK, HANG, TINY, wait_for
+from ljbreak_testlib import new_lammps
+from ljbreak_sweeplib import TINY, soil_deck, wait_for
 
 VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
 RESULT = re.compile(r"^soil_layer: t_end = .*$", re.M)
@@ -29,14 +28,8 @@ NUMBER = re.compile(r"(intact|broken|broken[ _]fraction|sag|released) ?= ?([-+.\
 
 
 def deck(outdir, cache, nprocs=1, popen=False, **extra):
-    cmd = [*mpirun_prefix(nprocs), "lmp", "-in", str(DECK), "-log", "none", "-nocite"]
-    for k, v in {**VARS, "outdir": outdir, "cache": cache, **extra}.items():
-        cmd += ["-var", k, str(v)]
-    kw = dict(cwd=outdir.parent, stdin=subprocess.DEVNULL, env=child_env(), text=True)
-    if popen:
-        return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                start_new_session=True, **kw)
-    return subprocess.run(cmd, capture_output=True, timeout=HANG, **kw)
+    return soil_deck({**VARS, "outdir": outdir, "cache": cache, **extra}, nprocs=nprocs,
+                     cwd=outdir.parent, popen=popen)
 
 
 def _working_in(outdir):

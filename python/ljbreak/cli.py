@@ -255,7 +255,7 @@ def cmd_variables(args):
 
     deck = args.deck or scenario.DECK
     for v in deck_variables(deck).values():
-        note = "[set by the sweep: one per run] " if v.name in scenario.RESERVED else ""
+        note = "[set by the sweep] " if v.name in scenario.RESERVED else ""
         print(f"{v.name:14s} {v.default:24s} {note}{v.description}")
     return 0
 

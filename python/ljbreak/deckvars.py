@@ -3,8 +3,9 @@
 ``-var`` defines an index variable before the deck runs, and LAMMPS then
 ignores the deck's own ``variable NAME index ...`` line, so exactly the
 index variables are overridable. They are read from the deck text (and
-from files it pulls in with ``include``), with their defaults and any
-trailing ``# comment`` as the description.
+from files it pulls in with ``include``, also ``include ${deck}/FILE``: a file
+beside the deck), with their defaults and any trailing ``# comment`` as the
+description.
 """
 
 import re
@@ -18,6 +19,8 @@ _VARIABLE = re.compile(r"^\s*variable\s+(\S+)\s+index\s+(.*)$")
 # one defined only inside an if command's quoted branch (e.g. scale, from size)
 _BRANCH_VARIABLE = re.compile(r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
 _INCLUDE = re.compile(r"^\s*include\s+(\S+)")
+# a file the deck finds beside itself (soil_layer.in: "ljbreak/deck ... here deck")
+_BESIDE = re.compile(r"^\$\{\w+\}/")
 
 
 @dataclass
@@ -91,9 +94,10 @@ def deck_variables(deck):
                     words = m.group(2).split()
                 found[m.group(1)] = DeckVariable(m.group(1), words[0] if words else "",
                                                  comment.strip())
-            m = _INCLUDE.match(code)
-            if m and "$" not in m.group(1):
-                scan((path.parent / m.group(1)).resolve())
+            for name in [m.group(1)] if (m := _INCLUDE.match(code)) else []:
+                name = _BESIDE.sub("", name)
+                if "$" not in name:
+                    scan((path.parent / name).resolve())
 
     scan(deck.resolve())
     for name, values in branches.items():

@@ -12,7 +12,6 @@ from pathlib import Path
 
 from .deckvars import string_variable
 from .loader import CHECKOUT
-from .potential import critical_distance
 
 #: The soil-layer deck: the source checkout's, else the copy installed with the package.
 DECK = (CHECKOUT / "inputs" if CHECKOUT is not None
@@ -65,9 +64,8 @@ def logged_parameters(log_path):
 
     For a run without ``runner.json`` (the deck run by hand). The line gives
     the box width ``W`` and the effective thickness ``H`` (whole rows): they
-    are returned as ``Wb`` and ``Heff`` too, the deck's names for them. The
-    deck's ``b`` and ``xmid``, which the line does not print, are added as the
-    deck defines them (``a (13/7)^(1/6)`` and ``Wb/2``).
+    are returned as ``Wb`` and ``Heff`` too, the deck's names for them; ``b``
+    and ``xmid`` as the deck computed them.
 
     Returns
     -------
@@ -86,11 +84,6 @@ def logged_parameters(log_path):
         found["Wb"] = found["W"]
     if "H" in found:
         found["Heff"] = found["H"]
-    try:
-        found.setdefault("b", repr(critical_distance(float(found["a"]))))
-        found.setdefault("xmid", repr(float(found["Wb"]) / 2))
-    except (KeyError, ValueError):
-        pass  # RunParams names what is missing
     return found
 
 
