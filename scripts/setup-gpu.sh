@@ -50,6 +50,16 @@ sed -i 's|if (_threads_per_atom>1 \&\& gpu_nbor==0) {|if (gpu_nbor==0) {  // ljb
     "$src"/lib/gpu/lal_base_{atomic,charge,dipole,dpd}.cpp
 grep -q "ljbreak setup-gpu.sh" "$src/lib/gpu/lal_base_atomic.cpp"
 
+# --- c2. one change to src/main.cpp: an error before the input runs is seen ---------
+# Built with exceptions, main() catches error->one()'s exception and calls MPI_Abort
+# without flushing stdout, where the message is waiting: "lmp -in missing.in" into a
+# pipe printed only Open MPI's MPI_ABORT block, not "Cannot open input script".
+patch_id+=" main-flush"
+grep -q "ljbreak setup-gpu.sh" "$src/src/main.cpp" ||
+    sed -i 's|^    MPI_Abort(ae.universe, 1);|    fflush(stdout);  // ljbreak setup-gpu.sh: the message error->one() printed\n    MPI_Abort(ae.universe, 1);|' \
+        "$src/src/main.cpp"
+grep -q "ljbreak setup-gpu.sh" "$src/src/main.cpp"
+
 # --- d. configure and build (Release, shared, MPI, exceptions) ---------------
 build=$top/$prec
 # USE_STATIC_OPENCL_LOADER=no: the default downloads a loader; Debian's ocl-icd is used.

@@ -13,6 +13,7 @@ import shutil
 
 import pytest
 
+from ljbreak_testlib import FLAVOR
 from ljbreak_sweeplib import DECK, soil_deck
 
 ERR = "ERROR: soil_layer.in: "
@@ -210,3 +211,49 @@ def test_a_copy_of_the_deck_reads_its_own_includes(tmp_path):
     p = soil_deck({"size": "small", "dt": 5}, deck=folder / DECK.name, cwd=tmp_path)
     assert error_lines(p.stdout)[0].startswith(f"{ERR}dt = 5: beyond the velocity-Verlet "
                                                "stability bound 2/omega_max = 0.06804"), p.stdout
+
+
+# ------------------------------------------------------------------ one list of variables
+
+def _deck_lists():
+    from ljbreak.deckvars import deck_variables
+    text = DECK.read_text()
+    call = text[text.index("ljbreak/deck soil_layer.in number"):].split("\n\n")[0]
+    numeric = call.replace("&\n", " ").split()[3:]
+    return deck_variables(DECK), numeric
+
+
+def test_the_number_check_names_deck_variables():
+    """The deck's number check lists only its own variables, and every variable whose
+    default is a number or a formula (outdir, stage and the like excepted) is in it."""
+    variables, numeric = _deck_lists()
+    assert set(numeric) <= set(variables), set(numeric) - set(variables)
+    numbery = {n for n, v in variables.items()
+               if v.default.startswith("$(") or v.default.replace(".", "", 1).replace("e-", "").isdigit()}
+    assert numbery - {"scale"} <= set(numeric), numbery - set(numeric)
+    assert "scale" in numeric
+    assert "numpid" not in variables
+
+
+def test_the_docs_table_names_the_decks_variables():
+    """docs/soil_layer.md's parameter table and the deck's params.in list the same names."""
+    import re
+    variables, _ = _deck_lists()
+    doc = (DECK.parents[1] / "docs" / "soil_layer.md").read_text()
+    table = doc.split("## Parameters\n")[1].split("\n## ")[0]
+    named = {n for row in table.splitlines() if row.startswith("| `")
+             for n in re.findall(r"`(\w+)`", row.split("|")[1])}
+    assert named == set(variables), (named ^ set(variables))
+
+
+def test_a_lammps_without_the_plugin_path_is_told(tmp_path):
+    """The PyPI wheel loads lj/break only from LAMMPS_PLUGIN_PATH: empty, the deck says so
+    (instead of "Unknown command" or "Unrecognized pair style")."""
+    if FLAVOR != "current":
+        pytest.skip("the current build loads plugins from LAMMPS_PLUGIN_PATH only")
+    rc, output = run_deck(tmp_path, env={"LAMMPS_PLUGIN_PATH": ""}, stage="check")
+    assert rc == 1
+    assert error_lines(output) == [f"{ERR}lj/break is not loaded: LAMMPS_PLUGIN_PATH is empty "
+                                   "(pip install the ljbreak package beside this LAMMPS, or set "
+                                   "LAMMPS_PLUGIN_PATH to the folder of ljbreakplugin.so: README, "
+                                   "Installing)"], output[-2000:]

@@ -5,6 +5,7 @@ problem of ljbreak_sweeplib, seconds per run) and checks the named error,
 that nothing already written is lost, and that no half-written file stays.
 """
 
+import hashlib
 import json
 import math
 import os
@@ -55,27 +56,38 @@ def _damaged_cache(cached, tmp_path, how):
 
 @pytest.mark.parametrize("how", ["flipped", "truncated", "no checksum"])
 @pytest.mark.parametrize("nprocs", [1, 2])
-def test_damaged_cache_entry_stops_with_its_name(cached, tmp_path, how, nprocs):
+def test_damaged_cache_entry_is_named_and_replaced(cached, tmp_path, how, nprocs):
+    """A bad entry blocks no run: it is named, not read, computed again and replaced."""
+    cache, restart = _damaged_cache(cached, tmp_path, how)
+    p = _lmp_tiny(tmp_path / "out", cache, nprocs=nprocs)
+    assert p.returncode == 0, p.stdout[-2000:]
+    warnings = [line for line in p.stdout.splitlines() if line.startswith("WARNING: soil_layer")]
+    assert len(warnings) == 1 and warnings[0].startswith(
+        f"WARNING: soil_layer.in: cache: {restart} "
+        + ("is damaged" if how != "no checksum" else "has no checksum file")), warnings
+    assert "soil_layer: stage 1: computing" in p.stdout
+    assert_cache_invariant(cache)
+    assert not (tmp_path / "out" / ".stage1.sha256").exists()
+
+
+@pytest.mark.parametrize("how", ["flipped", "no checksum"])
+def test_damaged_cache_entry_stops_stage_2_by_name(cached, tmp_path, how):
+    """Stage 2 alone cannot recompute the packing: it stops, naming the entry, and
+    deletes nothing; a stage-1 run replaces the entry."""
     cache, restart = _damaged_cache(cached, tmp_path, how)
     before = restart.read_bytes()
-    p = _lmp_tiny(tmp_path / "out", cache, nprocs=nprocs)
-    assert p.returncode != 0
+    p = _lmp_tiny(tmp_path / "out", cache, stage=2)
+    assert p.returncode == 1
     errors = [line for line in p.stdout.splitlines() if line.startswith("ERROR")]
-    assert errors, p.stdout[-2000:]
-    assert errors[0].startswith(f"ERROR: soil_layer.in: cache: {restart}"), errors
-    assert ("damaged" if how != "no checksum" else "no checksum file") in errors[0]
-    assert "delete" in errors[0]
-    assert restart.read_bytes() == before               # the deck deletes nothing itself
-    assert not (tmp_path / "out" / ".stage1.sha256").exists()
-    # deleting the entry, as the message says, makes the next run recompute it
-    for f in cache.iterdir():
-        f.unlink()
-    p = _lmp_tiny(tmp_path / "again", cache, nprocs=nprocs)
-    assert p.returncode == 0, p.stdout[-2000:]
-    assert "soil_layer: stage 1: computing" in p.stdout
+    assert errors and errors[0].startswith(f"ERROR: soil_layer.in: cache: {restart}"), errors
+    assert "stage = 2 cannot recompute it" in errors[0]
+    assert restart.read_bytes() == before
+    p = _lmp_tiny(tmp_path / "s1", cache, stage=1)
+    assert p.returncode == 0 and "soil_layer: stage 1: computing" in p.stdout, p.stdout[-2000:]
+    assert_cache_invariant(cache)
 
 
-def test_damaged_cache_fails_the_sweep_run_by_name(tmp_path):
+def test_damaged_cache_entry_does_not_fail_a_sweep(tmp_path):
     out = tmp_path / "sweep"
     args = ["sweep", out, *SET, "--set", "preset=weak", "--no-report", "--no-progress"]
     p = ljbreak(*args)
@@ -86,11 +98,11 @@ def test_damaged_cache_fails_the_sweep_run_by_name(tmp_path):
     restart.write_bytes(data)
     (summary,) = out.glob("runs/*/summary.json")
     summary.unlink()                                  # the run is redone on resume
-    p = ljbreak(*args, "--run-timeout", str(HANG // 2))     # a hang: a "timed out" row
-    assert p.returncode == 1, p.stderr[-2000:]
+    p = ljbreak(*args, "--run-timeout", str(HANG // 2))     # a guard against a hang
+    assert p.returncode == 0, p.stderr[-2000:]
     (row,) = table_without_timing(out / "results.csv")
-    assert row["status"] == "failed"
-    assert f"cache: {restart} is damaged" in row["reason"], row["reason"]
+    assert row["status"] == "ok"
+    assert_cache_invariant(out / "stage1-cache")
 
 
 HANG_DECK = """\
@@ -335,19 +347,24 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
+def _fill(disk):
+    """Write ``disk/filler`` until the file system is full."""
+    with open(disk / "filler", "wb") as f:
+        try:
+            while True:
+                f.write(b"\0" * 65536)
+                f.flush()
+        except OSError:
+            pass
+
+
 def _fill_when(flag, disk, stop):
     """Fill ``disk`` as soon as ``flag()`` is true (a thread), unless ``stop`` is set first."""
     def fill():
         while not flag():
             if stop.wait(0.02):
                 return
-        with open(disk / "filler", "wb") as f:
-            try:
-                while True:
-                    f.write(b"\0" * 65536)
-                    f.flush()
-            except OSError:
-                pass
+        _fill(disk)
     t = threading.Thread(target=fill, daemon=True)
     t.start()
     return t
@@ -372,3 +389,68 @@ def test_full_disk_during_a_sweep(small_disk):
     p = ljbreak(*args, "--retry-failed")
     assert p.returncode == 0, p.stderr[-3000:]
     assert [r["status"] for r in table_without_timing(out / "results.csv")] == ["ok", "ok"]
+
+
+# ---------------------------------------------------------------- the stage-1 cache invariant
+def assert_cache_invariant(cache):
+    """Every entry of the cache has its checksum beside it, and the checksum matches."""
+    for entry in cache.glob("stage1-*.restart"):
+        sums = entry.with_name(entry.name + ".sha256")
+        assert sums.is_file(), f"{entry} without its checksum"
+        assert sums.read_text().strip() == hashlib.sha256(entry.read_bytes()).hexdigest(), entry
+
+
+#: Programs on the deck's shell line that writes an entry, replaced by a failing copy:
+#: ``$REAL`` is the real program. The last mv is the one that moves the restart into place.
+SHIMS = {
+    "checksum fails": ("sha256sum", "exit 1"),
+    "checksum is garbage": ("sha256sum", "cat > /dev/null; echo not-a-checksum"),
+    "write fails": ("cut", "cat > /dev/null; echo 'cut: write error: No space left on device' >&2; exit 1"),
+    "last mv fails": ("mv", 'case "$2" in *.restart) exit 1 ;; esac; exec "$REAL" "$@"'),
+    "killed before the last mv": ("mv", 'case "$2" in *.restart) kill -9 "$(ps -o ppid= -p "$PPID" | tr -d " ")"; sleep 5 ;; esac; exec "$REAL" "$@"'),
+}
+
+
+@pytest.mark.parametrize("fault", list(SHIMS))
+def test_no_cache_entry_without_its_checksum(tmp_path, fault):
+    """Whatever step of writing the entry fails, the cache holds no entry without its
+    matching checksum, the run does not exit 0, and the next run computes the entry."""
+    program, body = SHIMS[fault]
+    shims = tmp_path / "shims"
+    shims.mkdir()
+    shim = shims / program
+    shim.write_text(f'#!/bin/sh\nREAL={shutil.which(program)}\n{body}\n')
+    shim.chmod(0o755)
+    cache = tmp_path / "cache"
+    p = soil_deck({**TINY, "preset": "weak", "outdir": tmp_path / "out", "cache": cache},
+                  cwd=tmp_path, timeout=120, env={"PATH": f"{shims}:{os.environ['PATH']}"})
+    assert p.returncode != 0, p.stdout[-2000:]
+    if p.returncode > 0:
+        assert "ERROR: soil_layer.in: cache: could not checksum the stage-1 restart" in p.stdout
+    assert cache.is_dir() and not list(cache.glob("*.restart")), sorted(cache.iterdir())
+    assert_cache_invariant(cache)
+    again = _lmp_tiny(tmp_path / "again", cache)
+    assert again.returncode == 0, again.stdout[-2000:]
+    assert "soil_layer: stage 1: computing" in again.stdout
+    assert len(list(cache.glob("*.restart"))) == 1
+    assert_cache_invariant(cache)
+
+
+def test_full_cache_disk_adds_no_entry(small_disk, tmp_path):
+    """The cache on a full file system: the entry cannot be written whole, so none appears."""
+    cache = small_disk / "cache"
+    cache.mkdir()
+    _fill(small_disk)
+    p = _lmp_tiny(tmp_path / "out", cache)
+    assert p.returncode != 0, p.stdout[-2000:]
+    assert not list(cache.glob("*.restart")), sorted(cache.iterdir())
+    assert_cache_invariant(cache)
+
+
+def test_sweep_folder_with_a_space_is_refused_before_anything_is_written(tmp_path):
+    out = tmp_path / "my sweep"
+    p = ljbreak("sweep", out, *SET, "--set", "preset=weak", "--no-report", "--no-progress")
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert f"ERROR: soil_layer.in: outdir = {out}/runs/" in p.stderr, p.stderr[-2000:]
+    assert "holds a space" in p.stderr
+    assert not out.exists()

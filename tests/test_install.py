@@ -38,6 +38,14 @@ def _finished(proc, outdir):
                      re.M)
 
 
+def assert_deck_shipped(data):
+    """The installed deck: the entry file and every include file beside it, as in inputs/."""
+    files = sorted(DECK.parent.glob("*.in"))
+    assert DECK in files and len(files) > 1
+    for f in files:
+        assert (data / f.name).read_text() == f.read_text(), f.name
+
+
 debian_only = pytest.mark.flavor("debian", reason="the install for Debian's LAMMPS")
 
 
@@ -70,6 +78,7 @@ def test_prefix_install_without_root(tmp_path):
     for part in ("ljbreak/__init__.py", "ljbreak/plugin/ljbreakplugin.so", "ljbreak/data/soil_layer.in",
                  "ljbreak/_build_info.py"):
         assert (site / part).is_file(), part
+    assert_deck_shipped(site / "ljbreak" / "data")
     out = tmp_path / "out"
     proc = run(["lmp", "-in", site / "ljbreak" / "data" / "soil_layer.in", *TINY_ARGS,
                 "-var", "outdir", out, "-var", "cache", tmp_path / "cache", "-log", "none"],
@@ -99,7 +108,7 @@ current_only = pytest.mark.flavor("current", reason="pip install builds against 
 def test_pip_install_gives_the_wheels_lmp_the_style(wheel_venv, tmp_path):
     site = next((wheel_venv / "lib").glob("python3*/site-packages"))
     deck = site / "ljbreak" / "data" / "soil_layer.in"
-    assert deck.read_text() == DECK.read_text()          # the deck ships with the package
+    assert_deck_shipped(deck.parent)                     # the deck ships with the package
     out = tmp_path / "out"
     proc = run([wheel_venv / "bin" / "lmp", "-in", deck, *TINY_ARGS, "-var", "outdir", out,
                 "-var", "cache", tmp_path / "cache", "-log", "none"], tmp_path, tmp_path)

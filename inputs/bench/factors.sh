@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Measure the factors quoted in inputs/soil_layer.in's header ("skip what the scene
+# Measure the factors quoted in docs/soil_layer.md and docs/savings.md ("skip what the scene
 # doesn't need"), side by side in one go, on the default-size packing.
 #   scripts/with-lammps debian inputs/bench/factors.sh [--quick] [REPEATS]
 # Each variant runs REPEATS times (default 3); the table gives the fastest loop time.

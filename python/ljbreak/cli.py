@@ -127,7 +127,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         slurm.refuse_if_active(Path(folder))
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
     if not sweep.resuming:
-        check_values(sweep.deck, runs)
+        check_values(sweep.deck, runs, folder=sweep.folder)
     if args.scheduler == "slurm":
         return _submit(sweep, opts, args)
     jobs = int(jobs or _default_jobs(nprocs))

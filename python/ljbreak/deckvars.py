@@ -21,6 +21,8 @@ _BRANCH_VARIABLE = re.compile(r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
 _INCLUDE = re.compile(r"^\s*include\s+(\S+)")
 # a file the deck finds beside itself (soil_layer.in: "ljbreak/deck ... here deck")
 _BESIDE = re.compile(r"^\$\{\w+\}/")
+# an include anywhere on a line, also in an if command's branch
+_ANY_INCLUDE = re.compile(r"\binclude\s+([^\s\"']+)")
 
 
 @dataclass
@@ -104,6 +106,33 @@ def deck_variables(deck):
         found.setdefault(name, DeckVariable(name, "|".join(dict.fromkeys(values)),
                                             "default: one of these, chosen by an if of the deck"))
     return found
+
+
+def deck_files(deck):
+    """The deck and every file it includes, directly or not (those that exist), in order.
+
+    Parameters
+    ----------
+    deck : str or os.PathLike
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    files = []
+
+    def scan(path):
+        if path in files or not path.is_file():
+            return
+        files.append(path)
+        for line in _logical_lines(path.read_text(errors="replace")):
+            for name in _ANY_INCLUDE.findall(line.partition("#")[0]):
+                name = _BESIDE.sub("", name)
+                if "$" not in name:
+                    scan((path.parent / name).resolve())
+
+    scan(Path(deck).resolve())
+    return files
 
 
 def string_variable(deck, name):

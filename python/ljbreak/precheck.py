@@ -44,13 +44,17 @@ def check_cases(runs):
     return cases
 
 
-def _check_one(deck, variables, timeout):
-    """None if the deck accepts ``variables``, else its error line."""
+def _check_one(deck, variables, timeout, paths=None):
+    """None if the deck accepts ``variables``, else its error line.
+
+    ``paths``: the ``outdir`` and ``cache`` the runs will get (the deck checks their
+    characters; ``stage check`` writes into neither), else folders in a scratch folder.
+    """
     with tempfile.TemporaryDirectory(prefix="ljbreak-check-") as tmp:
         cmd = [sys.executable, "-m", "ljbreak.runner", "--deck", str(deck), "--run-dir", tmp,
                "--no-analyse"]
-        for name, value in {**variables, "stage": "check", "outdir": f"{tmp}/out",
-                            "cache": f"{tmp}/cache"}.items():
+        paths = paths or {"outdir": f"{tmp}/out", "cache": f"{tmp}/cache"}
+        for name, value in {**variables, "stage": "check", **paths}.items():
             cmd += ["--var", name, str(value)]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
@@ -64,7 +68,7 @@ def _check_one(deck, variables, timeout):
                 or (lines[-1] if lines else f"exit status {proc.returncode}"))
 
 
-def check_values(deck, runs, jobs=None, timeout=120.0):
+def check_values(deck, runs, jobs=None, timeout=120.0, folder=None):
     """Raise with every value that the deck refuses.
 
     Parameters
@@ -75,6 +79,10 @@ def check_values(deck, runs, jobs=None, timeout=120.0):
         Checks at the same time (default: the cores).
     timeout : float
         Seconds for one check.
+    folder : str or os.PathLike, optional
+        The sweep folder: the first check gets the first run's ``outdir`` and the
+        sweep's ``cache`` in it, so that a path the deck cannot take (a space, a
+        quote) is refused by name before the folder exists.
 
     Raises
     ------
@@ -85,8 +93,12 @@ def check_values(deck, runs, jobs=None, timeout=120.0):
         return
     cases = check_cases(runs)
     base = cases[0] if cases else {}
+    paths = [None] * len(cases)
+    if folder is not None and cases:
+        paths[0] = {"outdir": str(layout.run_dir(folder, runs[0].run_id) / layout.OUT),
+                    "cache": str(Path(folder) / layout.CACHE)}
     with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
-        errors = list(pool.map(lambda c: _check_one(deck, c, timeout), cases))
+        errors = list(pool.map(lambda c, p: _check_one(deck, c, timeout, p), cases, paths))
     if errors and errors[0]:  # the values every run shares: one message, not one per case
         cases, errors = cases[:1], errors[:1]
     bad = []

@@ -38,7 +38,12 @@ from .table import METRICS, read_table  # noqa: F401  (the sweep's public names)
 
 
 def deck_hash(deck):
-    return hashlib.sha256(Path(deck).read_bytes()).hexdigest()
+    """SHA-256 of the deck with the files it includes (a changed include is another deck)."""
+    from .deckvars import deck_files
+    h = hashlib.sha256()
+    for path in deck_files(deck) or [Path(deck)]:
+        h.update(path.read_bytes())
+    return h.hexdigest()
 
 
 def read_manifest(folder):
