@@ -13,7 +13,6 @@ import shutil
 
 import pytest
 
-from ljbreak_testlib import FLAVOR
 from ljbreak_sweeplib import DECK, soil_deck
 
 ERR = "ERROR: soil_layer.in: "
@@ -149,6 +148,7 @@ def test_output_root_with_dash_and_dot(tmp_path):
     assert not root.exists()
 
 
+@pytest.mark.python_only
 def test_the_checks_need_no_scratch_files():
     """The number and path checks are a command of the plugin (ljbreak/deck): no file of
     the deck names a scratch folder or /proc, and none runs a shell before its folders."""
@@ -223,6 +223,7 @@ def _deck_lists():
     return deck_variables(DECK), numeric
 
 
+@pytest.mark.python_only
 def test_the_number_check_names_deck_variables():
     """The deck's number check lists only its own variables, and every variable whose
     default is a number or a formula (outdir, stage and the like excepted) is in it."""
@@ -235,6 +236,7 @@ def test_the_number_check_names_deck_variables():
     assert "numpid" not in variables
 
 
+@pytest.mark.python_only
 def test_the_docs_table_names_the_decks_variables():
     """docs/soil_layer.md's parameter table and the deck's params.in list the same names."""
     import re
@@ -246,11 +248,10 @@ def test_the_docs_table_names_the_decks_variables():
     assert named == set(variables), (named ^ set(variables))
 
 
+@pytest.mark.flavor("current", reason="it loads plugins from LAMMPS_PLUGIN_PATH only")
 def test_a_lammps_without_the_plugin_path_is_told(tmp_path):
     """The PyPI wheel loads lj/break only from LAMMPS_PLUGIN_PATH: empty, the deck says so
     (instead of "Unknown command" or "Unrecognized pair style")."""
-    if FLAVOR != "current":
-        pytest.skip("the current build loads plugins from LAMMPS_PLUGIN_PATH only")
     rc, output = run_deck(tmp_path, env={"LAMMPS_PLUGIN_PATH": ""}, stage="check")
     assert rc == 1
     assert error_lines(output) == [f"{ERR}lj/break is not loaded: LAMMPS_PLUGIN_PATH is empty "
