@@ -18,6 +18,7 @@
 #include "ljbreak_version.h"
 #include "modify.h"
 #include "pair_lj_break.h"
+#include "variable.h"
 #ifdef LJBREAK_GPU
 #include "pair_lj_break_gpu.h"
 #endif
@@ -54,6 +55,15 @@ static Compute *compute_creator(LAMMPS *lmp, int narg, char **arg)
 static Command *deck_creator(LAMMPS *lmp)
 {
   return new LJBreakDeck(lmp);
+}
+
+// string variable ljbreak_version: an input deck tests with is_defined() that the plugin
+// is loaded (is_available() stops with an error for a style that is missing) and logs it
+static void announce(LAMMPS *lmp)
+{
+  char name[] = "ljbreak_version", style[] = "string", value[] = LJBREAK_VERSION;
+  char *args[3] = {name, style, value};
+  lmp->input->variable->set(3, args);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -96,6 +106,7 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.info = LJBREAK_INFO("ljbreak/deck command: number and path checks, folders, of a deck");
   plugin.creator.v1 = (lammpsplugin_factory1 *) &deck_creator;
   (*register_plugin)(&plugin, lmp);
+  announce(static_cast<LAMMPS *>(lmp));
 }
 
 /* ----------------------------------------------------------------------
@@ -113,6 +124,7 @@ extern "C" int ljbreak_register(void *ptr)
   (*lmp->modify->fix_map)[FixLJBreakBonds::STYLE] = &fix_creator;
   (*lmp->modify->compute_map)["lj/break/atom"] = &compute_creator;
   (*lmp->input->command_map)[LJBreakDeck::STYLE] = &deck_creator;
+  announce(lmp);
   return 0;
 }
 

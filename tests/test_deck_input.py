@@ -250,11 +250,13 @@ def test_the_docs_table_names_the_decks_variables():
 
 @pytest.mark.flavor("current", reason="it loads plugins from LAMMPS_PLUGIN_PATH only")
 def test_a_lammps_without_the_plugin_path_is_told(tmp_path):
-    """The PyPI wheel loads lj/break only from LAMMPS_PLUGIN_PATH: empty, the deck says so
-    (instead of "Unknown command" or "Unrecognized pair style")."""
-    rc, output = run_deck(tmp_path, env={"LAMMPS_PLUGIN_PATH": ""}, stage="check")
-    assert rc == 1
-    assert error_lines(output) == [f"{ERR}lj/break is not loaded: LAMMPS_PLUGIN_PATH is empty "
-                                   "(pip install the ljbreak package beside this LAMMPS, or set "
-                                   "LAMMPS_PLUGIN_PATH to the folder of ljbreakplugin.so: README, "
-                                   "Installing)"], output[-2000:]
+    """The PyPI wheel loads lj/break only from LAMMPS_PLUGIN_PATH: with it empty or
+    pointing elsewhere, the deck says so (not "Unknown command" or "Unrecognized pair style")."""
+    for path in ("", str(tmp_path)):
+        rc, output = run_deck(tmp_path / f"p{len(path)}", env={"LAMMPS_PLUGIN_PATH": path},
+                              stage="check")
+        assert rc == 1
+        assert error_lines(output) == [
+            f"{ERR}lj/break is not loaded: this LAMMPS found no ljbreakplugin.so (pip install "
+            "the ljbreak package beside this LAMMPS, or set LAMMPS_PLUGIN_PATH to the folder of "
+            "ljbreakplugin.so: README, Installing)"], output[-2000:]

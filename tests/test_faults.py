@@ -407,7 +407,7 @@ SHIMS = {
     "checksum is garbage": ("sha256sum", "cat > /dev/null; echo not-a-checksum"),
     "write fails": ("cut", "cat > /dev/null; echo 'cut: write error: No space left on device' >&2; exit 1"),
     "last mv fails": ("mv", 'case "$2" in *.restart) exit 1 ;; esac; exec "$REAL" "$@"'),
-    "killed before the last mv": ("mv", 'case "$2" in *.restart) kill -9 "$(ps -o ppid= -p "$PPID" | tr -d " ")"; sleep 5 ;; esac; exec "$REAL" "$@"'),
+    "killed before the last mv": ("mv", 'case "$2" in *.restart) kill -9 "$(ps -o ppid= -p "$PPID" | tr -d " ")"; exit 137 ;; esac; exec "$REAL" "$@"'),
 }
 
 
