@@ -425,7 +425,7 @@ def test_no_cache_entry_without_its_checksum(tmp_path, fault):
     p = soil_deck({**TINY, "preset": "weak", "outdir": tmp_path / "out", "cache": cache},
                   cwd=tmp_path, timeout=120, env={"PATH": f"{shims}:{os.environ['PATH']}"})
     assert p.returncode != 0, p.stdout[-2000:]
-    if p.returncode > 0:
+    if not fault.startswith("killed"):
         assert "ERROR: soil_layer.in: cache: could not checksum the stage-1 restart" in p.stdout
     assert cache.is_dir() and not list(cache.glob("*.restart")), sorted(cache.iterdir())
     assert_cache_invariant(cache)
@@ -454,3 +454,26 @@ def test_sweep_folder_with_a_space_is_refused_before_anything_is_written(tmp_pat
     assert f"ERROR: soil_layer.in: outdir = {out}/runs/" in p.stderr, p.stderr[-2000:]
     assert "holds a space" in p.stderr
     assert not out.exists()
+
+
+def test_missing_parent_folders_are_created(tmp_path):
+    """-var outdir DIR/runs/weak with runs/ absent: both builds create it (2021's own
+    shell mkdir makes no parents), and the cache's parents too."""
+    out, cache = tmp_path / "runs" / "weak", tmp_path / "shared" / "s1" / "cache"
+    p = _lmp_tiny(out, cache, stage=1)
+    assert p.returncode == 0, p.stdout[-2000:]
+    assert (out / "COMPLETED").is_file() and len(list(cache.glob("*.restart"))) == 1
+
+
+def test_a_failed_run_does_not_block_its_retry(tmp_path):
+    """A run that failed after opening its log (here: stage 1 not at rest in time) leaves
+    log.lammps but no COMPLETED; the same command again runs, warning that it replaces it."""
+    out = tmp_path / "out"
+    p = _lmp_tiny(out, tmp_path / "cache", stack_tmax=5)
+    assert p.returncode == 1 and (out / "log.lammps").is_file(), p.stdout[-2000:]
+    assert not (out / "COMPLETED").exists()
+    p = _lmp_tiny(out, tmp_path / "cache")
+    assert p.returncode == 0, p.stdout[-2000:]
+    assert f"WARNING: soil_layer.in: outdir = {out} held the log of a run that did not " \
+           "complete; this run replaces it" in p.stdout
+    assert (out / "COMPLETED").is_file()

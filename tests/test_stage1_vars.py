@@ -13,7 +13,7 @@ import re
 import pytest
 
 from ljbreak import scenario
-from ljbreak.deckvars import deck_variables, string_variable
+from ljbreak.deckvars import deck_files, deck_variables, string_variable
 
 pytestmark = pytest.mark.python_only
 
@@ -46,7 +46,7 @@ def feeds(names, defs):
 
 
 def test_stage1_list_matches_the_restart_key():
-    text = DECK.read_text()
+    text = "\n".join(path.read_text() for path in deck_files(DECK))   # the includes too
     listed = string_variable(DECK, scenario.STAGE1_VARIABLE).split()
     key_line = re.search(r"^variable\s+key\s+string\s+(.*)$", text, re.M)
     assert listed and key_line, "the deck defines stage1_vars and the stage-1 key"
