@@ -244,6 +244,26 @@ def test_help_shows_the_options_a_newcomer_needs():
         assert re.search(rf"^  {option}\b.*{words}", report, re.M), report
 
 
+@pytest.mark.python_only
+def test_a_task_refuses_a_deck_changed_since_the_sweep_was_made(tmp_path):
+    """Sweep.open(check_deck=True), as a SLURM task opens its sweep: the deck must be the one
+    sweep.json hashed; status and report (no check) do not read it."""
+    from ljbreak.errors import LJBreakInputError
+    from ljbreak.sweep import Sweep, build_runs
+    shutil.copytree(REPO / "inputs", tmp_path / "inputs")      # (with whatever it includes)
+    deck = tmp_path / "inputs" / "soil_layer.in"
+    out = tmp_path / "s"
+    Sweep(out, build_runs({"D": ["0.1", "0.2"]}), deck=deck).write_manifest()
+    assert [r.vars for r in Sweep.open(out, check_deck=True).runs] == [{"D": "0.1"}, {"D": "0.2"}]
+    deck.write_text(deck.read_text() + "# edited\n")
+    with pytest.raises(LJBreakInputError, match="changed since this sweep was made"):
+        Sweep.open(out, check_deck=True)
+    deck.unlink()
+    assert Sweep.open(out).deck == deck
+    with pytest.raises(LJBreakInputError, match="is gone"):
+        Sweep.open(out, check_deck=True)
+
+
 def _copy(tiny_weak_run, tmp_path):
     rd = tmp_path / "run"
     shutil.copytree(tiny_weak_run, rd)

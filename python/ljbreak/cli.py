@@ -108,9 +108,8 @@ def _runs_from_args(args):
 def _run_sweep(folder, runs, deck, jobs, nprocs, args):
     from . import slurm
     from .precheck import check_values
-    from .sweep import Sweep
-
     from .runner import lammps_problem
+    from .sweep import Sweep
 
     why = lammps_problem(gpu=bool(args.gpu))   # before the deck's checks, which need LAMMPS too
     if why:
