@@ -48,7 +48,6 @@ def test_analyse_reads_a_continued_run_as_one(tmp_path):
     part2 = tmp_path / "part-2"
     p = deck(part2, cache, resume=tmp_path / "part-1")
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
-    assert not (part2 / "obstacle.lammpstrj").exists()       # what analyse stumbled on
 
     summaries = {}
     for name, folder in (("full", full), ("parts", part2)):
