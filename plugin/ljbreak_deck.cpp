@@ -8,6 +8,10 @@
      path NAME...   each NAME that is defined holds a path without spaces,
                     quotes or other characters that LAMMPS or a shell reads
      mkdir NAME...  create the folder each NAME holds, with its parents
+     getenv NAME CHOICE...
+                    string variable NAME = the first CHOICE that is set: ENV, the
+                    value of that environment variable, or ENV/PATH, that value
+                    followed by /PATH (an empty value is not set)
      styles         after "clear": register lj/break again where no PLUGIN
                     package keeps it (Debian's 2021 build)
 
@@ -29,6 +33,7 @@
 #endif
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <regex>
 #include <sys/stat.h>
@@ -72,6 +77,9 @@ void LJBreakDeck::command(int narg, char **arg)
     check = &LJBreakDeck::path;
   } else if (keyword == "mkdir") {
     check = &LJBreakDeck::make_folder;
+  } else if (keyword == "getenv") {
+    if (narg < 4) error->all(FLERR, "Illegal ljbreak/deck getenv command: NAME CHOICE ...");
+    return choose(arg[2], narg - 3, arg + 3);
   } else {
     error->all(FLERR, "Illegal ljbreak/deck command: unknown keyword {}", keyword);
   }
@@ -136,6 +144,28 @@ void LJBreakDeck::path(const char *name)
   if (bad != std::string::npos)
     refuse(fmt::format("{} = {}: holds {}; a path may hold letters, digits and {}", name, text,
                        describe(text[bad]), PATH_CHARS + 62));
+}
+
+/* ----------------------------------------------------------------------
+   the environment is the same on every rank (mpirun passes it on), so no
+   broadcast; the value is set as it is, spaces and quotes included, for
+   the path check to name
+------------------------------------------------------------------------- */
+
+void LJBreakDeck::choose(const char *name, int nchoice, char **choice)
+{
+  for (int i = 0; i < nchoice; i++) {
+    const std::string text = choice[i];
+    const auto slash = text.find('/');
+    const char *value = getenv(text.substr(0, slash).c_str());
+    if (!value || !*value) continue;
+    std::string path = value;
+    if (slash != std::string::npos) path += text.substr(slash);
+    char *args[3] = {const_cast<char *>(name), const_cast<char *>("string"), &path[0]};
+    input->variable->set(3, args);
+    return;
+  }
+  refuse(fmt::format("{}: none of these environment variables is set", name));
 }
 
 /* ---------------------------------------------------------------------- */

@@ -26,6 +26,7 @@ class LJBreakDeck : public Command {
   void number(const char *);
   void path(const char *);
   void make_folder(const char *);
+  void choose(const char *, int, char **);
 };
 
 }    // namespace LAMMPS_NS

@@ -260,3 +260,17 @@ def test_a_lammps_without_the_plugin_path_is_told(tmp_path):
             f"{ERR}lj/break is not loaded: this LAMMPS found no ljbreakplugin.so (pip install "
             "the ljbreak package beside this LAMMPS, or set LAMMPS_PLUGIN_PATH to the folder of "
             "ljbreakplugin.so: README, Installing)"], output[-2000:]
+
+
+def test_a_home_with_a_space_is_named_where_the_defaults_need_it(tmp_path):
+    """outdir and cache default to folders in $LJBREAK_OUTPUT, else $HOME/ljbreak-output:
+    a space there is refused by name when a default needs it, and harmless otherwise."""
+    home = tmp_path / "my home"
+    rc, output = run_deck(tmp_path / "a", env={"HOME": str(home), "LJBREAK_OUTPUT": ""},
+                          outdir=None, stage="check")
+    assert rc == 1
+    assert error_lines(output) == [f"{ERR}outroot = {home}/ljbreak-output: holds a space; a path "
+                                   "may hold letters, digits and /._-+@%=:~"], output[-2000:]
+    rc, output = run_deck(tmp_path / "b", env={"HOME": str(home), "LJBREAK_OUTPUT": ""},
+                          stage="check")
+    assert rc == 0, output[-2000:]
