@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ljbreak_testlib import child_env
+from ljbreak_testlib import HANG, child_env
 from ljbreak import scenario
 
 REPO = Path(__file__).resolve().parents[1]
@@ -19,11 +19,6 @@ DECK = scenario.DECK
 
 TINY = {"size": "small", "W": "30", "H": "4", "gap": "12", "t_remove": "2", "t_end": "30",
         "dump_dt": "1"}
-
-#: Seconds any one wait of these tests may take: a guard against a hang, never a timing.
-#: CI machines are often loaded (a TINY run that takes 5 s here has taken minutes there),
-#: so a test waits for a state (a file, a process gone, a queue empty), with this limit.
-HANG = 1200
 
 
 def ljbreak(*args, timeout=HANG, **kw):
@@ -84,8 +79,8 @@ def tiny_run(folder, preset="weak", nprocs=1, **extra):
     for k, v in {**variables, "outdir": str(folder / "out"),
                  "cache": str(folder.parent / "stage1-cache")}.items():
         cmd += ["--var", k, v]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=HANG, stdin=subprocess.DEVNULL,
-                          env=child_env())
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=HANG,
+                          stdin=subprocess.DEVNULL, env=child_env())
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     return folder
 

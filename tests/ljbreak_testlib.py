@@ -31,10 +31,12 @@ QUIET = ["-log", "none", "-screen", "none", "-nocite"]
 #: (compute pair counts included) by the atom count unless told not to.
 THERMO_EXACT = "thermo_modify norm no format float %.17g"
 
-#: Seconds a deck may run. Every deck here takes under 10 s (4 ranks on a
-#: loaded machine: ~20 s); when one rank crashes, MPICH's mpiexec has been
-#: seen to leave the other rank waiting for good, which would hold the suite.
-DECK_TIMEOUT = 120
+#: Seconds any one command or wait of a test may take: a guard against a hang (when one
+#: rank crashes, MPICH's mpiexec has been seen to leave the other waiting for good), never
+#: a timing. CI machines are often loaded, and everything takes several times as long
+#: there, so a test waits for a state (a file, a process gone, a queue empty) with this
+#: limit, and no test asserts how long anything took.
+HANG = 1200
 
 
 def new_lammps(*cmdargs):
@@ -87,7 +89,7 @@ def all_thermo_rows(log):
     return [row for block in thermo_blocks(log) for row in block]
 
 
-def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=DECK_TIMEOUT):
+def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=HANG):
     """Run ``body`` (with the load line prepended) as ``lmp -in`` in ``tmp_path``.
 
     On ``nprocs`` ranks (``mpirun`` of the running build), ``-var`` for each

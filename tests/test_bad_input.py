@@ -154,7 +154,7 @@ def error_runs(request, tmp_path_factory):
 
     def run(case):
         changes = {k: v for k, v in case.items() if k not in ("id", "must")}
-        return run_deck(tmp_path_factory.mktemp(case["id"]), deck(**changes), timeout=120)
+        return run_deck(tmp_path_factory.mktemp(case["id"]), deck(**changes))
 
     cases = [case for case in CASES if case["id"] in wanted]
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -170,7 +170,7 @@ def test_bad_input_is_an_error(error_runs, case):
 @pytest.mark.parametrize("nprocs", [1, 2])
 def test_maxbond_exceeded_on_lattice(tmp_path, nprocs):
     """Capacity 2 on a lattice of 6 bonds per atom: stops with an atom ID."""
-    run = run_deck(tmp_path, deck(style="lj/break maxbond 2"), nprocs=nprocs, timeout=120)
+    run = run_deck(tmp_path, deck(style="lj/break maxbond 2"), nprocs=nprocs)
     line = assert_error(run, ["maxbond"])
     match = re.search(r"atom (\d+) has more than 2 bonds", line)
     assert match, line

@@ -16,8 +16,8 @@ import threading
 
 import pytest
 
-from ljbreak_testlib import FLAVOR, child_env
-from ljbreak_sweeplib import DECK, HANG, TINY, ljbreak, soil_deck, table_without_timing, tiny_run
+from ljbreak_testlib import FLAVOR, HANG, child_env
+from ljbreak_sweeplib import DECK, TINY, ljbreak, soil_deck, table_without_timing, tiny_run
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from ljbreak_testlib import GPU_ARGS, LOAD_LINE, all_thermo_rows, child_env, hex_lattice_box
+from ljbreak_testlib import GPU_ARGS, HANG, LOAD_LINE, all_thermo_rows, child_env, hex_lattice_box
 
 gpu_only = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
 
@@ -28,7 +28,7 @@ def run_lmp(tmp_path, body, args=(), env=None):
     deck.write_text(LOAD_LINE + "\n" + body)
     log = tmp_path / "log.bad"
     proc = subprocess.run(["lmp", "-in", deck.name, "-log", log.name, "-nocite", *args],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path, capture_output=True, text=True, timeout=HANG,
                           stdin=subprocess.DEVNULL, env={**child_env(), **(env or {})})
     rows = all_thermo_rows(log.read_text()) if log.exists() else []
     return proc.returncode, proc.stdout + proc.stderr, rows

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ljbreak_testlib import (LOAD_LINE, THERMO_EXACT, all_thermo_rows, child_env,
+from ljbreak_testlib import (HANG, LOAD_LINE, THERMO_EXACT, all_thermo_rows, child_env,
                              gpu_deck_head, hex_lattice_box)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -55,7 +55,7 @@ def broken_bonds(tmp_path, prec, seed):
     env = {**child_env(), "LJBREAK_GPU_PREC": prec}
     proc = subprocess.run([str(REPO / "scripts" / "with-lammps"), "gpu", "lmp", "-in", "in.hot",
                            "-log", "log.lammps", "-nocite"], cwd=folder, capture_output=True,
-                          text=True, timeout=300, stdin=subprocess.DEVNULL, env=env)
+                          text=True, timeout=HANG, stdin=subprocess.DEVNULL, env=env)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     assert f"{'Mixed' if prec == 'mixed' else 'Double'} Precision" in proc.stdout
     rows = all_thermo_rows((folder / "log.lammps").read_text())

@@ -14,8 +14,8 @@ import sys
 
 import pytest
 
-from ljbreak_testlib import FLAVOR
-from ljbreak_sweeplib import DECK, HANG, REPO, TINY
+from ljbreak_testlib import FLAVOR, HANG
+from ljbreak_sweeplib import DECK, REPO, TINY
 
 TINY_ARGS = [w for k, v in {**TINY, "preset": "weak"}.items() for w in ("-var", k, v)]
 INSTALLED = "/usr/local/lib/python3.11/dist-packages/ljbreak"

@@ -14,7 +14,8 @@ import subprocess
 
 import pytest
 
-from ljbreak_sweeplib import HANG, REPO
+from ljbreak_testlib import HANG
+from ljbreak_sweeplib import REPO
 
 pytestmark = pytest.mark.flavor("debian", reason="setup.sh is tested once, with the Debian "
                                                   "flavour (it sets up both builds)")

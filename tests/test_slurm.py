@@ -17,8 +17,8 @@ import sys
 
 import pytest
 
-from ljbreak_testlib import FLAVOR, child_env
-from ljbreak_sweeplib import DECK, HANG, REPO, TINY, table_without_timing, wait_for
+from ljbreak_testlib import FLAVOR, HANG, child_env
+from ljbreak_sweeplib import DECK, REPO, TINY, table_without_timing, wait_for
 from slurm_cluster import ClusterError, SlurmCluster
 from test_stage2_resume import result
 

@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
-from ljbreak_testlib import child_env
-from ljbreak_sweeplib import HANG, REPO, TINY, ljbreak, table_without_timing, wait_for
+from ljbreak_testlib import HANG, child_env
+from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, wait_for
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
 

@@ -19,8 +19,8 @@ import time
 
 import pytest
 
-from ljbreak_testlib import child_env
-from ljbreak_sweeplib import (HANG, REPO, TINY, ljbreak, runner_processes, table_without_timing,
+from ljbreak_testlib import HANG, child_env
+from ljbreak_sweeplib import (REPO, TINY, ljbreak, runner_processes, table_without_timing,
                               wait_for)
 
 pytestmark = pytest.mark.flavor("current", reason="the sweep's kill-and-resume stress runs "
