@@ -12,8 +12,6 @@
                     string variable NAME = the first CHOICE that is set: ENV, the
                     value of that environment variable, or ENV/PATH, that value
                     followed by /PATH (an empty value is not set)
-     styles         after "clear": register lj/break again where no PLUGIN
-                    package keeps it (Debian's 2021 build)
 
    A refusal prints "ERROR: LABEL: NAME = VALUE: ..." and stops with exit
    status 1, as the deck's own "print" + "quit 1" checks do.
@@ -23,7 +21,6 @@
 
 #include "comm.h"
 #include "error.h"
-#include "force.h"
 #include "input.h"
 #include "ljbreak_version.h"
 #include "utils.h"
@@ -40,7 +37,6 @@
 
 using namespace LAMMPS_NS;
 
-extern "C" int ljbreak_register(void *);
 
 // a path character outside this set is refused: spaces split LAMMPS's words, quotes,
 // $ and # are LAMMPS syntax, "," and ")" end is_file()'s argument, the rest is the shell's
@@ -60,10 +56,6 @@ static std::string describe(char c)
 
 void LJBreakDeck::command(int narg, char **arg)
 {
-  if (narg == 2 && strcmp(arg[1], "styles") == 0) {
-    if (force->pair_map->find("lj/break") == force->pair_map->end()) ljbreak_register(lmp);
-    return;
-  }
   if (narg < 3) error->all(FLERR, "Illegal ljbreak/deck command: ljbreak/deck LABEL KEYWORD NAME ...");
   label = arg[0];
   const std::string keyword = arg[1];
