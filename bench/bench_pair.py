@@ -744,15 +744,16 @@ def main(argv=None):
 def expected_ranges(res):
     """The numbers of a run and the ranges they must lie in (:func:`benchlib.report_check`):
     every variant ran at a finite positive speed and memory, and the paired ratios are within
-    a factor 10 of one (a wrong network or a runaway neighbour list is far outside; a busy
-    machine slows the interleaved variants alike)."""
+    a factor 100 of one (the emulation is 8 times slower while bonds break on a quiet machine,
+    and one repeat on a busy one moves a ratio by more; a wrong network or a runaway
+    neighbour list is far outside)."""
     values = {}
     for s, scene in res["scenes"].items():
         for v, summ in scene["summary"].items():
             values[f"{s}/{v} steps/s"] = (summ["steps_per_s"]["median"], 1e-3, 1e9)
             values[f"{s}/{v} MB per rank"] = (summ["mem_mb"], 1e-3, 1e5)
         for key, ratio in scene["ratios"].items():
-            values[f"{s}: {key}"] = ((ratio["paired"] or {}).get("median"), 0.1, 10.0)
+            values[f"{s}: {key}"] = ((ratio["paired"] or {}).get("median"), 0.01, 100.0)
     return values
 
 

@@ -8,12 +8,18 @@ import os
 import subprocess
 from pathlib import Path
 
+from ljbreak_testlib import child_env
+
 REPO = Path(__file__).resolve().parent.parent
 BENCH = REPO / "bench"
 HANG = 1800          # seconds: a guard against a hang, not a speed requirement
 
 
 def run(cmd, **kwargs):
+    """``cmd`` in the repository, in :func:`child_env` unless ``env`` is given: the suite's
+    in-process LAMMPS (an MPI singleton) leaves PMIx variables in the C environment, and
+    a child mpirun, or another build's MPICH, then fails ("unsupported PMI version PMIx")."""
+    kwargs.setdefault("env", child_env())
     return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=HANG,
                           stdin=subprocess.DEVNULL, **kwargs)
 

@@ -111,10 +111,6 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
     from .runner import lammps_problem
     from .sweep import Sweep
 
-    why = lammps_problem(gpu=bool(args.gpu))   # before the deck's checks, which need LAMMPS too
-    if why:
-        raise LJBreakInputError((f"--gpu {args.gpu}: " if args.gpu else "") + why
-                                + " (nothing was written)")
     if args.scheduler == "slurm":
         opts = _slurm_options(args, nprocs)
         slurm.check(opts)
@@ -124,6 +120,11 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
             raise LJBreakInputError(f"{', '.join(given)}: only with --scheduler slurm (this "
                                     f"sweep would run here)")
         slurm.refuse_if_active(Path(folder))
+    # after the options' own checks, which need no LAMMPS, and before the deck's, which do
+    why = lammps_problem(gpu=bool(args.gpu))
+    if why:
+        raise LJBreakInputError((f"--gpu {args.gpu}: " if args.gpu else "") + why
+                                + " (nothing was written)")
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
     if not sweep.resuming:
         check_values(sweep.deck, runs, folder=sweep.folder)
