@@ -69,7 +69,8 @@ def result(outdir):
 
 
 def whole_restart(outdir):
-    """The newest restart.<step> whose step the log's last thermo block reached."""
+    """The newest restart.<step> whose step the log's last thermo block reached and that ends
+    with LAMMPS's end-of-file mark (a kill can cut the file being written)."""
     last, ncols = -1, None
     for line in (outdir / "log.lammps").read_text().splitlines():
         words = line.split()
@@ -77,7 +78,8 @@ def whole_restart(outdir):
             ncols = len(words)
         elif ncols and len(words) == ncols and words[0].isdigit():
             last = int(words[0])
-    steps = [int(p.name.split(".")[1]) for p in outdir.glob("restart.*")]
+    steps = [int(p.name.split(".")[1]) for p in outdir.glob("restart.*")
+             if p.read_bytes()[-16:] == b"LammpS RestartT\0"]
     return max(s for s in steps if s <= last)
 
 
@@ -177,6 +179,27 @@ def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cac
     p = deck(again, cache, resume=cont)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
     assert result(again) == result(full)
+
+
+def test_a_restart_cut_after_its_thermo_row_is_not_resumed_from(tmp_path, cache, uninterrupted):
+    """The log shows restart.1600 reached, yet the file lacks LAMMPS's end-of-file mark (a
+    kill cut it; seen once in CI): the run continues from restart.1400, to the same result."""
+    full = uninterrupted(1)
+    cut = tmp_path / "cut"
+    shutil.copytree(full, cut)
+    for name in ("COMPLETED", "final.restart"):
+        (cut / name).unlink()
+    for p in cut.glob("restart.*"):
+        if int(p.suffix[1:]) > 1600:
+            p.unlink()
+    data = (cut / "restart.1600").read_bytes()
+    (cut / "restart.1600").write_bytes(data[:-100])
+    assert whole_restart(cut) == 1400
+    cont = tmp_path / "cont"
+    p = deck(cont, cache, resume=cut)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    assert f"from {cut}/restart.1400 (t = 7)" in (cont / "log.lammps").read_text()
+    assert result(cont) == result(full)
 
 
 @pytest.mark.parametrize("case,words", [
