@@ -150,15 +150,22 @@ def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted,
     compare_final(full, cont)
 
 
-def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cache, uninterrupted):
-    full = uninterrupted(1)
-    cut = tmp_path / "cut"
+def killed_copy(full, cut, step):
+    """A copy of the finished run ``full`` as a kill while writing restart.<step> leaves it,
+    but for the restart itself and the log, which the caller cuts: no COMPLETED, no
+    final.restart, no later restarts."""
     shutil.copytree(full, cut)
     for name in ("COMPLETED", "final.restart"):
         (cut / name).unlink()
     for p in cut.glob("restart.*"):
-        if int(p.suffix[1:]) > 1600:
+        if int(p.suffix[1:]) > step:
             p.unlink()
+    return cut
+
+
+def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cache, uninterrupted):
+    full = uninterrupted(1)
+    cut = killed_copy(full, tmp_path / "cut", 1600)
     # killed while writing restart.1600 (t = 8): half a file, and the log ends at t = 7.5
     data = (cut / "restart.1600").read_bytes()
     (cut / "restart.1600").write_bytes(data[:len(data) // 2])
@@ -185,13 +192,7 @@ def test_a_restart_cut_after_its_thermo_row_is_not_resumed_from(tmp_path, cache,
     """The log shows restart.1600 reached, yet the file lacks LAMMPS's end-of-file mark (a
     kill cut it; seen once in CI): the run continues from restart.1400, to the same result."""
     full = uninterrupted(1)
-    cut = tmp_path / "cut"
-    shutil.copytree(full, cut)
-    for name in ("COMPLETED", "final.restart"):
-        (cut / name).unlink()
-    for p in cut.glob("restart.*"):
-        if int(p.suffix[1:]) > 1600:
-            p.unlink()
+    cut = killed_copy(full, tmp_path / "cut", 1600)
     data = (cut / "restart.1600").read_bytes()
     (cut / "restart.1600").write_bytes(data[:-100])
     assert whole_restart(cut) == 1400
