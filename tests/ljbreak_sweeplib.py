@@ -7,6 +7,7 @@ also check that the deck keeps them.
 """
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -131,3 +132,16 @@ def wait_for(pred, timeout=HANG):
             return True
         time.sleep(0.05)
     return False
+
+
+def killed_copy(full, cut, step):
+    """A copy of the finished run ``full`` as a kill while writing restart.<step> leaves it,
+    but for the restart itself and the log, which the caller cuts: no COMPLETED, no
+    final.restart, no later restarts."""
+    shutil.copytree(full, cut)
+    for name in ("COMPLETED", "final.restart"):
+        (cut / name).unlink()
+    for p in cut.glob("restart.*"):
+        if int(p.suffix[1:]) > step:
+            p.unlink()
+    return cut

@@ -9,13 +9,12 @@ once each, the obstacle from the first part, the plugin version from the logs.
 """
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
 from ljbreak.series import RunResults
-from ljbreak_sweeplib import ljbreak
+from ljbreak_sweeplib import killed_copy, ljbreak
 from test_stage2_resume import deck, whole_restart
 
 EXACT = ("N", "D", "a", "gap", "t_remove", "t_end", "broken_bonds", "broken_fraction",
@@ -25,12 +24,7 @@ EXACT = ("N", "D", "a", "gap", "t_remove", "t_end", "broken_bonds", "broken_frac
 
 def cut_back(full, cut, step):
     """A copy of the finished outdir ``full`` as if killed while it wrote restart.<step>."""
-    shutil.copytree(full, cut)
-    for name in ("COMPLETED", "final.restart"):
-        (cut / name).unlink()
-    for p in cut.glob("restart.*"):
-        if int(p.suffix[1:]) > step:
-            p.unlink()
+    killed_copy(full, cut, step)
     data = (cut / f"restart.{step}").read_bytes()
     (cut / f"restart.{step}").write_bytes(data[:len(data) // 2])
     log = (cut / "log.lammps").read_text().splitlines(keepends=True)

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from ljbreak_testlib import new_lammps
-from ljbreak_sweeplib import TINY, soil_deck, wait_for
+from ljbreak_sweeplib import TINY, killed_copy, soil_deck, wait_for
 
 VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
 RESULT = re.compile(r"^soil_layer: t_end = .*$", re.M)
@@ -148,19 +148,6 @@ def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted,
     assert [s for s in done.splitlines() if s.startswith("result:")] == \
         [s for s in (full / "COMPLETED").read_text().splitlines() if s.startswith("result:")]
     compare_final(full, cont)
-
-
-def killed_copy(full, cut, step):
-    """A copy of the finished run ``full`` as a kill while writing restart.<step> leaves it,
-    but for the restart itself and the log, which the caller cuts: no COMPLETED, no
-    final.restart, no later restarts."""
-    shutil.copytree(full, cut)
-    for name in ("COMPLETED", "final.restart"):
-        (cut / name).unlink()
-    for p in cut.glob("restart.*"):
-        if int(p.suffix[1:]) > step:
-            p.unlink()
-    return cut
 
 
 def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cache, uninterrupted):
