@@ -4,6 +4,8 @@ Import it from a script run as ``scripts/with-lammps FLAVOR python bench/SCRIPT.
 (bench/ is then on ``sys.path``).
 """
 
+import json
+import math
 import os
 import statistics
 import subprocess
@@ -80,8 +82,6 @@ def report_check(out, script, values, failed=(), name="check.json"):
     and so does any failed run; tests/test_bench.py runs each script's ``--quick`` and reads
     this file. The status is 0 when everything passed, 1 otherwise, for ``sys.exit``.
     """
-    import json
-    import math
     checks = []
     for quantity, (value, lo, hi) in values.items():
         value = None if value is None else float(value)     # numpy scalars too
