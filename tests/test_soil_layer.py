@@ -23,6 +23,7 @@ import pytest
 from ljbreak_testlib import FLAVOR
 from ljbreak.dumpio import read_frames
 from ljbreak.logio import parse_log
+from ljbreak.postprocess import CRACK_MIN, summarize_run
 from ljbreak_sweeplib import DECK, soil_deck
 
 INPUTS = DECK.parent
@@ -294,6 +295,20 @@ def test_weak_set_breaks_through(weak, record_property):
     (_, atoms), (_, bonds) = weak.frames()[-1], weak.bonds()[-1]
     spans, _ = bridged(atoms, bonds)
     assert not spans
+
+def test_cracks_and_energies_of_the_weak_run(weak):
+    """On the deck's weak run (which breaks through): every bond the plugin counts as broken
+    is a broken soil-soil or soil-obstacle bond of the dumped network (nothing breaks before
+    t_remove, so none is one to a removed particle), and the energies from the removal to
+    t_end balance: work of gravity = kinetic + pair-energy change - energy released."""
+    s = summarize_run(weak.outdir, write=False)
+    assert s["broken_soil"] + s["broken_support"] == s["broken_bonds"] > 0
+    assert s["longest_crack"] >= CRACK_MIN * s["H"]
+    assert s["crack_outcome"] == s["outcome"] == "broke-through"
+    balance = s["kinetic_end"] + s["elastic_change"] - s["released_after_removal"]
+    # positions in the dump are single precision: the drop of the mean height to ~1e-6 relative
+    assert s["work_gravity"] == pytest.approx(balance, rel=1e-3, abs=0.05)
+    assert s["fracture_work"] == pytest.approx((6 / 13) ** 2 * 0.2 * s["broken_bonds"], rel=1e-12)
 
 
 def test_strong_set_stays_connected(strong, record_property):

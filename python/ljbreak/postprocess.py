@@ -25,6 +25,7 @@ import numpy as np
 
 from . import layout, scenario
 from .analysis import DamageMap, Fragments, LayerProfile, MidspanSag, Snapshots
+from .cracks import Cracks
 from .dumpio import open_dump, read_bond_dump, read_frames
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
@@ -35,6 +36,12 @@ from .series import RunResults
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
+#: A crack this long (in H) makes a run ``cracked`` by :func:`crack_outcome` (issue 18).
+CRACK_MIN = 0.25
+#: Bonds born longer than this times b: counted apart, and left out of ``longest_crack_formed``.
+BORN_BELOW = 0.98
+#: Work to break a bond from rest, Pi(b) - Pi(a) = (1 - (a/b)^6)^2 D = (6/13)^2 D at the default b.
+FRACTURE_WORK = (6 / 13) ** 2
 
 
 def _write_json(path, data):
@@ -100,6 +107,76 @@ def outcome(summary):
     return "cracked"
 
 
+def crack_outcome(summary, min_length=CRACK_MIN):
+    """``broke-through``, ``cracked`` or ``intact`` by cracks, not single bonds.
+
+    ``cracked``: the longest crack of broken soil-soil bonds (:mod:`ljbreak.cracks`) is at
+    least ``min_length`` H long; broke-through as :func:`outcome`; None without the bonds dump.
+    """
+    if summary.get("longest_crack") is None:
+        return None
+    if outcome(summary) == "broke-through":
+        return "broke-through"
+    return "cracked" if summary["longest_crack"] >= min_length * summary["H"] else "intact"
+
+
+def crack_numbers(soil, bonds, p, removed_ids):
+    """The table's crack columns (:class:`ljbreak.cracks.Cracks` at the end of the run):
+    broken soil-soil and soil-obstacle bonds, cracks, the longest one (in a, absolute) with
+    and without the bonds born within 2 % of b, and when a crack first reached CRACK_MIN H."""
+    kw = dict(bonds=bonds, a=p.a, b=p.b, width=p.W, ignore=removed_ids)
+    cracks = Cracks(soil, **kw).run()
+    formed = Cracks(soil, born_below=BORN_BELOW, **kw).run()
+    r = cracks.results
+    return {"broken_soil": int(r.broken_soil[-1]), "broken_support": int(r.broken_support[-1]),
+            "cracks": int(r.n_cracks[-1]), "longest_crack": float(r.longest[-1]),
+            "longest_crack_formed": float(formed.results.longest[-1]),
+            "born_near_b": formed.results.born_near_b,
+            "first_crack_time": cracks.first_time(CRACK_MIN * p.H)}
+
+
+def gravity_work(u, soil, p):
+    """Work of gravity on the soil from the last frame before ``t_remove`` (the layer at
+    rest on the whole obstacle) to the last one: N m g times the drop of its mean height."""
+    times = np.array([ts.time for ts in u.trajectory])
+    before = np.nonzero(times <= p.t_remove + 0.5 * p.dt)[0]
+    if not len(before):
+        return {"work_gravity": None}
+    u.trajectory[int(before[-1])]
+    y0 = float(soil.positions[:, 1].mean())
+    u.trajectory[-1]
+    return {"work_gravity": soil.n_atoms * p.m * p.g * (y0 - float(soil.positions[:, 1].mean()))}
+
+
+def after_removal(logs, p):
+    """The first stage-2 thermo row after the gap's removal (the run that starts at
+    ``t_remove``; the joined series keeps the row before it), as a dict; None if absent."""
+    step = round(p.t_remove / p.dt)
+    for log in logs:
+        for block in log.blocks:
+            if scenario.STAGE2_COLUMN in block.columns and len(block.data) \
+                    and block.data[0, block.columns.index("Step")] == step:
+                return {m: block.data[0, block.columns.index(c)]
+                        for m, c in scenario.THERMO.items() if c in block.columns}
+    return None
+
+
+def removal_energies(th, start, p, work_gravity):
+    """Energies from just after the removal (thermo row ``start``) to ``t_end``; pe holds
+    gravity's: the kinetic energy at the end and its peak, the change of the pair (elastic)
+    energy, the energy released by breaking, and the bonds broken times the work to break
+    one from rest (FRACTURE_WORK D)."""
+    if start is None:
+        return {}
+    after = th["time"] >= p.t_remove - 0.5 * p.dt
+    out = {"kinetic_end": float(th["kinetic"][-1]), "kinetic_peak": float(th["kinetic"][after].max()),
+           "released_after_removal": float(th["released"][-1] - start["released"]),
+           "fracture_work": FRACTURE_WORK * p.D * float(th["broken"][-1] - start["broken"])}
+    pe_change = float(th["potential"][-1] - start["potential"])
+    out["elastic_change"] = None if work_gravity is None else pe_change + work_gravity
+    return out
+
+
 def _check_finished(out, run_dir):
     if not (out / scenario.MARKER).is_file():
         why = (last_error(out / scenario.LOG) or last_error(run_dir / layout.STARTUP)
@@ -125,8 +202,8 @@ def obstacle(path, p, logs):
 
     Returns
     -------
-    (numpy.ndarray, numpy.ndarray, numpy.ndarray)
-        x, y and the removed mask.
+    (numpy.ndarray, numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        x, y, the removed mask and the atom IDs.
     """
     (frame,) = read_frames(path, item="ATOMS")
     x, y = frame["x"], frame["y"]
@@ -136,7 +213,7 @@ def obstacle(path, p, logs):
         if m and int(m.group(1)) != int(removed.sum()):
             raise LJBreakInputError(f"{path}: {int(removed.sum())} obstacle particles lie within "
                                     f"gap/2 of xmid, but the log says {m.group(1)} were removed")
-    return x, y, removed
+    return x, y, removed, frame["id"].astype(np.int64)
 
 
 def joined_thermo(logs, parts, dt):
@@ -162,13 +239,16 @@ def analyse(frames, bonds_file, obstacle_file, p, logs, th):
     profile = LayerProfile(soil, n_bins=40).run()
     damage = DamageMap(soil, cutoff=p.b, method="columns", grid=(60, 8), columns=columns).run()
     snaps = Snapshots(soil, width=p.W, columns=columns).run()
+    ox, oy, removed, oid = obstacle(obstacle_file, p, logs)
+    numbers = {}
     if bonds_file is not None:
         bonds = read_bond_dump(bonds_file, D=p.D, a=p.a)
         frag = Fragments(soil, cutoff=p.b, method="dumped", bonds=bonds,
                          min_size=MIN_FRAGMENT).run()
+        numbers.update(crack_numbers(soil, bonds, p, oid[removed]))
     else:  # dump_bonds no: rebuild the network from the t = 0 frame
         frag = Fragments(soil, cutoff=p.b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
-    ox, oy, removed = obstacle(obstacle_file, p, logs)
+    numbers.update(gravity_work(u, soil, p))
     results = RunResults(
         thermo_time=th["time"], thermo_sag=th["sag"], thermo_broken=th["broken"],
         thermo_intact=th["intact"], thermo_kinetic=th["kinetic"],
@@ -184,13 +264,13 @@ def analyse(frames, bonds_file, obstacle_file, p, logs, th):
         soil_displacement=snaps.results.displacement,
         obstacle_x=ox, obstacle_y=oy, obstacle_removed=removed,
         a=p.a, width=p.W, t_remove=p.t_remove)
-    numbers = {
+    numbers.update({
         "fragments": int(frag.results.n_fragments[-1]),
         "debris_particles": int(frag.results.n_debris[-1]),
         "fragment_method": frag.method,
         "mean_damage": float(damage.results.mean[-1]),
         "n_frames": int(u.trajectory.n_frames),
-    }
+    })
     return numbers, results
 
 
@@ -257,8 +337,10 @@ def summarize_run(run_dir, write=True):
         "parts": len(parts),
         "flavor": runner.get("flavor", ""),
         **numbers,
+        **removal_energies(th, after_removal(logs, p), p, numbers.get("work_gravity")),
     }
     summary["outcome"] = outcome(summary)
+    summary["crack_outcome"] = crack_outcome(summary)
     if write:
         results.save(run_dir / layout.SERIES)
         _write_json(run_dir / layout.SUMMARY, summary)

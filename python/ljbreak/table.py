@@ -9,7 +9,11 @@ from .fileio import write_atomic
 
 #: Columns of results.csv after the parameters.
 METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragments",
-           "first_break_time", "outcome", "wall_time", "lammps_version", "plugin_version")
+           "first_break_time", "outcome", "crack_outcome", "broken_soil", "broken_support",
+           "cracks", "longest_crack", "longest_crack_formed", "born_near_b", "first_crack_time",
+           "work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
+           "released_after_removal", "fracture_work", "t_end", "H", "N",
+           "wall_time", "lammps_version", "plugin_version")
 
 
 def rows(runs, summaries):
