@@ -44,6 +44,13 @@ BORN_BELOW = 0.98
 FRACTURE_WORK = (6 / 13) ** 2
 
 
+def _float(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
 def _write_json(path, data):
     write_atomic(path, json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
 
@@ -320,7 +327,9 @@ def summarize_run(run_dir, write=True):
         "run_id": params.get("run_id", run_dir.name),
         "name": params.get("name", ""),
         "params": params.get("vars", {}),
-        "N": p.N, "D": p.D, "a": p.a, "H": p.H, "gap": p.gap, "t_remove": p.t_remove,
+        "N": p.N, "D": p.D, "a": p.a, "m": p.m, "W": p.W, "H": p.H, "g": p.g, "gap": p.gap,
+        "t_remove": p.t_remove,
+        "dt_stack": _float(scenario.logged_parameters(parts[0].folder / scenario.LOG).get("dt_stack")),
         "t_end": float(time[-1]),
         "final_sag": float(sag[-1]),
         "peak_sag": float(sag[after].max()) if after.any() else float(sag.max()),

@@ -12,7 +12,8 @@ METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragment
            "first_break_time", "outcome", "crack_outcome", "broken_soil", "broken_support",
            "cracks", "longest_crack", "longest_crack_formed", "born_near_b", "first_crack_time",
            "work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
-           "released_after_removal", "fracture_work", "t_end", "H", "N",
+           "released_after_removal", "fracture_work", "a", "m", "W", "H", "N", "g", "dt_stack",
+           "t_end",
            "wall_time", "lammps_version", "plugin_version")
 
 
