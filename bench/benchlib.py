@@ -72,6 +72,21 @@ def fmt_spread(ms, f="{:.3g}"):
     return f"{f.format(ms['median'])} ({f.format(ms['min'])}–{f.format(ms['max'])})" if ms else "—"
 
 
+def study_args(doc, positional, choices, out, docs_help):
+    """The command line of a study script (regime.py, ensemble.py): a positional choice,
+    -j, --out (created; default ``out``) and --docs. Returns (args, out as a Path)."""
+    import argparse
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument(positional, choices=choices)
+    ap.add_argument("-j", type=int, default=2)
+    ap.add_argument("--out", default=str(out))
+    ap.add_argument("--docs", action="store_true", help=docs_help)
+    args = ap.parse_args()
+    folder = Path(args.out)
+    folder.mkdir(parents=True, exist_ok=True)
+    return args, folder
+
+
 def report_check(out, script, values, failed=(), name="check.json"):
     """Write ``OUT/NAME``, a script's verdict on its own run, and return an exit status.
 

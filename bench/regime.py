@@ -28,7 +28,6 @@ map-quick (regime_map_quick.toml): the suite's smoke test, 4 runs of the map's p
   part of "all").
 """
 
-import argparse
 import csv
 import json
 import math
@@ -36,9 +35,8 @@ import statistics
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-from benchlib import REPO, report_check
+from benchlib import REPO, report_check, study_args
 from ljbreak import boundary
 from tension import tension
 
@@ -200,14 +198,8 @@ def a_study(folder, figdir, study):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("study", choices=[*STUDIES, "all", *QUICK])
-    ap.add_argument("-j", type=int, default=2)
-    ap.add_argument("--out", default=str(REPO / "build" / "regime"))
-    ap.add_argument("--docs", action="store_true", help="write the figures into docs/")
-    args = ap.parse_args()
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = study_args(__doc__, "study", [*STUDIES, "all", *QUICK], REPO / "build" / "regime",
+                           "write the figures into docs/")
     figdir = REPO / "docs" if args.docs else out
     values, failed = {}, []
     for study in (STUDIES if args.study == "all" else [args.study]):

@@ -26,6 +26,7 @@ QUICK = {
     "callgrind.py": (["--quick"], "debian"),
     "cost_error.py": (["--quick"], "current"),
     "decomposition.py": (["--quick"], "debian"),
+    "ensemble.py": (["quick", "-j", "2"], "debian"),
     "fire_step.py": (["--quick"], "debian"),
     "regime.py": (["map-quick", "-j", "2"], "debian"),
     "scaling.py": (["--quick"], "current"),
@@ -33,6 +34,8 @@ QUICK = {
     "tension.py": (["--quick"], "current"),
     "validate.py": (["--quick"], "current"),
 }
+#: scripts whose quick mode is a subcommand (map-quick, quick), not --quick
+SUBCOMMAND_QUICK = {"regime.py", "ensemble.py"}
 ELSEWHERE = {"bench_pair.py": "test_run_sh_quick", "gpu_bench.py": "tests/test_gpu_bench.py"}
 
 
@@ -42,7 +45,7 @@ def test_every_benchmark_has_a_quick_test():
     scripts = {p.name for p in BENCH.glob("*.py") if "__main__" in p.read_text()}
     assert scripts == set(QUICK) | set(ELSEWHERE)
     for name in scripts:
-        assert "--quick" in (BENCH / name).read_text() or name == "regime.py", name
+        assert "--quick" in (BENCH / name).read_text() or name in SUBCOMMAND_QUICK, name
 
 
 @pytest.mark.parametrize("script", [pytest.param(name, marks=pytest.mark.flavor(flavor))

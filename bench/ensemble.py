@@ -1,0 +1,157 @@
+"""Issue 18: the regime boundary as a measured probability, against predictions declared first.
+
+    scripts/with-lammps debian python bench/ensemble.py pilot            # where the transitions lie
+    scripts/with-lammps debian python bench/ensemble.py predict          # packings.csv -> predictions
+    scripts/with-lammps debian python bench/ensemble.py run [-j 2]       # the ensemble -> run table
+    scripts/with-lammps debian python bench/ensemble.py analyse [--docs] # run table -> numbers, figure
+    scripts/with-lammps debian python bench/ensemble.py quick            # the suite's smoke test
+
+pilot: inputs/sweeps/regime_ensemble_pilot.toml (2 packings that are not the ensemble's, a
+  wide D grid) into DIR/, its table docs/data/regime_pilot.csv: where the ensemble's D grids go.
+predict: the declared rules of docs/data/regime_predictions.md applied to each packing's own
+  measurements (docs/data/packings.csv: bench/tension.py, shear.py, support.py), one row per
+  packing and gap, written to docs/data/regime_predictions.csv.
+run: the sweeps inputs/sweeps/regime_ensemble_gap*.toml (20 packings x D per gap) into
+  DIR/<sweep> (default DIR = build/ensemble; resumable: run it again), then their results
+  joined into one run table, docs/data/regime_ensemble.csv (a row per run: the columns of
+  RUN_COLUMNS). Nothing else is needed afterwards: analyse reads the committed tables only.
+analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
+  a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
+  balanced accuracy and MCC with intervals against the baselines (always the majority; the
+  best single threshold on D; on gap/H) and McNemar against the best baseline; how D50 moves
+  with the crack threshold and without the bonds born within 2 % of b; the energies per gap.
+  Writes OUT/ensemble.md and OUT/regime_ensemble.png (OUT = docs/data and docs with --docs).
+quick: one packing, two D at one gap, run and analysed in DIR (no docs written).
+"""
+
+import csv
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from benchlib import REPO, report_check, study_args
+from ljbreak import boundary
+from ljbreak.regime_table import analyse, flag, markdown, predictions
+
+DATA = REPO / "docs" / "data"
+SWEEPS = REPO / "inputs" / "sweeps"
+RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "gap", "t_end", "dt_stack", "status", "outcome",
+               "crack_outcome", "broken_soil", "broken_support", "cracks", "longest_crack",
+               "longest_crack_formed", "born_near_b", "first_break_time", "first_crack_time",
+               "final_sag", "peak_sag", "fragments", "broken_bonds", "work_gravity",
+               "elastic_change", "kinetic_end", "kinetic_peak", "released_after_removal",
+               "fracture_work", "wall_time", "lammps_version", "plugin_version")
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def write_csv(path, rows, columns):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+
+
+# ----------------------------------------------------------------------------- run
+def run_sweeps(out, jobs, files):
+    """Run each sweep file into out/<its stem>; the run rows joined, and the wall time."""
+    rows, t = [], time.time()
+    for f in files:
+        folder = out / f.stem
+        rc = subprocess.run([sys.executable, "-m", "ljbreak", "sweep", str(folder), "--file", str(f),
+                             "-j", str(jobs), "--no-report"]).returncode
+        for r in read_csv(folder / "results.csv"):
+            rows.append({**r, "sweep_rc": rc})
+    return rows, time.time() - t
+
+
+def figure(runs, preds, res, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    gaps = list(res["gaps"])
+    fig, axes = plt.subplots(1, len(gaps), figsize=(3.2 * len(gaps), 3.4), sharey=True, squeeze=False)
+    for ax, gap in zip(axes[0], gaps):
+        rs = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == gap]
+        Ds = sorted({float(r["D"]) for r in rs})
+        for outcome, color in (("cracked", "tab:orange"), ("broke-through", "tab:red")):
+            frac = [np.mean([flag(r, outcome) for r in rs if float(r["D"]) == D]) for D in Ds]
+            ax.plot(Ds, frac, "o", color=color, label=f"P({outcome}) measured")
+            v = res["gaps"][gap][f"D50 {outcome}"]
+            if "error" not in v:
+                ax.axvspan(v["low"], v["high"], color=color, alpha=0.15)
+                fit = boundary.fit_logistic([float(r["D"]) for r in rs], [flag(r, outcome) for r in rs])
+                x = np.geomspace(min(Ds), max(Ds), 200)
+                if fit["width"] > 0:
+                    ax.plot(x, 1 / (1 + np.exp(-fit["sign"] * np.log(x / fit["D50"]) / fit["width"])), "-",
+                            color=color, lw=1)
+        g = res["gaps"][gap]
+        for name, style in (("static bending", "k--"), ("dynamic bending", "k:"), ("tear-off", "r-.")):
+            ax.axvline(g[f"predicted D50 {name}"], color=style[0], ls=style[1:], lw=1, label=f"predicted: {name}")
+        ax.set_xscale("log")
+        ax.set_title(f"gap {gap} (gap/H = {g['gap_over_H']:.2f})", fontsize=9)
+        ax.set_xlabel("bond energy D")
+    axes[0][0].set_ylabel("fraction of packings")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def checks(runs, res):
+    """What the results are held to: every run ended, every D50 and score in its range."""
+    failed = [f"{r.get('seed')} D {r.get('D')} gap {r.get('gap')}: {r['status']}" for r in runs if r["status"] != "ok"]
+    values = {"runs analysed": (res["runs"], 1, 10 ** 6)}
+    for gap, g in res["gaps"].items():
+        for outcome in ("cracked", "broke-through"):
+            v = g[f"D50 {outcome}"]
+            if "error" not in v:
+                values[f"gap {gap}: D50 {outcome}"] = (v["estimate"], 1e-3, 1e3)
+                values[f"gap {gap}: D50 {outcome} interval ordered"] = (float(v["low"] <= v["high"]), 1, 1)
+    for name, s in res["rules"].items():
+        values[f"{name}: balanced accuracy"] = (s["balanced_accuracy"]["estimate"], 0, 1)
+        values[f"{name}: MCC"] = (s["mcc"]["estimate"], -1, 1)
+    return values, failed
+
+
+def main():
+    args, out = study_args(__doc__, "command", ["pilot", "predict", "run", "analyse", "quick"],
+                           REPO / "build" / "ensemble", "analyse: write into docs/ and docs/data/")
+    if args.command == "predict":
+        preds = predictions(read_csv(DATA / "packings.csv"))
+        write_csv(DATA / "regime_predictions.csv", preds, list(preds[0]))
+        print(f"ensemble: {len(preds)} predictions written to {DATA / 'regime_predictions.csv'}")
+        return 0
+    if args.command in ("pilot", "run", "quick"):
+        files, table = {
+            "pilot": ([SWEEPS / "regime_ensemble_pilot.toml"], DATA / "regime_pilot.csv"),
+            "run": (sorted(SWEEPS.glob("regime_ensemble_gap*.toml")), DATA / "regime_ensemble.csv"),
+            "quick": ([SWEEPS / "regime_ensemble_quick.toml"], out / "regime_ensemble.csv")}[args.command]
+        runs, wall = run_sweeps(out, args.j, files)
+        print(f"ensemble: {len(runs)} runs in {wall:.0f} s; table {table}")
+        write_csv(table, runs, RUN_COLUMNS)
+        if args.command != "quick":
+            return 0
+    runs = read_csv(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
+    preds = read_csv(DATA / "regime_predictions.csv")
+    res = analyse(runs, preds)
+    where, figdir = (DATA, REPO / "docs") if args.docs else (out, out)
+    (where / "ensemble.md").write_text(markdown(res))
+    (out / "ensemble.json").write_text(json.dumps(res, indent=1, default=str))
+    figure(runs, preds, res, figdir / "regime_ensemble.png")
+    print(markdown(res))
+    values, failed = checks(runs, res)
+    return report_check(out, "ensemble", values, failed)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""Run tables of a regime ensemble (issue 18) turned into the numbers a referee asks for.
+
+A run table has one row per run (the columns of ``bench/ensemble.py``'s RUN_COLUMNS: the
+packing's ``seed``, ``D``, ``gap``, ``H``, ``crack_outcome``, ``broken_soil``,
+``longest_crack``, ...); a prediction table one row per packing and gap with the bond energy
+below which each declared rule predicts the outcome (``D_static``, ``D_dynamic``,
+``D_tearoff``) and ``gap_over_H``. :func:`analyse` fits P(outcome | D) per gap, with
+intervals from a bootstrap over packings, and scores each rule against the baselines
+(:mod:`ljbreak.boundary`); :func:`markdown` writes it as tables.
+"""
+
+import statistics
+
+import numpy as np
+
+from . import boundary
+
+#: crack thresholds shown (in H; 0: any broken soil-soil bond); the declared one is
+#: ljbreak.postprocess.CRACK_MIN
+THRESHOLDS = (0.0, 0.125, 0.25, 0.5, 1.0)
+#: times at which the "cracked" label is read as if the runs had ended there (t_end = 70)
+LABEL_TIMES = (30, 40, 50, 60, 70)
+#: the declared rules for "cracked", and the prediction-table column of each
+RULES = {"static bending": "D_static", "dynamic bending": "D_dynamic"}
+#: the declared rule for "broke-through"
+TEAROFF = {"tear-off": "D_tearoff"}
+GAPS = (12, 18, 24, 36)
+
+
+def predictions(packings):
+    """The declared rules on each packing's measurements: one row per packing and gap."""
+    out = []
+    for p in packings:
+        s1, tau = float(p["s1_rate3e-3"]), float(p["tau_1"])
+        H, w = float(p["H"]), float(p["w"])
+        for gap in GAPS:
+            out.append(dict(seed=p["seed"], gap=gap, gap_over_H=gap / H,
+                            D_static=float(p[f"sigma_static_{gap}"]) / s1,
+                            D_dynamic=float(p[f"sigma_dynamic_{gap}"]) / s1,
+                            D_tearoff=w * gap / (2 * H * tau)))
+    return out
+
+
+def flag(row, outcome, threshold=None, formed=False, by=None):
+    """The run's outcome as a bool: ``cracked`` (any crack of at least ``threshold`` H, or
+    broke through; with ``by``: a crack of the declared length by that time, as if the run
+    had ended there) or ``broke-through``."""
+    if by is not None:
+        return row["first_crack_time"] not in ("", None) and float(row["first_crack_time"]) <= by
+    if outcome == "broke-through":
+        return row["crack_outcome"] == "broke-through"
+    if threshold is None:
+        return row["crack_outcome"] != "intact"
+    if row["crack_outcome"] == "broke-through":
+        return True
+    if threshold == 0:
+        return int(row["broken_soil"]) > 0
+    key = "longest_crack_formed" if formed else "longest_crack"
+    return float(row[key]) >= threshold * float(row["H"])
+
+
+def d50(rows, outcome, **kw):
+    """D50 of a logistic fit of the outcome against ln D (ValueError: no boundary)."""
+    return boundary.fit_logistic([float(r["D"]) for r in rows], [flag(r, outcome, **kw) for r in rows])["D50"]
+
+
+#: bootstrap resamples of the intervals
+RESAMPLES = 1000
+
+
+def interval(rows, statistic, n=None, seed=18):
+    """Estimate and 95 % interval of ``statistic`` over resamples of whole packings."""
+    est, lo, hi, used = boundary.cluster_bootstrap(rows, statistic, cluster="seed",
+                                                   n=n or RESAMPLES, rng=seed)
+    return dict(estimate=est, low=lo, high=hi, resamples=used)
+
+
+def rule_scores(rows, rule_key, outcome):
+    """A rule "outcome iff D < D_rule(packing, gap)" scored, with bootstrap intervals."""
+    def s(rs, what):
+        return boundary.scores([float(r["D"]) < float(r[rule_key]) for r in rs],
+                               [flag(r, outcome) for r in rs])[what]
+    return {what: interval(rows, lambda rs, w=what: s(rs, w)) for what in ("balanced_accuracy", "mcc")}
+
+
+def baseline_scores(rows, outcome):
+    """The baselines, with bootstrap intervals of their (in-sample refitted) scores."""
+    table = [dict(D=float(r["D"]), gap_over_H=float(r["gap_over_H"]), y=flag(r, outcome), seed=r["seed"])
+             for r in rows]
+    names = list(boundary.baselines(table, "y"))
+    out = {}
+    for i, name in enumerate(names):
+        def s(rs, what, i=i):
+            return list(boundary.baselines(rs, "y").values())[i][what]
+        out[name] = {what: interval(table, lambda rs, w=what: s(rs, w)) for what in ("balanced_accuracy", "mcc")}
+    return out
+
+
+def analyse(runs, preds):
+    """Everything analyse reports, from the two tables."""
+    key = {(p["seed"], int(float(p["gap"]))): p for p in preds}
+    rows = []
+    for r in runs:
+        if r["status"] != "ok":
+            continue
+        p = key[(r["seed"], int(float(r["gap"])))]
+        rows.append({**r, **{k: p[k] for k in ("gap_over_H", "D_static", "D_dynamic", "D_tearoff")}})
+    res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
+               gaps={}, rules={}, baselines={}, mcnemar={})
+    for gap in sorted({int(float(r["gap"])) for r in rows}):
+        rs = [r for r in rows if int(float(r["gap"])) == gap]
+        g = dict(runs=len(rs), gap_over_H=statistics.mean(float(r["gap_over_H"]) for r in rs))
+        for outcome in ("cracked", "broke-through"):
+            try:
+                g[f"D50 {outcome}"] = interval(rs, lambda x, o=outcome: d50(x, o))
+            except ValueError as err:
+                g[f"D50 {outcome}"] = dict(error=str(err))
+        for name, col in {**RULES, **TEAROFF}.items():
+            g[f"predicted D50 {name}"] = statistics.median(float(r[col]) for r in rs)
+        for t in THRESHOLDS:
+            for formed in (False, True):
+                try:
+                    g[f"D50 threshold {t:g}{' formed' if formed else ''}"] = d50(rs, "cracked", threshold=t,
+                                                                                 formed=formed)
+                except ValueError:
+                    g[f"D50 threshold {t:g}{' formed' if formed else ''}"] = None
+        for t in LABEL_TIMES:
+            try:
+                g[f"D50 by t {t:g}"] = d50(rs, "cracked", by=t)
+            except ValueError:
+                g[f"D50 by t {t:g}"] = None
+        for k in ("work_gravity", "elastic_change", "kinetic_end", "released_after_removal", "fracture_work"):
+            vals = [float(r[k]) for r in rs if r.get(k) not in (None, "")]
+            g[f"mean {k}"] = statistics.mean(vals) if vals else None
+        res["gaps"][gap] = g
+    for outcome, rules in (("cracked", RULES), ("broke-through", TEAROFF)):
+        for name, col in rules.items():
+            res["rules"][f"{name} → {outcome}"] = rule_scores(rows, col, outcome)
+        res["baselines"][outcome] = baseline_scores(rows, outcome)
+        best = max(res["baselines"][outcome].items(), key=lambda kv: kv[1]["balanced_accuracy"]["estimate"])
+        table = [dict(D=float(r["D"]), gap_over_H=float(r["gap_over_H"]), y=flag(r, outcome)) for r in rows]
+        observed = np.array([t["y"] for t in table])
+        base_pred = _baseline_prediction(table, best[0])
+        for name, col in rules.items():
+            rule_pred = np.array([float(r["D"]) < float(r[col]) for r in rows])
+            res["mcnemar"][f"{name} vs {best[0]} ({outcome})"] = boundary.mcnemar(
+                rule_pred == observed, base_pred == observed)
+    return res
+
+
+def _baseline_prediction(table, name):
+    """The predictions of the baseline called ``name`` (boundary.baselines' names)."""
+    y = np.array([t["y"] for t in table])
+    if name == "always the majority":
+        return np.full(len(table), y.mean() >= 0.5)
+    for key in ("D", "gap_over_H"):
+        if name.startswith(f"threshold on {key} "):
+            t, direction, _ = boundary.best_threshold([r[key] for r in table], y)
+            x = np.array([r[key] for r in table])
+            return x > t if direction == ">" else x < t
+    raise ValueError(name)
+
+
+def fmt_interval(v, digits=3):
+    if "error" in v:
+        return "no boundary"
+    return f"{v['estimate']:.{digits}g} [{v['low']:.{digits}g}, {v['high']:.{digits}g}]"
+
+
+def markdown(res):
+    md = [f"{res['runs']} runs ({res['failed']} failed), {res['packings']} packings; 95 % intervals "
+          "from 1000 bootstrap resamples of whole packings.", "",
+          "| gap | gap/H | runs | D50 cracked | predicted D50: static | dynamic | D50 broke through | "
+          "predicted: tear-off |", "|---|---|---|---|---|---|---|---|"]
+    for gap, g in res["gaps"].items():
+        md.append(f"| {gap} | {g['gap_over_H']:.2f} | {g['runs']} | {fmt_interval(g['D50 cracked'])} | "
+                  f"{g['predicted D50 static bending']:.3g} | {g['predicted D50 dynamic bending']:.3g} | "
+                  f"{fmt_interval(g['D50 broke-through'])} | {g['predicted D50 tear-off']:.3g} |")
+    md += ["", "| rule | balanced accuracy | MCC |", "|---|---|---|"]
+    for name, s in res["rules"].items():
+        md.append(f"| {name} | {fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
+    for outcome, bases in res["baselines"].items():
+        for name, s in bases.items():
+            md.append(f"| baseline ({outcome}): {name} | {fmt_interval(s['balanced_accuracy'])} | "
+                      f"{fmt_interval(s['mcc'])} |")
+    md += ["", "| McNemar: rule vs best baseline | runs only the rule gets right | only the baseline | p |",
+           "|---|---|---|---|"]
+    md += [f"| {k} | {b} | {c} | {p:.3g} |" for k, (b, c, p) in res["mcnemar"].items()]
+    md += ["", "D50 of 'cracked' against the crack threshold (in H; 0 = any broken soil-soil bond), "
+           "with all bonds / without those born within 2 % of b:", "",
+           "| gap | " + " | ".join(f"{t:g} H" for t in THRESHOLDS) + " |", "|---|" + "---|" * len(THRESHOLDS)]
+    for gap, g in res["gaps"].items():
+        cells = []
+        for t in THRESHOLDS:
+            a, b = g[f"D50 threshold {t:g}"], g[f"D50 threshold {t:g} formed"]
+            cells.append(" / ".join("—" if v is None else f"{v:.3g}" for v in (a, b)))
+        md.append(f"| {gap} | " + " | ".join(cells) + " |")
+    md += ["", "D50 of 'cracked' (a crack of H/4) read at earlier times, as if the runs had ended "
+           "there (a crack, once there, stays):", "",
+           "| gap | " + " | ".join(f"t = {t:g}" for t in LABEL_TIMES) + " |", "|---|" + "---|" * len(LABEL_TIMES)]
+    for gap, g in res["gaps"].items():
+        md.append(f"| {gap} | " + " | ".join("—" if g[f"D50 by t {t:g}"] is None else f"{g[f'D50 by t {t:g}']:.3g}"
+                                            for t in LABEL_TIMES) + " |")
+    md += ["", "Energies from the removal to t_end, mean over the gap's runs (units D_0 = 1):", "",
+           "| gap | work of gravity | pair-energy change | kinetic at t_end | released by breaking | "
+           "broken × 0.213 D |", "|---|---|---|---|---|---|"]
+    for gap, g in res["gaps"].items():
+        md.append(f"| {gap} | " + " | ".join("—" if g[f"mean {k}"] is None else f"{g[f'mean {k}']:.3g}" for k in (
+            "work_gravity", "elastic_change", "kinetic_end", "released_after_removal", "fracture_work")) + " |")
+    return "\n".join(md) + "\n"

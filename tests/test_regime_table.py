@@ -1,0 +1,107 @@
+"""ljbreak.regime_table on seeded synthetic ensembles whose boundary is known.
+
+Each synthetic packing k cracks exactly below its own bond energy D_k = D50 exp(0.2 z_k)
+(z_k standard normal, seeded), so the true D50 of the ensemble is the median of the D_k, an
+oracle rule that knows each D_k is right on every run, and a rule that ignores D can do no
+better than chance.
+"""
+
+import numpy as np
+import pytest
+
+from ljbreak import regime_table
+from ljbreak.regime_table import analyse, flag, markdown
+
+python_only = pytest.mark.python_only
+D_GRID = np.geomspace(0.1, 2.0, 12)
+H = 10.0
+
+
+@pytest.fixture(autouse=True)
+def fewer_resamples(monkeypatch):
+    """200 bootstrap resamples, not 1000: intervals a little noisier, the test 5x faster."""
+    monkeypatch.setattr(regime_table, "RESAMPLES", 200)
+
+
+def ensemble(d50=(0.4, 0.9), packings=20, seed=3):
+    """(runs, predictions) for two gaps whose true D50 are ``d50``; the crack is 3 H/8 long
+    where the packing cracks (so it counts at the declared H/4, not at H/2) and one bond
+    where it does not; every packing breaks through below D_k / 4."""
+    rng = np.random.default_rng(seed)
+    runs, preds = [], []
+    for k in range(packings):
+        z = rng.standard_normal()
+        for gap, centre in zip((12, 24), d50):
+            dk = centre * np.exp(0.2 * z)
+            preds.append(dict(seed=str(k), gap=str(gap), gap_over_H=str(gap / H), D_static=str(dk),
+                              D_dynamic=str(1e-3), D_tearoff=str(dk / 4)))
+            for D in D_GRID:
+                cracked, through = D < dk, D < dk / 4
+                runs.append(dict(seed=str(k), gap=str(gap), D=str(D), H=str(H), status="ok",
+                                 crack_outcome="broke-through" if through else
+                                 ("cracked" if cracked else "intact"),
+                                 broken_soil="5" if cracked else "1",
+                                 longest_crack=str(0.375 * H if cracked else 1.0),
+                                 longest_crack_formed=str(0.375 * H if cracked else 0.0),
+                                 # the weaker packings crack sooner: by t = 40 only below dk / 2
+                                 first_crack_time=(str(30 if D < dk / 2 else 60) if cracked else ""),
+                                 work_gravity="1", elastic_change="1", kinetic_end="1",
+                                 released_after_removal="1", fracture_work="1"))
+    return runs, preds
+
+
+@python_only
+def test_d50_recovered_within_its_interval():
+    runs, preds = ensemble()
+    res = analyse(runs, preds)
+    truth = {12: np.median([float(p["D_static"]) for p in preds if p["gap"] == "12"]),
+             24: np.median([float(p["D_static"]) for p in preds if p["gap"] == "24"])}
+    for gap, g in res["gaps"].items():
+        v = g["D50 cracked"]
+        assert v["low"] <= truth[gap] <= v["high"], (gap, v, truth[gap])
+        # the grid's spacing (factor 1.31) bounds how well 20 packings can place it
+        assert v["estimate"] == pytest.approx(truth[gap], rel=0.15)
+        assert g["predicted D50 static bending"] == pytest.approx(truth[gap])
+    assert res["runs"] == len(runs) and res["packings"] == 20
+
+
+@python_only
+def test_oracle_rule_perfect_and_blind_rule_at_chance():
+    runs, preds = ensemble()
+    res = analyse(runs, preds)
+    oracle = res["rules"]["static bending → cracked"]
+    assert oracle["balanced_accuracy"]["estimate"] == 1.0 and oracle["mcc"]["estimate"] == 1.0
+    blind = res["rules"]["dynamic bending → cracked"]             # D < 1e-3: never cracked
+    assert blind["balanced_accuracy"]["estimate"] == 0.5 and blind["mcc"]["estimate"] == 0.0
+    assert res["rules"]["tear-off → broke-through"]["mcc"]["estimate"] == 1.0
+    majority = res["baselines"]["cracked"]["always the majority"]
+    assert majority["balanced_accuracy"]["estimate"] == 0.5
+    # the oracle gets right every run that the best baseline gets wrong, never the reverse
+    (only_rule, only_base, p), = [v for k, v in res["mcnemar"].items() if k.startswith("static")]
+    assert only_base == 0 and only_rule > 0 and p < 0.05
+
+
+@python_only
+def test_threshold_and_formed_network_move_d50():
+    runs, preds = ensemble()
+    res = analyse(runs, preds)
+    g = res["gaps"][12]
+    # any broken bond: every run is "cracked" (no boundary); H/4 the declared one; at H/2 the
+    # 3H/8 cracks no longer count, only the runs that broke through (below D_k / 4)
+    assert g["D50 threshold 0"] is None
+    assert g["D50 threshold 0.25"] == pytest.approx(g["D50 cracked"]["estimate"])
+    assert g["D50 threshold 0.5"] == pytest.approx(g["D50 broke-through"]["estimate"])
+    assert g["D50 threshold 0.125 formed"] == pytest.approx(g["D50 threshold 0.125"])
+    assert g["D50 by t 70"] == pytest.approx(g["D50 cracked"]["estimate"])
+    assert g["D50 by t 40"] < 0.7 * g["D50 by t 70"]
+    assert "| 12 |" in markdown(res)
+
+
+@python_only
+def test_flag_reads_the_columns():
+    row = dict(crack_outcome="cracked", broken_soil="2", longest_crack="2.0", longest_crack_formed="1.0",
+               H="10")
+    assert flag(row, "cracked") and not flag(row, "broke-through")
+    assert flag(row, "cracked", threshold=0.2) and not flag(row, "cracked", threshold=0.25)
+    assert not flag(row, "cracked", threshold=0.125, formed=True)
+    assert flag(row, "cracked", threshold=0)
