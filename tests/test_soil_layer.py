@@ -402,6 +402,33 @@ def test_rerun_into_finished_outdir_refuses(strong):
     assert (strong.outdir / "log.lammps").read_bytes() == log_before
 
 
+# ------------------------------------------------------------------ removal with drag
+
+@pytest.fixture(scope="module")
+def removals(tmp_path_factory, cache, strong):
+    """The strong layer over a gap of 18, its centre removed at once, without and with a
+    drag of about 2 m omega of the span's first bending mode (period ~20 here)."""
+    common = {"preset": "strong", "cache": cache, "gap": 18}
+    return (deck_run(tmp_path_factory, "instant", common),
+            deck_run(tmp_path_factory, "dragged", {**common, "removal_drag": 0.6}))
+
+
+def test_drag_removes_the_dynamic_overshoot(removals):
+    """Suddenly unsupported, an undamped elastic span swings past its static sag (up to twice
+    it); with the drag it creeps to that sag and stays (its peak is its final sag), and the
+    undamped run's first swing exceeds 1.5 times it. The drag acts from t_remove on only."""
+    instant, dragged = removals
+    sag = [run.stage2() for run in removals]
+    for s2 in sag:
+        assert s2["c_net[2]"][-1] == 0                     # the strong layer stays intact
+    np.testing.assert_array_equal(sag[0]["v_sag"][sag[0]["pre"]], sag[1]["v_sag"][sag[1]["pre"]])
+    after = ~sag[1]["pre"]
+    static = sag[1]["v_sag"][-1]
+    assert sag[1]["v_sag"][after].max() <= 1.02 * static
+    assert sag[0]["v_sag"][~sag[0]["pre"]].max() > 1.5 * static > 0
+    assert "removal_drag=0.6" in dragged.log
+
+
 # ------------------------------------------------------------------ bad inputs
 
 BAD = [
@@ -420,6 +447,7 @@ BAD = [
     ({"size": "huge"}, "size = huge"),
     ({"stage": 3}, "stage = 3"),
     ({"stage": 2}, "stage = 2: no stage-1 restart"),
+    ({"removal_drag": -1}, "removal_drag = -1"),
 ]
 
 
