@@ -3,6 +3,8 @@
     scripts/with-lammps debian python bench/ensemble.py pilot            # where the transitions lie
     scripts/with-lammps debian python bench/ensemble.py predict          # packings.csv -> predictions
     scripts/with-lammps debian python bench/ensemble.py run [-j 2]       # the ensemble -> run table
+    scripts/with-lammps debian python bench/ensemble.py run-quasistatic  # gap 18, removal_drag 0.6
+    scripts/with-lammps debian python bench/ensemble.py run-size         # gap 18 at a = 2 and 0.5
     scripts/with-lammps debian python bench/ensemble.py analyse [--docs] # run table -> numbers, figure
     scripts/with-lammps debian python bench/ensemble.py quick            # the suite's smoke test
 
@@ -15,12 +17,18 @@ run: the sweeps inputs/sweeps/regime_ensemble_gap*.toml (20 packings x D per gap
   DIR/<sweep> (default DIR = build/ensemble; resumable: run it again), then their results
   joined into one run table, docs/data/regime_ensemble.csv (a row per run: the columns of
   RUN_COLUMNS). Nothing else is needed afterwards: analyse reads the committed tables only.
+run-quasistatic: regime_quasistatic_gap18.toml (the gap-18 cells with the drag that makes the
+  removal quasi-static) -> docs/data/regime_quasistatic.csv.
+run-size: regime_size_a*.toml (gap 18 at a = 2 and 0.5, D = D_stack = m ~ a^2, 10 packings)
+  -> docs/data/regime_size.csv.
 analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
   a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
   balanced accuracy and MCC with intervals against the baselines (always the majority; the
   best single threshold on D; on gap/H) and McNemar against the best baseline; how D50 moves
   with the crack threshold and without the bonds born within 2 % of b; the energies per gap.
-  Writes OUT/ensemble.md and OUT/regime_ensemble.png (OUT = docs/data and docs with --docs).
+  With the tables of run-quasistatic and run-size: the dynamic factor (D50 quasi-static /
+  sudden, packings paired) and D50/a^2 against H/a. Writes OUT/ensemble.md and
+  OUT/regime_ensemble.png (docs/data/ and docs/ with --docs).
 quick: one packing, two D at one gap, run and analysed in DIR (no docs written).
 """
 
@@ -34,7 +42,8 @@ import numpy as np
 
 from benchlib import REPO, report_check, study_args
 from ljbreak import boundary
-from ljbreak.regime_table import analyse, flag, markdown, predictions
+from ljbreak.regime_table import (analyse, d50, flag, fmt_interval, interval, markdown, paired_ratio,
+                                  predictions, scaled_d50)
 
 DATA = REPO / "docs" / "data"
 SWEEPS = REPO / "inputs" / "sweeps"
@@ -44,6 +53,16 @@ RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "gap", "t_end", "dt_stack", "sta
                "final_sag", "peak_sag", "fragments", "broken_bonds", "work_gravity",
                "elastic_change", "kinetic_end", "kinetic_peak", "released_after_removal",
                "fracture_work", "wall_time", "lammps_version", "plugin_version")
+
+
+#: command -> (its sweep files, the run table it writes)
+STUDY_FILES = {
+    "pilot": ([SWEEPS / "regime_ensemble_pilot.toml"], DATA / "regime_pilot.csv"),
+    "run": (sorted(SWEEPS.glob("regime_ensemble_gap*.toml")), DATA / "regime_ensemble.csv"),
+    "run-quasistatic": ([SWEEPS / "regime_quasistatic_gap18.toml"], DATA / "regime_quasistatic.csv"),
+    "run-size": (sorted(SWEEPS.glob("regime_size_a*.toml")), DATA / "regime_size.csv"),
+    "quick": ([SWEEPS / "regime_ensemble_quick.toml"], DATA / "regime_ensemble.csv"),
+}
 
 
 def read_csv(path):
@@ -70,6 +89,31 @@ def run_sweeps(out, jobs, files):
         for r in read_csv(folder / "results.csv"):
             rows.append({**r, "sweep_rc": rc})
     return rows, time.time() - t
+
+
+def dynamics_and_size(runs, res):
+    """The quasi-static removal against the sudden one at gap 18, and D50/a^2 against the
+    grain (the tables of run-quasistatic and run-size, where they exist), into ``res``."""
+    md = []
+    at18 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 18]
+    quasi = DATA / "regime_quasistatic.csv"
+    if quasi.exists() and at18:
+        qs = [r for r in read_csv(quasi) if r["status"] == "ok"]
+        res["dynamic factor"] = paired_ratio(qs, at18)
+        res["D50 quasi-static"] = interval(qs, lambda x: d50(x, "cracked"))
+        md += ["", f"Gap 18, the same packings and D: D50 cracked with the quasi-static removal "
+               f"(removal_drag 0.6, {len(qs)} runs) = {fmt_interval(res['D50 quasi-static'])}; "
+               "over D50 with the sudden one = "
+               f"{fmt_interval(res['dynamic factor'])}: the sudden removal's dynamic factor on the "
+               "bond energy needed to stay intact is the inverse."]
+    size = DATA / "regime_size.csv"
+    if size.exists() and at18:
+        rows = [r for r in read_csv(size) if r["status"] == "ok"] + at18
+        res["size"] = scaled_d50(rows)
+        md += ["", "Gap 18 at a fixed geometry, D = D_stack = m ∝ a²: D50 of cracked in units of a²", "",
+               "| a | H/a | runs | D50 / a² |", "|---|---|---|---|"]
+        md += [f"| {a:g} | {v['H_over_a']:.1f} | {v['runs']} | {fmt_interval(v)} |" for a, v in res["size"].items()]
+    return "\n".join(md) + ("\n" if md else "")
 
 
 def figure(runs, preds, res, path):
@@ -124,18 +168,16 @@ def checks(runs, res):
 
 
 def main():
-    args, out = study_args(__doc__, "command", ["pilot", "predict", "run", "analyse", "quick"],
+    args, out = study_args(__doc__, "command", [*STUDY_FILES, "predict", "analyse"],
                            REPO / "build" / "ensemble", "analyse: write into docs/ and docs/data/")
     if args.command == "predict":
         preds = predictions(read_csv(DATA / "packings.csv"))
         write_csv(DATA / "regime_predictions.csv", preds, list(preds[0]))
         print(f"ensemble: {len(preds)} predictions written to {DATA / 'regime_predictions.csv'}")
         return 0
-    if args.command in ("pilot", "run", "quick"):
-        files, table = {
-            "pilot": ([SWEEPS / "regime_ensemble_pilot.toml"], DATA / "regime_pilot.csv"),
-            "run": (sorted(SWEEPS.glob("regime_ensemble_gap*.toml")), DATA / "regime_ensemble.csv"),
-            "quick": ([SWEEPS / "regime_ensemble_quick.toml"], out / "regime_ensemble.csv")}[args.command]
+    if args.command in STUDY_FILES:
+        files, table = STUDY_FILES[args.command]
+        table = out / table.name if args.command == "quick" else table
         runs, wall = run_sweeps(out, args.j, files)
         print(f"ensemble: {len(runs)} runs in {wall:.0f} s; table {table}")
         write_csv(table, runs, RUN_COLUMNS)
@@ -144,11 +186,12 @@ def main():
     runs = read_csv(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
     preds = read_csv(DATA / "regime_predictions.csv")
     res = analyse(runs, preds)
+    md = markdown(res) + (dynamics_and_size(runs, res) if args.command == "analyse" else "")
     where, figdir = (DATA, REPO / "docs") if args.docs else (out, out)
-    (where / "ensemble.md").write_text(markdown(res))
+    (where / "ensemble.md").write_text(md)
     (out / "ensemble.json").write_text(json.dumps(res, indent=1, default=str))
     figure(runs, preds, res, figdir / "regime_ensemble.png")
-    print(markdown(res))
+    print(md)
     values, failed = checks(runs, res)
     return report_check(out, "ensemble", values, failed)
 

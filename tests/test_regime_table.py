@@ -105,3 +105,21 @@ def test_flag_reads_the_columns():
     assert flag(row, "cracked", threshold=0.2) and not flag(row, "cracked", threshold=0.25)
     assert not flag(row, "cracked", threshold=0.125, formed=True)
     assert flag(row, "cracked", threshold=0)
+
+
+@python_only
+def test_paired_ratio_and_scaled_d50_recover_known_factors():
+    runs, _ = ensemble(d50=(0.4, 0.9))
+    sudden = [r for r in runs if r["gap"] == "12"]
+    # the same packings with every threshold 0.6 times as high: a D50 ratio of 1/0.6... built
+    # by scaling the D of each run instead (cracked iff D / 0.6 < D_k)
+    quasi = [{**r, "D": str(float(r["D"]) * 0.6)} for r in sudden]
+    ratio = regime_table.paired_ratio(quasi, sudden)
+    assert ratio["estimate"] == pytest.approx(0.6, rel=1e-9)
+    assert ratio["low"] <= 0.6 <= ratio["high"]
+    # a coarser grain with D ~ a^2: the same D50 in units of a^2
+    coarse = [{**r, "D": str(float(r["D"]) * 4), "a": "2"} for r in sudden]
+    fine = [{**r, "a": "1"} for r in sudden]
+    size = regime_table.scaled_d50(coarse + fine)
+    assert size[2.0]["estimate"] == pytest.approx(size[1.0]["estimate"], rel=1e-9)
+    assert size[2.0]["H_over_a"] == pytest.approx(H / 2)

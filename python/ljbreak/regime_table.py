@@ -208,3 +208,26 @@ def markdown(res):
         md.append(f"| {gap} | " + " | ".join("—" if g[f"mean {k}"] is None else f"{g[f'mean {k}']:.3g}" for k in (
             "work_gravity", "elastic_change", "kinetic_end", "released_after_removal", "fracture_work")) + " |")
     return "\n".join(md) + "\n"
+
+
+def paired_ratio(first, second, outcome="cracked"):
+    """D50 of ``first`` over D50 of ``second`` (two run tables on the same packings), with a
+    95 % interval from resampling packings jointly in both (the pairing kept)."""
+    rows = [{**r, "_table": 0} for r in first] + [{**r, "_table": 1} for r in second]
+
+    def ratio(rs):
+        return d50([r for r in rs if r["_table"] == 0], outcome) / d50([r for r in rs if r["_table"] == 1], outcome)
+    return interval(rows, ratio)
+
+
+def scaled_d50(rows, outcome="cracked"):
+    """Per grain size a: D50 / a^2 with its interval (the runs' D in units of a^2)."""
+    out = {}
+    for a in sorted({float(r["a"]) for r in rows}):
+        rs = [{**r, "D": float(r["D"]) / a ** 2} for r in rows if float(r["a"]) == a]
+        try:
+            out[a] = dict(interval(rs, lambda x: d50(x, outcome)), H_over_a=float(rs[0]["H"]) / a,
+                          runs=len(rs))
+        except ValueError as err:
+            out[a] = dict(error=str(err), H_over_a=float(rs[0]["H"]) / a, runs=len(rs))
+    return out
