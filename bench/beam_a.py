@@ -93,7 +93,7 @@ def fit_power(summ, key):
         cov = np.linalg.inv(A.T @ A)
         chi2 = float(np.sum(((A @ coef) - y / se) ** 2)) / max(1, len(a) - 2)
         fits[f"p={p:g}"] = dict(s0=float(coef[0]), s0_se=float(math.sqrt(cov[0, 0])), c=float(coef[1]),
-                                p=p, chi2_dof=chi2)
+                                c_se=float(math.sqrt(cov[1, 1])), p=p, chi2_dof=chi2)
     try:
         popt, pcov = curve_fit(lambda x, s0, c, p: s0 + c * x ** p, a, y, p0=[y[0], y[-1] - y[0], 1.0],
                                sigma=se, absolute_sigma=True, maxfev=20000)
@@ -128,10 +128,13 @@ def plot(res, path):
     bx.errorbar(a, [r["sag"]["mean"] for r in summ], yerr=[r["sag"]["se"] for r in summ], fmt="o-",
                 color="C2", capsize=3, label="static sag (weight's share)")
     fit = res["fits"]["sag"].get("p=1")
-    if fit:
+    # a trend line only where the data show one: slope c beyond two standard errors
+    if fit and abs(fit["c"]) > 2 * fit["c_se"]:
         xs = np.linspace(0, 1.5, 50)
         bx.plot(xs, fit["s0"] + fit["c"] * xs, "--", color="grey",
                 label=f"fit s0 + c a: s0 = {fit['s0']:.4f} ± {fit['s0_se']:.4f}")
+    elif fit:
+        bx.plot([], [], " ", label=f"no trend: slope c = {fit['c']:.3g} ± {fit['c_se']:.2g} (fit s0 + c a)")
     bx.set(xlabel="particle size a  (D = m = a²)", ylabel=f"midspan sag at g = {geo['g']:.3g}",
            xlim=(0, 1.5), title="absolute sag, mean ± s.e. (dots: each packing)")
     bx.legend(fontsize=7)

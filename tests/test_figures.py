@@ -84,3 +84,11 @@ def test_report_of_a_sweep(tmp_path):
         check_image(out / rel, 300, 100)
     assert "movie.gif" in md
     assert json.loads((out / "sweep.json").read_text())["runs"][0]["name"] == "weak"
+
+
+@pytest.mark.python_only
+def test_short_labels_drop_what_every_run_shares():
+    labels = ["size=small dump_bonds=no a=0.5 seed=1", "size=small dump_bonds=no a=1 seed=1", "weak"]
+    assert figures.short_labels(labels[:2]) == ["a=0.5", "a=1"]
+    assert figures.short_labels(labels) == labels          # nothing shared by all three
+    assert figures.short_labels(["x=1", "x=1"]) == ["x=1", "x=1"]   # nothing left: kept whole

@@ -169,16 +169,18 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
     vmax = 1.0
     if color == "displacement":
         vmax = max(_vmax_displacement(r.results, r.results.nearest_frames(times)) for r in runs)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol + 1.2, nrow * (3.0 * aspect + 0.6) + 0.6),
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol + 1.2, nrow * (3.0 * aspect + 0.8) + 0.6),
                              squeeze=False, layout="constrained")
+    labels = short_labels([run.label for run in runs])
     for i, run in enumerate(runs):
         for j, k in enumerate(run.results.nearest_frames(times)):
             ax = axes[i, j]
             coll = _panel(ax, run.results, k, color, ylim, vmax)
             ax.set_xlim(0, width)
             ax.tick_params(labelsize=7)
-            if j == 0:
-                ax.set_ylabel(f"{run.label}\n{Y_LABEL}", fontsize=8)
+            if j == 0:  # the run's label over its row (a y label that long overlaps the next row's)
+                ax.set_title(f"{labels[i]}    t = {run.results.frame_time[k]:.1f}", fontsize=9, loc="left")
+                ax.set_ylabel(Y_LABEL, fontsize=8)
             if i == nrow - 1:
                 ax.set_xlabel(X_LABEL, fontsize=8)
     fig.colorbar(coll, ax=axes.ravel().tolist(), shrink=0.7,
@@ -186,6 +188,14 @@ def sweep_panels(run_dirs, path, times=None, color="damage"):
     fig.suptitle(f"the layer across the sweep (rows: runs; columns: the dumped frames nearest "
                  f"to t = {', '.join(f'{t:.0f}' for t in times)}), coloured by {color}", fontsize=10)
     return _save(fig, path)
+
+
+def short_labels(labels):
+    """Run labels without the ``key=value`` words that all of them share."""
+    words = [label.split() for label in labels]
+    common = set.intersection(*(set(w) for w in words)) if words else set()
+    return [" ".join(w for w in ws if w not in common or "=" not in w) or label
+            for ws, label in zip(words, labels)]
 
 
 def _label(run_dir):
@@ -210,12 +220,15 @@ def curves(run_dirs, path, t_remove=None):
     -------
     pathlib.Path
     """
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    for d in run_dirs:
-        run = _run(d)
+    runs = [_run(d) for d in run_dirs]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9.5, 6), sharex=True, layout="constrained")
+    # one colour per run up to 20 (tab20), beyond that a continuous map: no colour repeats
+    cmap = plt.get_cmap("tab20" if len(runs) <= 20 else "viridis")
+    colors = [cmap(i / max(len(runs) - 1, 1)) if len(runs) > 20 else cmap(i) for i in range(len(runs))]
+    for run, label, c in zip(runs, short_labels([r.label for r in runs]), colors):
         s = run.results
-        ax1.plot(s.thermo_time, s.thermo_sag, label=run.label)
-        ax2.plot(s.thermo_time, s.thermo_broken, label=run.label)
+        ax1.plot(s.thermo_time, s.thermo_sag, label=label, color=c)
+        ax2.plot(s.thermo_time, s.thermo_broken, label=label, color=c)
     for ax in (ax1, ax2):
         if t_remove is not None:
             ax.axvline(t_remove, color="0.5", ls="--", lw=0.8)
@@ -223,7 +236,7 @@ def curves(run_dirs, path, t_remove=None):
     ax1.set_ylabel("midspan sag (length)")
     ax2.set_ylabel("broken bonds")
     ax2.set_xlabel(T_LABEL)
-    ax1.legend(fontsize=8)
+    fig.legend(*ax1.get_legend_handles_labels(), loc="outside right upper", fontsize=7)
     ax1.set_title("sag and broken bonds (dashed: t_remove, the obstacle's centre goes)", fontsize=9)
     return _save(fig, path)
 
