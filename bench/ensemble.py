@@ -99,13 +99,24 @@ def dynamics_and_size(runs, res):
     quasi = DATA / "regime_quasistatic.csv"
     if quasi.exists() and at18:
         qs = [r for r in read_csv(quasi) if r["status"] == "ok"]
-        res["dynamic factor"] = paired_ratio(qs, at18)
-        res["D50 quasi-static"] = interval(qs, lambda x: d50(x, "cracked"))
-        md += ["", f"Gap 18, the same packings and D: D50 cracked with the quasi-static removal "
-               f"(removal_drag 0.6, {len(qs)} runs) = {fmt_interval(res['D50 quasi-static'])}; "
-               "over D50 with the sudden one = "
-               f"{fmt_interval(res['dynamic factor'])}: the sudden removal's dynamic factor on the "
-               "bond energy needed to stay intact is the inverse."]
+        sudden = interval(at18, lambda x: d50(x, "cracked"))
+        fractions = {D: np.mean([flag(r, "cracked") for r in qs if float(r["D"]) == D])
+                     for D in sorted({float(r["D"]) for r in qs})}
+        res["quasi-static fraction cracked"] = fractions
+        md += ["", f"Gap 18, the same 20 packings and D, removed quasi-statically (removal_drag 0.6, "
+               f"{len(qs)} runs): fraction cracked at D = " +
+               ", ".join(f"{D:g}: {f:.2f}" for D, f in fractions.items()) + "."]
+        try:
+            res["dynamic factor"] = paired_ratio(at18, qs)
+            md += [f"D50 sudden / D50 quasi-static = {fmt_interval(res['dynamic factor'])} (packings paired)."]
+        except ValueError:
+            # the quasi-static runs crack too rarely to place their D50 in the grid: a bound
+            low = min(fractions)
+            res["dynamic factor"] = dict(bound=sudden["estimate"] / low, sudden=sudden, below=low)
+            md += [f"Its D50 lies below the grid (the fraction never reaches 1/2), so D50 quasi-static < "
+                   f"{low:g}: the sudden removal's D50 ({fmt_interval(sudden)}) is more than "
+                   f"{sudden['estimate'] / low:.2g} times it (lower end of its interval: "
+                   f"{sudden['low'] / low:.2g})."]
     size = DATA / "regime_size.csv"
     if size.exists() and at18:
         rows = [r for r in read_csv(size) if r["status"] == "ok"] + at18

@@ -39,6 +39,31 @@ def test_separated_outcomes_give_the_gap_not_a_divergent_fit():
         fit_logistic([0.1, 0.2], [1, 1])
 
 
+def test_outcomes_overlapping_at_one_d_give_that_d():
+    """Cracked below 0.5, intact above, both at 0.5: the likelihood's supremum is a step at
+    0.5 (plain Newton diverges there); a few overlapping runs at the grid's edge do not
+    cross 1/2 and give no D50 within the runs (ljbreak.regime_table.d50 refuses it)."""
+    D = [0.3, 0.3, 0.5, 0.5, 0.7, 0.7]
+    fit = fit_logistic(D, [1, 1, 1, 0, 0, 0])
+    assert fit["separated"] and fit["D50"] == pytest.approx(0.5) and fit["width"] == 0.0
+    skewed = fit_logistic([0.2] * 10 + [0.3] * 10, [1] + [0] * 19)
+    assert skewed["D50"] == pytest.approx(0.2)          # the step, not a P = 1/2 point
+    from ljbreak.regime_table import d50
+    rows = [dict(D=str(d), crack_outcome="cracked" if k == 0 else "intact")
+            for k, d in enumerate([0.2] * 10 + [0.3] * 10)]
+    with pytest.raises(ValueError, match="never crosses 1/2"):
+        d50(rows, "cracked")
+
+
+def test_nearly_separated_outcomes_converge():
+    """Overlap at two D only, with one odd run each: a finite maximum that damped Newton
+    reaches (its D50 between the two)."""
+    D = [0.2] * 5 + [0.3] * 5 + [0.45] * 5 + [0.7] * 5
+    y = [1] * 5 + [1, 1, 1, 1, 0] + [1, 0, 0, 0, 0] + [0] * 5
+    fit = fit_logistic(D, y)
+    assert not fit["separated"] and 0.3 < fit["D50"] < 0.45 and fit["sign"] == -1
+
+
 def test_cluster_bootstrap_covers_the_true_d50():
     """95 % intervals over packings cover the true D50 in about 95 % of studies of 20
     packings x 8 D whose packings differ (spread 0.2 in ln D50); at least 85 % of 60."""

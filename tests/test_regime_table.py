@@ -26,7 +26,7 @@ def fewer_resamples(monkeypatch):
 def ensemble(d50=(0.4, 0.9), packings=20, seed=3):
     """(runs, predictions) for two gaps whose true D50 are ``d50``; the crack is 3 H/8 long
     where the packing cracks (so it counts at the declared H/4, not at H/2) and one bond
-    where it does not; every packing breaks through below D_k / 4."""
+    where it does not; every packing breaks through below D_k / 2."""
     rng = np.random.default_rng(seed)
     runs, preds = [], []
     for k in range(packings):
@@ -34,9 +34,9 @@ def ensemble(d50=(0.4, 0.9), packings=20, seed=3):
         for gap, centre in zip((12, 24), d50):
             dk = centre * np.exp(0.2 * z)
             preds.append(dict(seed=str(k), gap=str(gap), gap_over_H=str(gap / H), D_static=str(dk),
-                              D_dynamic=str(1e-3), D_tearoff=str(dk / 4)))
+                              D_dynamic=str(1e-3), D_tearoff=str(dk / 2)))
             for D in D_GRID:
-                cracked, through = D < dk, D < dk / 4
+                cracked, through = D < dk, D < dk / 2
                 runs.append(dict(seed=str(k), gap=str(gap), D=str(D), H=str(H), status="ok",
                                  crack_outcome="broke-through" if through else
                                  ("cracked" if cracked else "intact"),
@@ -87,7 +87,7 @@ def test_threshold_and_formed_network_move_d50():
     res = analyse(runs, preds)
     g = res["gaps"][12]
     # any broken bond: every run is "cracked" (no boundary); H/4 the declared one; at H/2 the
-    # 3H/8 cracks no longer count, only the runs that broke through (below D_k / 4)
+    # 3H/8 cracks no longer count, only the runs that broke through (below D_k / 2)
     assert g["D50 threshold 0"] is None
     assert g["D50 threshold 0.25"] == pytest.approx(g["D50 cracked"]["estimate"])
     assert g["D50 threshold 0.5"] == pytest.approx(g["D50 broke-through"]["estimate"])

@@ -28,7 +28,8 @@ def fit_logistic(D, y, iterations=100):
     energy changes by a factor e^(2 s)), ``sign`` (+1 if the outcome becomes more likely
     with D, -1 if less) and ``separated``: True when a threshold separates the outcomes
     perfectly, where the likelihood has no maximum; D50 is then the geometric mean of the
-    two D values at the gap and ``width`` is 0.
+    two D values at the gap and ``width`` is 0 (if both outcomes occur at one D only, and
+    none beyond it, D50 is that D).
     """
     x = np.log(np.asarray(D, dtype=float))
     y = np.asarray(y, dtype=float)
@@ -38,17 +39,38 @@ def fit_logistic(D, y, iterations=100):
         lo, hi = (x[y == 0].max(), x[y == 1].min()) if sign == 1 else (x[y == 1].max(), x[y == 0].min())
         if lo < hi:
             return dict(D50=math.exp((lo + hi) / 2), width=0.0, sign=sign, separated=True)
-    # Newton's method on (intercept, slope) from the least-squares start; the likelihood is
-    # concave, so it converges wherever the outcomes overlap
-    X = np.column_stack([np.ones_like(x), x])
-    beta = np.linalg.lstsq(X, 4 * (y - 0.5), rcond=None)[0]
+        if lo == hi:  # overlapping at one D only: the likelihood's limit is a step there
+            return dict(D50=math.exp(lo), width=0.0, sign=sign, separated=True)
+    # Newton's method on (intercept, slope), each step halved until the likelihood rises: the
+    # likelihood is concave, so this converges wherever the outcomes overlap, also where they
+    # overlap at a single D (where plain Newton overshoots to an infinite slope)
+    X = np.column_stack([np.ones_like(x), x - x.mean()])
+
+    def loglik(b):
+        z = X @ b
+        return float(np.sum(y * z - np.logaddexp(0, z)))
+
+    beta = np.zeros(2)
+    ll = loglik(beta)
     for _ in range(iterations):
         p = 1 / (1 + np.exp(-X @ beta))
-        w = p * (1 - p)
-        step = np.linalg.solve(X.T @ (w[:, None] * X), X.T @ (y - p))
-        beta += step
-        if np.max(np.abs(step)) < 1e-12:
+        hessian = X.T @ ((p * (1 - p))[:, None] * X)
+        try:
+            step = np.linalg.solve(hessian, X.T @ (y - p))
+        except np.linalg.LinAlgError:
+            raise ValueError("fit_logistic: singular information matrix") from None
+        for _ in range(60):
+            trial = beta + step
+            ll_trial = loglik(trial)
+            if ll_trial >= ll - 1e-12:
+                break
+            step = step / 2
+        beta, ll = trial, ll_trial
+        if np.max(np.abs(step)) < 1e-10:
             break
+    else:
+        raise ValueError(f"fit_logistic: no convergence in {iterations} iterations")
+    beta = np.array([beta[0] - beta[1] * x.mean(), beta[1]])
     b0, b1 = beta
     return dict(D50=math.exp(-b0 / b1), width=1 / abs(b1), sign=int(np.sign(b1)), separated=False)
 

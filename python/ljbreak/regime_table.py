@@ -60,8 +60,15 @@ def flag(row, outcome, threshold=None, formed=False, by=None):
 
 
 def d50(rows, outcome, **kw):
-    """D50 of a logistic fit of the outcome against ln D (ValueError: no boundary)."""
-    return boundary.fit_logistic([float(r["D"]) for r in rows], [flag(r, outcome, **kw) for r in rows])["D50"]
+    """D50 of a logistic fit of the outcome against ln D (ValueError: no boundary, or one
+    outside the D of the runs, which the grid does not resolve)."""
+    D = np.array([float(r["D"]) for r in rows])
+    y = np.array([flag(r, outcome, **kw) for r in rows], dtype=float)
+    fractions = [y[D == d].mean() for d in np.unique(D)]
+    if not min(fractions) <= 0.5 <= max(fractions):
+        raise ValueError(f"the fraction {outcome} never crosses 1/2 within the runs' D "
+                         f"({D.min():g} to {D.max():g}: {min(fractions):.2f} to {max(fractions):.2f})")
+    return boundary.fit_logistic(D, y)["D50"]
 
 
 #: bootstrap resamples of the intervals
