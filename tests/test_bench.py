@@ -29,7 +29,9 @@ QUICK = {
     "fire_step.py": (["--quick"], "debian"),
     "regime.py": (["map-quick", "-j", "2"], "debian"),
     "scaling.py": (["--quick"], "current"),
+    "shear.py": (["--quick"], "debian"),
     "stage1.py": (["--quick"], "current"),
+    "support.py": (["--quick"], "debian"),
     "tension.py": (["--quick"], "current"),
     "validate.py": (["--quick"], "current"),
 }
