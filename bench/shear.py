@@ -16,7 +16,7 @@ side of each plane deforms. Nothing is tilted (LAMMPS cannot tilt a box that is 
 periodic in y): the shear is imposed by the slabs. The nominal shear strain rate of the
 bands is v / (2 band); ``--rate`` gives it (the deck's supports load at a few 1e-3,
 bench/support.py). The rigid slabs confine the failure to the band, so tau depends on its
-width (docs/data/packings.md: about 1.6 D/a^2 for 2a, about 0.75 for 4a either side).
+width (docs/data/packings.md: 1.21 +- 0.28 D/a^2 for 2a, 0.76 +- 0.12 for 4a either side).
 
 tau = (the y-force the two bands transmit) / (2 H), with H the height of the highest particle
 above the obstacle's top row (bench/tension.py's thickness); the force is the mean of the one

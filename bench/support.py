@@ -1,13 +1,16 @@
 """Bending stress at the supports, measured on the deck's own stacked layer.
 
     scripts/with-lammps FLAVOR python bench/support.py [--size small] [--seed-list 1001-1020]
-                                                         [--gaps 12,18,24,36] [--out DIR] [--quick]
+                                                         [--gaps 12,18,24,36] [--window 90]
+                                                         [--split N] [--check-D4 3] [--out DIR]
+                                                         [--quick]
     scripts/with-lammps FLAVOR python bench/support.py --table docs/data/packings.csv
                                                          --tension T.json [--tension-slow T2.json]
-                                                         --shear S.json --support P.json
+                                                         --shear S.json [--shear-slow S2.json]
+                                                         [--shear-wide S3.json] --support P.json
 
 The state is the deck's own (inputs/soil_layer.in run to just past t_remove, one run per
-jitter seed, D = 1): its ``t_remove.restart``, the lj/break network formed at t = 0 on the
+jitter seed and D): its ``t_remove.restart``, the lj/break network formed at t = 0 on the
 stacked layer with its whole obstacle, under gravity g, at rest. From it the obstacle
 particles with |x - W/2| <= gap/2 are deleted (as the deck does) and the bending moment
 through the vertical section at each gap edge x_e = W/2 -+ gap/2 is measured,
@@ -22,27 +25,31 @@ highest soil particle above the obstacle's top row (bench/tension.py's thickness
 per-pair forces come from ``compute pair/local``, the positions through the ``lammps``
 module. The two edges are averaged.
 
-Linear regime: the bonds are made unbreakable by re-specifying the restart's network with
-b = 1.5 a (lj/break continues a restart's network when its coefficients are given again
-before the first run); the force law below the deck's b is unchanged. Linearity is checked
-with a second load: the static test at D = 2 with the same g (the same load at half the
-strain, i.e. D = 1 at g/2): if the response is linear, M is the same.
+No bond breaks: the restart's network is re-specified with b = 1.5 a (lj/break continues
+a restart's network when its coefficients are given again before the first run); the force
+law below the deck's b is unchanged.
 
 * static: fix viscous on the soil (drag 0.5 m, about critical for the spans' lowest bending
-  modes) until the kinetic energy per particle is below 1e-12 D; M after minus nothing: the
-  moment at rest on the shortened obstacle (also reported: M before the removal, the
-  residual moment of the uniformly supported layer, in the same section).
-* dynamic: undamped NVE after the sudden removal, as the deck's stage 2 does, for the
-  deck's t_end - t_remove; the peak of |M(t)|, its time after the removal, and the
-  dynamic factor peak / static.
+  modes) until the kinetic energy per particle is below 1e-12 D, on the whole obstacle
+  (M before the removal: the uniformly supported layer's own moment in that section), then
+  after the removal (M static).
+* dynamic: undamped NVE after the sudden removal, as the deck's stage 2 does, for
+  ``--window`` (90: two bending periods at gap 36, small size); the peak of |M(t)| and its
+  time after the removal, over the whole run and over the deck's own t_end - t_remove, and
+  the dynamic factor peak / static.
 
-The moments are for the deck's g and scale linearly with it (checked as above); since the
-elastic stresses under a given load do not depend on D, D_crit = sigma / s_1 with s_1 the
-packing's tensile strength at D = 1 (bench/tension.py). Equilibrium check: the vertical
-forces through the two sections (all pairs, soil-obstacle ones too) carry the span's
-weight. Writes DIR/support-<lammps version>.{json,md}; --table joins this script's JSON
-with tension.py's and shear.py's into the per-packing CSV (docs/data/packings.md).
---quick: one seed, gap 12, the linearity check.
+The stresses are not proportional to g alone. The deck settles the packing with lj/cut at
+eps = D under g and forms the network on it, so every force is, to first order, g times a
+pattern plus D times the packing's self-stress at no load: sigma(D) = sigma_load +
+D sigma_self. The runs at D = 1 and 2 (``--split``, default every seed) give both parts,
+those at D = 4 (``--check-D4`` seeds) test the straight line. A packing of strength D s_1
+(s_1 from bench/tension.py at D = 1, which holds the same self-stress at zero strain) then
+cracks at the support for D < sigma_load / (s_1 - sigma_self). Equilibrium check: the
+vertical forces through the two sections (all pairs, soil-obstacle ones too) carry the
+span's weight. Writes DIR/support-<lammps version>.{json,md} (and support-partial.json
+after each seed); --table joins this script's JSON with tension.py's and shear.py's into
+the per-packing CSV (docs/data/packings.md). --quick: one seed, gap 24, window 30, at
+D = 1, 2 and 4.
 """
 
 import argparse
