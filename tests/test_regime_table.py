@@ -34,7 +34,8 @@ def ensemble(d50=(0.4, 0.9), packings=20, seed=3):
         for gap, centre in zip((12, 24), d50):
             dk = centre * np.exp(0.2 * z)
             preds.append(dict(seed=str(k), gap=str(gap), gap_over_H=str(gap / H), D_static=str(dk),
-                              D_dynamic=str(1e-3), D_tearoff=str(dk / 2)))
+                              D_dynamic=str(1e-3), D_static_self=str(dk), D_dynamic_self=str(1e-3),
+                              D_tearoff=str(dk / 2)))
             for D in D_GRID:
                 cracked, through = D < dk, D < dk / 2
                 runs.append(dict(seed=str(k), gap=str(gap), D=str(D), H=str(H), status="ok",
@@ -77,7 +78,7 @@ def test_oracle_rule_perfect_and_blind_rule_at_chance():
     majority = res["baselines"]["cracked"]["always the majority"]
     assert majority["balanced_accuracy"]["estimate"] == 0.5
     # the oracle gets right every run that the best baseline gets wrong, never the reverse
-    (only_rule, only_base, p), = [v for k, v in res["mcnemar"].items() if k.startswith("static")]
+    (only_rule, only_base, p), = [v for k, v in res["mcnemar"].items() if k.startswith("static bending vs")]
     assert only_base == 0 and only_rule > 0 and p < 0.05
 
 

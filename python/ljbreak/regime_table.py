@@ -3,12 +3,13 @@
 A run table has one row per run (the columns of ``bench/ensemble.py``'s RUN_COLUMNS: the
 packing's ``seed``, ``D``, ``gap``, ``H``, ``crack_outcome``, ``broken_soil``,
 ``longest_crack``, ...); a prediction table one row per packing and gap with the bond energy
-below which each declared rule predicts the outcome (``D_static``, ``D_dynamic``,
-``D_tearoff``) and ``gap_over_H``. :func:`analyse` fits P(outcome | D) per gap, with
+below which each declared rule predicts the outcome (the columns of RULES and TEAROFF)
+and ``gap_over_H``. :func:`analyse` fits P(outcome | D) per gap, with
 intervals from a bootstrap over packings, and scores each rule against the baselines
 (:mod:`ljbreak.boundary`); :func:`markdown` writes it as tables.
 """
 
+import math
 import statistics
 
 import numpy as np
@@ -21,23 +22,35 @@ THRESHOLDS = (0.0, 0.125, 0.25, 0.5, 1.0)
 #: times at which the "cracked" label is read as if the runs had ended there (t_end = 70)
 LABEL_TIMES = (30, 40, 50, 60, 70)
 #: the declared rules for "cracked", and the prediction-table column of each
-RULES = {"static bending": "D_static", "dynamic bending": "D_dynamic"}
+RULES = {"static bending": "D_static", "dynamic bending": "D_dynamic",
+         "static bending, self-stress apart": "D_static_self",
+         "dynamic bending, self-stress apart": "D_dynamic_self"}
 #: the declared rule for "broke-through"
 TEAROFF = {"tear-off": "D_tearoff"}
 GAPS = (12, 18, 24, 36)
 
 
 def predictions(packings):
-    """The declared rules on each packing's measurements: one row per packing and gap."""
+    """The declared rules (docs/data/regime_predictions.md) on each packing's measurements
+    (docs/data/packings.csv): one row per packing and gap, the D below which each predicts.
+
+    As first declared, D = sigma / s_1 with the support stress sigma at D = 1; amended
+    before the ensemble ran, once the support study showed sigma = sigma_load + D sigma_self
+    (the packing's self-stress grows with D), D = sigma_load / (s_1 - sigma_self), infinite
+    where the self-stress alone reaches the strength.
+    """
     out = []
     for p in packings:
         s1, tau = float(p["s1_rate3e-3"]), float(p["tau_1"])
         H, w = float(p["H"]), float(p["w"])
         for gap in GAPS:
-            out.append(dict(seed=p["seed"], gap=gap, gap_over_H=gap / H,
-                            D_static=float(p[f"sigma_static_{gap}"]) / s1,
-                            D_dynamic=float(p[f"sigma_dynamic_{gap}"]) / s1,
-                            D_tearoff=w * gap / (2 * H * tau)))
+            row = dict(seed=p["seed"], gap=gap, gap_over_H=gap / H,
+                       D_tearoff=w * gap / (2 * H * tau))
+            for kind, column in (("static", "sigma_static"), ("dynamic", "sigma_dynamic_deck")):
+                load, self_stress = float(p[f"{column}_load_{gap}"]), float(p[f"{column}_self_{gap}"])
+                row[f"D_{kind}"] = float(p[f"{column}_{gap}"]) / s1
+                row[f"D_{kind}_self"] = load / (s1 - self_stress) if s1 > self_stress else math.inf
+            out.append(row)
     return out
 
 
@@ -111,7 +124,7 @@ def analyse(runs, preds):
         if r["status"] != "ok":
             continue
         p = key[(r["seed"], int(float(r["gap"])))]
-        rows.append({**r, **{k: p[k] for k in ("gap_over_H", "D_static", "D_dynamic", "D_tearoff")}})
+        rows.append({**r, **{k: v for k, v in p.items() if k not in ("seed", "gap")}})
     res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
                gaps={}, rules={}, baselines={}, mcnemar={})
     for gap in sorted({int(float(r["gap"])) for r in rows}):
