@@ -9,13 +9,17 @@ once each, the obstacle from the first part, the plugin version from the logs.
 """
 
 import json
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from ljbreak.series import RunResults
-from ljbreak_sweeplib import killed_copy, ljbreak
-from test_stage2_resume import deck, whole_restart
+from ljbreak_sweeplib import killed_copy, ljbreak, table_without_timing
+from ljbreak_testlib import HANG, child_env
+from test_stage2_resume import VARS, deck, whole_restart
 
 EXACT = ("N", "D", "a", "gap", "t_remove", "t_end", "broken_bonds", "broken_fraction",
          "broken_before_removal", "first_break_time", "fragments", "debris_particles",
@@ -63,3 +67,31 @@ def test_analyse_reads_a_continued_run_as_one(tmp_path):
     np.testing.assert_allclose(series["parts"].thermo_sag, series["full"].thermo_sag,
                                rtol=1e-9, atol=1e-12)
     assert np.all(np.diff(series["parts"].frame_time) > 0)  # in time order, once each
+
+
+def test_sweep_task_continues_its_last_whole_restart(tmp_path):
+    """A SLURM task (``python -m ljbreak.slurm task``, which needs no scheduler to run) finds
+    its run stopped in stage 2, as a time limit leaves it: it keeps that attempt as part 1 and
+    continues it; the sweep's table is then an uninterrupted sweep's."""
+    run = "name=w " + " ".join(f"{k}={v}" for k, v in VARS.items())
+    full = tmp_path / "full"
+    p = ljbreak("sweep", full, "--run", run, "--no-report", "--no-progress")
+    assert p.returncode == 0, p.stderr[-2000:]
+    stopped = tmp_path / "stopped"
+    shutil.copytree(full, stopped)
+    (rid,) = [r.name for r in (stopped / "runs").iterdir()]
+    rd = stopped / "runs" / rid
+    for name in ("summary.json", "series.npz", "runner.json"):
+        (rd / name).unlink()
+    shutil.rmtree(rd / "out")
+    cut_back(full / "runs" / rid / "out", rd / "out", 1600)
+    p = subprocess.run([sys.executable, "-m", "ljbreak.slurm", "task", stopped, "0"],
+                       capture_output=True, text=True, timeout=HANG, env=child_env(),
+                       stdin=subprocess.DEVNULL)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
+    assert f"[slurm] {rid}: continuing part-1 from its restart.1400 (part 2)" in p.stdout, p.stdout
+    assert f"\nsoil_layer: stage 2: continuing {rd}/part-1 from " in (rd / "out" / "log.lammps").read_text()
+    summary = json.loads((rd / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["parts"] == 2, summary
+    assert json.loads((rd / "parts.json").read_text())[0]["restart"] == 1400
+    assert table_without_timing(stopped / "results.csv") == table_without_timing(full / "results.csv")

@@ -14,7 +14,7 @@
     ljbreak status OUT                      each run: queued, running, done, failed
     ljbreak sweep|presets OUT ... --scheduler slurm [--partition P] [--time T] [--nodes N]
                       [--account A] [--sbatch 'OPTS'] [--launcher auto|srun|mpirun]
-                                            submit as a SLURM job array
+                      [--resubmit [S]]      submit as a SLURM job array
 
 ``ljbreak COMMAND --help`` lists every option of a command.
 
@@ -165,7 +165,9 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
 
 
 #: Options of ``--scheduler slurm`` that a local sweep refuses.
-SLURM_ONLY = ("partition", "time", "nodes", "account", "sbatch")
+SLURM_ONLY = ("partition", "time", "nodes", "account", "sbatch", "resubmit")
+#: ``--resubmit``'s default: SLURM may signal up to a minute late; stopping and sbatch take less.
+DEFAULT_RESUBMIT = 300
 
 
 def _slurm_options(args, nprocs):
@@ -175,7 +177,7 @@ def _slurm_options(args, nprocs):
     from .slurm import Options
     return Options(ranks=nprocs, partition=args.partition, time=args.time, nodes=args.nodes,
                    account=args.account, extra=shlex.split(args.sbatch or ""),
-                   launcher=args.launcher, throttle=args.jobs)
+                   launcher=args.launcher, throttle=args.jobs, resubmit=args.resubmit)
 
 
 def _submit(sweep, opts, args):
@@ -274,6 +276,9 @@ def _scheduler_options(p):
     g.add_argument("--time", help="time limit per run: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM, D-HH:MM:SS")
     g.add_argument("--nodes", type=_positive, help="nodes per run (the --np ranks spread over them)")
     g.add_argument("--account", help="SLURM account to charge")
+    g.add_argument("--resubmit", type=_positive, nargs="?", const=DEFAULT_RESUBMIT, metavar="S",
+                   help="S seconds before the --time limit (default %(const)s), a task stops its "
+                        "run and submits its successor, which continues it from its last restart")
     g.add_argument("--sbatch", metavar="'OPTIONS'", help="more sbatch options, e.g. '--mem=4G --qos=long'")
     g.add_argument("--launcher", choices=("auto", "srun", "mpirun"), default="auto",
                    help="how a task starts its --np ranks (auto: mpirun for MPICH, else srun)")

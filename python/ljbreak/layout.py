@@ -21,6 +21,9 @@
     RUN/startup.log         what LAMMPS printed before the deck opened its own log
     RUN/stdout.txt          the runner's output
     RUN/out/                the deck's outdir (scenario: log.lammps, dumps, COMPLETED)
+    RUN/part-1/, part-2/    earlier parts of a run a SLURM task continued (ljbreak.parts);
+                            out/ is then the last part, continued with -var resume
+    RUN/parts.json          those parts: folder, wall time, the restart step each ended at
     RUN/summary.json        status and the table's numbers (ljbreak.postprocess)
     RUN/series.npz          the analysis results (ljbreak.series)
 
@@ -55,6 +58,8 @@ VARIABLES = ".variables.txt"
 STARTUP = "startup.log"
 STDOUT = "stdout.txt"
 OUT = "out"
+PART = "part-"
+PARTS = "parts.json"
 SUMMARY = "summary.json"
 SERIES = "series.npz"
 

@@ -6,14 +6,23 @@ the first; :func:`joined_dumps` writes the parts' frames and bond dumps as one f
 time order, without the overlap: a part's frames from the step its successor continued at on
 are dropped (the successor wrote them again, from the restart). The obstacle is written at
 t = 0, so it is the first part's. A run in one piece is one part, and its own files are used.
+
+A sweep's run folder continued by a SLURM task (:func:`shelve`) keeps its earlier parts
+beside ``out/`` as ``part-1``, ``part-2``, ...: ``out/`` is always the last part, so that
+whatever reads a run folder's ``out/`` reads the whole run.
 """
 
+import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import scenario
+from . import layout, scenario
 from .errors import LJBreakInputError
+from .fileio import read_json, write_atomic
+
+#: LAMMPS's end-of-file mark of a restart file (NUL-padded): a restart cut by a kill lacks it.
+RESTART_END = b"LammpS RestartT"
 
 #: The deck's line in a continued part's log: the folder it continued and the restart's step.
 CONTINUED = re.compile(r"^soil_layer: stage 2: continuing (.+) from .+/restart\.(\d+) \(t = ",
@@ -87,3 +96,74 @@ def joined_dumps(parts, name, where):
                                         f"part has {name}: the parts do not fit together")
             _copy_frames(part.folder / name, after.start if after else None, out)
     return dest
+
+
+# -------------------------------------------------------------------- continuing a run folder
+def last_thermo_step(log):
+    """The step of the last thermo row of log file ``log`` (-1: none), as resume.in reads it."""
+    last, ncols = -1, None
+    for line in Path(log).read_text(errors="replace").splitlines():
+        words = line.split()
+        if words[:1] == ["Step"]:
+            ncols = len(words)
+        elif ncols and len(words) == ncols and words[0].isdigit():
+            last = int(words[0])
+    return last
+
+
+def _ends_whole(path):
+    with open(path, "rb") as f:
+        f.seek(0, 2)
+        f.seek(max(0, f.tell() - 16))
+        return f.read().replace(b"\0", b"") == RESTART_END
+
+
+def whole_restart(outdir):
+    """The step of the restart that ``-var resume outdir`` would continue from, or None.
+
+    The newest ``restart.<step>`` that the log shows reached and that ends whole
+    (inputs/resume.in's rule), in an unfinished outdir that reached stage 2b
+    (``t0.restart``); None for a complete run, one stopped in stage 1, or before its
+    first restart.
+    """
+    outdir = Path(outdir)
+    log = outdir / scenario.LOG
+    if (outdir / scenario.MARKER).exists() or not (outdir / "t0.restart").is_file() \
+            or not log.is_file():
+        return None
+    last = last_thermo_step(log)
+    steps = sorted((int(p.suffix[1:]) for p in outdir.glob("restart.*") if p.suffix[1:].isdigit()),
+                   reverse=True)
+    return next((s for s in steps if s <= last and _ends_whole(outdir / f"restart.{s}")), None)
+
+
+def earlier_parts(run_dir):
+    """``[{"folder": "part-K", "wall_time": s, "restart": step}, ...]`` of a run folder, first
+    to last ([] for a run in one piece)."""
+    parts = read_json(Path(run_dir) / layout.PARTS, default=[], corrupt=[])
+    return parts if isinstance(parts, list) else []
+
+
+def earlier_wall(run_dir):
+    """Seconds the run's earlier parts ran (0 for a run in one piece)."""
+    return sum(float(p.get("wall_time") or 0) for p in earlier_parts(run_dir))
+
+
+def shelve(run_dir):
+    """Keep what a stopped attempt in ``run_dir`` did; the part folder to continue from, or None.
+
+    An unfinished ``out/`` with a whole restart becomes the next ``part-K`` (its wall time,
+    from ``params.json`` to its log's last write, goes into ``parts.json``); one without
+    (stopped in stage 1, or before its first restart) is dropped: the part before it, if
+    any, is continued again, else the run starts afresh (None).
+    """
+    run_dir = Path(run_dir)
+    out, parts = run_dir / layout.OUT, earlier_parts(run_dir)
+    step = whole_restart(out) if out.is_dir() else None
+    if step is not None:
+        wall = (out / scenario.LOG).stat().st_mtime - (run_dir / layout.PARAMS).stat().st_mtime
+        parts.append({"folder": f"{layout.PART}{len(parts) + 1}", "wall_time": max(wall, 0.0),
+                      "restart": step})
+        out.rename(run_dir / parts[-1]["folder"])
+        write_atomic(run_dir / layout.PARTS, json.dumps(parts, indent=2) + "\n")
+    return run_dir / parts[-1]["folder"] if parts else None

@@ -44,9 +44,9 @@ import subprocess
 import sys
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
-from . import layout
+from . import layout, parts
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 
@@ -93,6 +93,7 @@ class Options:
     extra: list = field(default_factory=list)
     launcher: str = "auto"
     throttle: int = None
+    resubmit: int = None
 
     def sbatch_args(self):
         args = [f"--ntasks={self.ranks}", "--cpus-per-task=1"]
@@ -100,7 +101,16 @@ class Options:
                             ("--nodes", self.nodes), ("--account", self.account)):
             if value is not None:
                 args.append(f"{flag}={value}")
+        if self.resubmit:  # to the batch shell only: the task stops its run itself
+            args.append(f"--signal=B:USR1@{self.resubmit}")
         return args + list(self.extra)
+
+    def task_args(self, retry_failed=False):
+        """The task's own options (``python -m ljbreak.slurm task``) for these options."""
+        args = ["--launcher", self.launcher] + (["--retry-failed"] if retry_failed else [])
+        if self.time is not None:
+            args += ["--time-limit", str(parse_time(self.time))]
+        return args + (["--resubmit"] if self.resubmit else [])
 
 
 def _tool(name):
@@ -129,6 +139,12 @@ def check(opts):
     _tool("sbatch")
     if opts.time is not None:
         parse_time(opts.time)
+    if opts.resubmit is not None:
+        limit = parse_time(opts.time) if opts.time is not None else None
+        if limit is None or not 0 < opts.resubmit < limit:
+            raise LJBreakInputError(
+                f"--resubmit {opts.resubmit}: SLURM signals a task that many seconds before its "
+                f"time limit, so it needs --time longer than that (--time {opts.time})")
     if opts.launcher not in LAUNCHERS:
         raise LJBreakInputError(f"--launcher {opts.launcher!r}: must be auto, srun or mpirun")
     if opts.partition is not None:
@@ -249,6 +265,58 @@ def _seeded(sweep, run):
                for r in sweep.runs)
 
 
+# -------------------------------------------------------------------- restarts and time limits
+#: A task's time limit over the wall time between two restarts: at most a quarter of a job's
+#: work is redone after it is stopped.
+RESTARTS_PER_LIMIT = 4
+
+
+def _timed(sweep):
+    """``(wall seconds per time unit, dt)`` of the slowest finished run of the sweep, or None.
+
+    Its whole wall time (stage 1 and the analysis too) over its t_end: more than stage 2
+    alone takes, so restarts chosen from it come early rather than late.
+    """
+    timed = []
+    for r in sweep.runs:
+        s = sweep.summary(r) or {}
+        if s.get("status") == "ok" and s.get("wall_time") and (s.get("t_end") or 0) > 0:
+            variables = read_json(sweep.run_dir(r) / layout.RUNNER, corrupt={}).get("variables", {})
+            timed.append((s["wall_time"] / s["t_end"], float(variables.get("dt", 0) or 0)))
+    return max(timed) if timed else None
+
+
+def restart_choice(sweep, run, limit):
+    """``(restart_dt, note)`` for a task of ``run`` whose time limit is ``limit`` seconds.
+
+    ``restart_dt``: a restart every ``limit / RESTARTS_PER_LIMIT`` of wall time at the speed
+    of the sweep's slowest finished run (two significant digits, at least dt), or None: the
+    run's own (its ``restart_dt``, else the deck's t_end/4). ``note``: what was chosen, or a
+    warning that a restart does not fit in the time limit; None when there is nothing to say.
+    """
+    given = run.vars.get("restart_dt")
+    if given is not None and float(given) == 0:
+        return None, (f"{run.label}: restart_dt = 0 writes no restarts: a task stopped by its time "
+                      f"limit ({limit} s) starts this run again from t = 0")
+    speed = _timed(sweep)
+    if speed is None:
+        return None, None if given is not None else (
+            "no run of this sweep has finished yet to time: the deck's t_end/4 until one has")
+    rate, dt = speed
+    value = float(given) if given is not None else max(
+        float(f"{limit / RESTARTS_PER_LIMIT / rate:.2g}"), float(run.vars.get("dt", dt)))
+    if value * rate >= limit:
+        return None if given is not None else value, (
+            f"{run.label}: restart_dt = {value:g} takes about {value * rate:.0f} s here (the "
+            f"slowest finished run: {rate:.3g} s per time unit), not less than the time limit "
+            f"({limit} s): a task stopped by it has no new restart to continue from; give a "
+            f"smaller restart_dt or a longer --time")
+    if given is not None:
+        return None, None
+    return value, (f"{value:g} (a restart every ~{value * rate:.0f} s at the slowest finished "
+                   f"run's {rate:.3g} s per time unit, {RESTARTS_PER_LIMIT} per time limit)")
+
+
 # -------------------------------------------------------------------- submission
 def _task_script(sweep):
     path = layout.slurm_dir(sweep.folder) / layout.SLURM_SCRIPT
@@ -295,6 +363,11 @@ def submit(sweep, opts, retry_failed=False, log=print):
     sweep.lock()
     sweep.write_manifest()
     (sweep.folder / layout.CACHE).mkdir(exist_ok=True)
+    with _jobs_lock(sweep.folder):
+        return _submit_locked(sweep, opts, retry_failed, log)
+
+
+def _submit_locked(sweep, opts, retry_failed, log):
     jobs = read_jobs(sweep.folder)
     active = active_runs(sweep.folder)
     todo = [i for i, r in enumerate(sweep.runs)
@@ -326,11 +399,16 @@ def submit(sweep, opts, retry_failed=False, log=print):
         else:
             seeds.append(members[0])
             rest += members[1:]
-    task_args = ["--launcher", opts.launcher] + (["--retry-failed"] if retry_failed else [])
+    task_args = opts.task_args(retry_failed)
+    if opts.time is not None:
+        for line in sorted({restart_choice(sweep, r, parse_time(opts.time))[1] or ""
+                            for r in (sweep.runs[i] for i in todo)} - {""}):
+            log(f"[slurm] restart_dt: {line}")
     stamp = time.strftime("%Y-%m-%d %H:%M:%S")
+    record = {"submitted": stamp, "options": asdict(opts), "task_args": task_args}
     if seeds:
         result["stage1"] = _sbatch(sweep, opts, sorted(seeds), task_args, label="stage1")
-        jobs.update({sweep.runs[i].run_id: {"job": f"{result['stage1']}_{i}", "submitted": stamp}
+        jobs.update({sweep.runs[i].run_id: {"job": f"{result['stage1']}_{i}", **record}
                      for i in seeds})
         waits.add(result["stage1"])
         _write_jobs(sweep.folder, jobs)
@@ -339,12 +417,17 @@ def submit(sweep, opts, retry_failed=False, log=print):
     if rest:
         result["runs"] = _sbatch(sweep, opts, sorted(rest), task_args,
                                  dependency=sorted(waits) or None, label="runs")
-        jobs.update({sweep.runs[i].run_id: {"job": f"{result['runs']}_{i}", "submitted": stamp}
+        jobs.update({sweep.runs[i].run_id: {"job": f"{result['runs']}_{i}", **record}
                      for i in rest})
         _write_jobs(sweep.folder, jobs)
         log(f"[slurm] job {result['runs']}: {len(rest)} run(s)"
             + (f", after {', '.join(sorted(waits))}" if waits else ""))
     return result
+
+
+def _jobs_lock(folder):
+    """The lock of ``jobs.json``: a submission and a task submitting its successor."""
+    return _flock(layout.slurm_dir(folder) / layout.SLURM_LOCKS / "jobs.lock")
 
 
 def _write_jobs(folder, jobs):
@@ -364,12 +447,17 @@ def refuse_if_active(folder):
 
 
 # -------------------------------------------------------------------- one task
-def run_task(folder, index, launcher="auto", retry_failed=False):
+def run_task(folder, index, launcher="auto", retry_failed=False, limit=None, resubmit=False):
     """Run run ``index`` of the sweep in ``folder`` and record it; the exit status.
 
-    0: done ok, or nothing to do (finished, or run by another task right now);
-    1: the run failed (recorded); 128 + signal: stopped by the scheduler, left
-    unfinished (no summary), so that the next submission runs it again.
+    An earlier attempt's whole stage-2 restart is continued (:meth:`Sweep.prepare_run`).
+    ``limit``: the task's time limit in seconds, which sets ``restart_dt``
+    (:func:`restart_choice`). ``resubmit``: on SIGUSR1 (``--signal=B:USR1@S``) the task
+    stops its run and, if the run wrote a new restart, submits its own successor.
+
+    0: done ok, nothing to do (finished, or run by another task right now), or continued by
+    a successor; 1: the run failed (recorded); 128 + signal: stopped by the scheduler, left
+    unfinished (no summary), so that the next submission continues it.
     """
     from .sweep import Sweep
 
@@ -385,22 +473,77 @@ def run_task(folder, index, launcher="auto", retry_failed=False):
         if sweep.finished(run, retry_failed):
             print(f"[slurm] {run.run_id}: finished already; nothing to do", flush=True)
             return 0
+        task = (launcher, limit, index if resubmit else None)
         if _seeded(sweep, run):
-            return _run_and_record(sweep, run, launcher)
+            return _run_and_record(sweep, run, *task)
         # no packing yet: compute it alone, or wait for the task of this group that does
         with _flock(locks / f"stage1-{_group_name(sweep, run)}.lock"):
-            return _run_and_record(sweep, run, launcher)
+            return _run_and_record(sweep, run, *task)
 
 
-def _run_and_record(sweep, run, launcher):
+def _attempt(sweep, run, launcher, limit):
+    """Prepare this task's attempt at ``run`` (continuing its last whole restart); the argv."""
+    extra = {}
+    if limit:
+        value, note = restart_choice(sweep, run, limit)
+        if value is not None:
+            extra["restart_dt"] = f"{value:g}"
+        if note:
+            print(f"[slurm] {run.run_id}: restart_dt: {note}", flush=True)
+    cmd = sweep.prepare_run(run, launcher=launcher_words(launcher, sweep.nprocs), resume=True,
+                            extra=extra)
+    kept = parts.earlier_parts(sweep.run_dir(run))
+    if kept:
+        print(f"[slurm] {run.run_id}: continuing {kept[-1]['folder']} from its "
+              f"restart.{kept[-1]['restart']} (part {len(kept) + 1})", flush=True)
+    return cmd
+
+
+def _successor(sweep, run, index):
+    """Submit the task that continues ``run`` once this one has ended; its job ``A_I``.
+
+    With the options of this run's last submission, recorded in ``jobs.json``.
+    """
+    with _jobs_lock(sweep.folder):
+        jobs = read_jobs(sweep.folder)
+        mine = jobs[run.run_id]
+        job = _sbatch(sweep, Options(**mine["options"]), [index], mine["task_args"],
+                      dependency=[os.environ["SLURM_JOB_ID"]], label="continue")
+        jobs[run.run_id] = {**mine, "job": f"{job}_{index}",
+                            "submitted": time.strftime("%Y-%m-%d %H:%M:%S")}
+        _write_jobs(sweep.folder, jobs)
+    return jobs[run.run_id]["job"]
+
+
+def _stopped(sweep, run, sig, resubmit):
+    """What a task stopped by signal ``sig`` does; its exit status."""
+    if sig == signal.SIGUSR1 and resubmit is not None:
+        if parts.whole_restart(sweep.run_dir(run) / layout.OUT) is None:
+            print(f"[slurm] {run.run_id}: stopped before the time limit without a new restart "
+                  f"(in stage 1, or restart_dt too long for --time): not resubmitted, left "
+                  f"unfinished; the next submission continues it", flush=True)
+            return 128 + sig
+        job = _successor(sweep, run, resubmit)
+        print(f"[slurm] {run.run_id}: stopped before the time limit; job {job} continues it",
+              flush=True)
+        return 0
+    print(f"[slurm] {run.run_id}: stopped by signal {sig} (scancel or the time limit); "
+          f"left unfinished, the next submission continues it from its last whole restart",
+          flush=True)
+    return 128 + sig
+
+
+def _run_and_record(sweep, run, launcher, limit=None, resubmit=None):
+    """Run one attempt at ``run`` and record it (``resubmit``: the task's index, to submit its
+    successor on SIGUSR1; None: no successor); the exit status."""
     stopped = []
 
     def stop(signum, frame):
         stopped.append(signum)
-        if proc.poll() is None:
-            proc.send_signal(signum)
+        if proc.poll() is None:  # SIGUSR1 is SLURM's warning only: the run ends as at scancel
+            proc.send_signal(signal.SIGTERM if signum == signal.SIGUSR1 else signum)
 
-    cmd = sweep.prepare_run(run, launcher=launcher_words(launcher, sweep.nprocs))
+    cmd = _attempt(sweep, run, launcher, limit)
     print(f"[slurm] {run.run_id}: {' '.join(cmd)}", flush=True)
     t0 = time.time()
     with open(sweep.run_dir(run) / layout.STDOUT, "w") as out:
@@ -412,10 +555,7 @@ def _run_and_record(sweep, run, launcher):
     if rc != 0 and not stopped:
         time.sleep(0.5)
     if stopped or rc in (-signal.SIGTERM, -signal.SIGKILL):
-        sig = stopped[0] if stopped else -rc
-        print(f"[slurm] {run.run_id}: stopped by signal {sig} (scancel or the time limit); "
-              f"left unfinished, the next submission runs it again", flush=True)
-        return 128 + sig
+        return _stopped(sweep, run, stopped[0] if stopped else -rc, resubmit)
     s = sweep.record(run, rc, time.time() - t0)
     with _flock(layout.slurm_dir(sweep.folder) / layout.SLURM_LOCKS / "table.lock"):
         sweep.write_table()
@@ -425,7 +565,8 @@ def _run_and_record(sweep, run, launcher):
 
 
 def main(argv=None):
-    """``python -m ljbreak.slurm task SWEEP INDEX [--launcher auto|srun|mpirun] [--retry-failed]``."""
+    """``python -m ljbreak.slurm task SWEEP INDEX [--launcher auto|srun|mpirun] [--retry-failed]
+    [--time-limit S] [--resubmit]``."""
     p = argparse.ArgumentParser(prog="python -m ljbreak.slurm", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     t = sub.add_parser("task", help="run one run of a sweep (a job array's task)")
@@ -433,9 +574,12 @@ def main(argv=None):
     t.add_argument("index", type=int)
     t.add_argument("--launcher", default="auto", choices=LAUNCHERS)
     t.add_argument("--retry-failed", action="store_true")
+    t.add_argument("--time-limit", type=int, metavar="S", help="the job's time limit, seconds")
+    t.add_argument("--resubmit", action="store_true",
+                   help="on SIGUSR1, stop the run and submit a task that continues it")
     a = p.parse_args(argv)
     try:
-        return run_task(a.folder, a.index, a.launcher, a.retry_failed)
+        return run_task(a.folder, a.index, a.launcher, a.retry_failed, a.time_limit, a.resubmit)
     except LJBreakInputError as err:
         print(f"ljbreak.slurm: error: {err}", file=sys.stderr)
         return 2

@@ -6,13 +6,14 @@ submitted with ``--scheduler slurm``: ``queued`` (with SLURM's reason, e.g.
 waiting for the stage-1 runs) or ``running``; else ``running`` when a local
 sweep process holds the folder and has started the run; else ``unfinished``
 (never started, or stopped: cancelled, killed, its time limit; what a resume
-runs again), with the scheduler's last word on it where it has one.
+runs again), with the scheduler's last word on it where it has one. An unfinished run
+that a SLURM task can continue says from which restart (``continues from restart.STEP``).
 """
 
 import fcntl
 import shutil
 
-from . import layout, slurm
+from . import layout, parts, slurm
 from .errors import LJBreakInputError
 from .sweep import Sweep
 
@@ -31,6 +32,17 @@ def _local_sweep_running(folder):
             return True
         fcntl.flock(f, fcntl.LOCK_UN)
     return False
+
+
+def _progress(run_dir):
+    """Where an unfinished run would continue from (its parts so far), or ""."""
+    kept = parts.earlier_parts(run_dir)
+    step = parts.whole_restart(run_dir / layout.OUT) if (run_dir / layout.OUT).is_dir() else None
+    if step is None and not kept:
+        return ""
+    n = len(kept) + (step is not None)
+    return (f"continues from restart.{step if step is not None else kept[-1]['restart']} "
+            f"({n} part(s) so far)")
 
 
 def sweep_status(folder):
@@ -59,6 +71,8 @@ def sweep_status(folder):
         else:
             state = "unfinished"
             detail = f"job {job} {queue or 'not known to the scheduler'}" if job else ""
+        if state in ("queued", "unfinished"):
+            detail = "; ".join(filter(None, (detail, _progress(sweep.run_dir(r)))))
         rows.append({"run_id": r.run_id, "label": r.label, "state": state, "detail": detail,
                      "job": job or ""})
     return rows

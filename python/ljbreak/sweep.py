@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from . import processes
-from . import layout, scenario, table
+from . import layout, parts, scenario, table
 from .deckvars import check_names
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
@@ -69,6 +69,18 @@ def read_manifest(folder):
         raise LJBreakInputError(f"{path}: damaged sweep manifest (no deck, nprocs or list of runs "
                                 f"with run_id, name, vars); restore it, or give a new folder")
     return data
+
+
+def _clear_attempt(run_dir):
+    """Remove what a stopped attempt left in ``run_dir`` but its earlier parts."""
+    keep = {layout.PARTS, *(p["folder"] for p in parts.earlier_parts(run_dir))}
+    for path in run_dir.iterdir():
+        if path.name in keep:
+            continue
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 class Sweep:
@@ -224,10 +236,11 @@ class Sweep:
         return tuple((k, run.vars.get(k)) for k in self.stage1_vars)
 
     # -- running ----------------------------------------------------------------
-    def run_command(self, run, launcher=None):
-        """The argv of one run: ``launcher`` (default: mpirun for ``nprocs`` ranks) and the runner."""
+    def run_command(self, run, launcher=None, extra=None):
+        """The argv of one run: ``launcher`` (default: mpirun for ``nprocs`` ranks) and the
+        runner, with the run's variables and ``extra`` ones (``resume``, ``restart_dt``)."""
         rd = self.run_dir(run)
-        variables = {**run.vars, "outdir": str(rd / layout.OUT),
+        variables = {**run.vars, **(extra or {}), "outdir": str(rd / layout.OUT),
                      "cache": str(self.folder / layout.CACHE)}
         launcher = mpirun_prefix(self.nprocs) if launcher is None else list(launcher)
         cmd = [*launcher, sys.executable, "-m", "ljbreak.runner",
@@ -238,17 +251,28 @@ class Sweep:
             cmd += ["--var", k, v]
         return cmd
 
-    def prepare_run(self, run, launcher=None):
-        """Clear an unfinished attempt, write ``params.json`` and ``command.txt``; the argv."""
+    def prepare_run(self, run, launcher=None, resume=False, extra=None):
+        """Clear an unfinished attempt, write ``params.json`` and ``command.txt``; the argv.
+
+        With ``resume`` (a SLURM task), an unfinished attempt that wrote a whole stage-2
+        restart is kept as the run's next part and continued (``-var resume``,
+        :func:`ljbreak.parts.shelve`); ``extra``: more deck variables for this attempt.
+        """
         rd = self.run_dir(run)
-        if rd.exists():  # an unfinished attempt: clear it (nothing finished is in it)
+        extra = dict(extra or {})
+        if rd.exists():  # an unfinished attempt (nothing finished is in it)
             processes.stop_leftovers(rd)
-            shutil.rmtree(rd)
-        rd.mkdir(parents=True)
+            source = parts.shelve(rd) if resume and self.summary(run) is None else None
+            if source is None:
+                shutil.rmtree(rd)
+            else:
+                _clear_attempt(rd)
+                extra["resume"] = str(source)
+        rd.mkdir(parents=True, exist_ok=True)
         write_atomic(rd / layout.PARAMS, json.dumps(
             {"run_id": run.run_id, "name": run.name, "vars": run.vars,
              "deck": str(self.deck), "nprocs": self.nprocs}, indent=2) + "\n")
-        cmd = self.run_command(run, launcher)
+        cmd = self.run_command(run, launcher, extra)
         write_atomic(rd / layout.COMMAND, " ".join(cmd) + "\n")
         return cmd
 
@@ -259,6 +283,7 @@ class Sweep:
         """Record a run whose process ended (or was stopped after ``timed_out`` s); its summary."""
         rd = self.run_dir(run)
         s = self.summary(run)
+        wall += parts.earlier_wall(rd)  # a run continued from earlier parts: all of them
         if rc == 0 and s is not None and s.get("status") == "ok" and not timed_out:
             s["wall_time"] = wall
         else:
