@@ -12,13 +12,16 @@ task under SLURM and the bad-input tests run on both.
 import json
 import os
 import re
+import shutil
+import signal
 import subprocess
 import sys
 
 import pytest
 
 from ljbreak_testlib import FLAVOR, HANG, child_env
-from ljbreak_sweeplib import DECK, REPO, TINY, table_without_timing, wait_for
+from ljbreak.parts import whole_restart
+from ljbreak_sweeplib import DECK, REPO, TINY, runner_processes, table_without_timing, wait_for
 from slurm_cluster import ClusterError, SlurmCluster
 from test_stage2_resume import result
 
@@ -168,6 +171,173 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     p = ljbreak("report", out, "--no-movie", env=env)
     assert p.returncode == 0, p.stderr[-2000:]
     assert (out / "report.html").is_file()
+
+
+# ----------------------------------------------------------------- time limits and continuation
+#: Two runs with a restart every time unit, one per stage-1 group, so that both compute stage 1
+#: in the first array, side by side: "cont" is stopped in stage 2 once its first restart is
+#: whole (t = 1 of 200, as test_chain_of_jobs_continues_across_a_job_end), "hold" is held in
+#: stage 1.
+CONTINUED = {"cont": "preset=weak t_end=200 restart_dt=1",
+             "hold": "preset=weak t_end=60 restart_dt=1 seed=12345"}
+CONTINUED_SWEEP = [*SET, *[a for n, v in CONTINUED.items() for a in ("--run", f"name={n} {v}")],
+                   "--no-progress"]
+
+
+def holding_env(cluster, folder):
+    """The cluster's environment with a ``sha256sum`` on PATH that holds the run named hold in
+    stage 1 (its packing being checksummed for the cache) while ``folder/HOLD`` exists, and
+    then fails: a task stopped there is certainly in stage 1, and leaves no cache entry."""
+    shims = folder / "shims"
+    shims.mkdir()
+    (shims / "sha256sum").write_text(
+        f'#!/bin/sh\ncase "$LJB_TMP" in */runs/hold-*)\n'
+        f'  if [ -e {folder}/HOLD ]; then touch {folder}/HELD\n'
+        f'    while [ -e {folder}/HOLD ]; do sleep 0.1; done; exit 1; fi ;;\nesac\n'
+        f'exec {shutil.which("sha256sum")} "$@"\n')
+    (shims / "sha256sum").chmod(0o755)
+    (folder / "HOLD").touch()
+    env = cluster.env(child_env())
+    return {**env, "PATH": f"{shims}:{env['PATH']}"}
+
+
+def _whole_restart_in(out, name):
+    """A wait condition: run ``name``'s running attempt has a whole restart to continue."""
+    return whole_restart(out / "runs" / _ids(out)[name] / "out") is not None
+
+
+def _job_state(cluster, job):
+    return next((line.split("|")[1] for line in cluster.squeue(states="all") or []
+                 if line.startswith(f"{job}|")), None)
+
+
+def _time_out(cluster, env, jobs):
+    """Give running ``jobs`` a time limit of one minute, already run or soon; wait for TIMEOUT.
+
+    SLURM's limits are whole minutes; it stops a job at its limit within half a minute."""
+    for job in jobs:
+        subprocess.run(["scontrol", "update", f"JobId={job}", "TimeLimit=1"], env=env, check=True)
+    assert wait_for(lambda: all(_job_state(cluster, j) == "TIMEOUT" for j in jobs)), \
+        (cluster.squeue(states="all"), cluster.logs())
+
+
+def _local_table(tmp_path, sweep):
+    local = tmp_path / "local"
+    p = ljbreak("sweep", local, *sweep, "--no-report")
+    assert p.returncode == 0, p.stderr[-2000:]
+    return table_without_timing(local / "results.csv")
+
+
+@current_only
+def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster, tmp_path):
+    """A task stopped by its time limit in stage 2 is continued from its last whole restart by
+    the next submission; one stopped in stage 1 computes stage 1 again. The run held in
+    stage 1 is held by a shim; the one in stage 2 is stopped (SIGSTOP) once it has a whole
+    restart, so that the limit finds it there however fast the machine is."""
+    out = tmp_path / "sweep"
+    env = holding_env(cluster, tmp_path)
+    p = ljbreak("sweep", out, *CONTINUED_SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
+    assert p.returncode == 0, p.stderr
+    ids, jobs = _ids(out), json.loads((out / "slurm" / "jobs.json").read_text())
+    assert wait_for(lambda: _whole_restart_in(out, "cont")), cluster.squeue()
+    pids = [pid for pid, rd in runner_processes(out).items() if rd.name == ids["cont"]]
+    assert pids, "no runner of cont"
+    for pid in pids:
+        os.kill(pid, signal.SIGSTOP)
+    assert wait_for((tmp_path / "HELD").exists), cluster.squeue()
+    _time_out(cluster, env, [jobs[ids["cont"]]["job"], jobs[ids["hold"]]["job"]])
+    (tmp_path / "HOLD").unlink()                     # (the held shim exits: no cache entry)
+    _wait_idle(cluster)
+    states, text = _status(out, env)
+    assert re.search(r"unfinished .*TIMEOUT; continues from restart\.\d+ \(1 part\(s\) so far\)\)$",
+                     states[ids["cont"]]), text
+    assert " unfinished " in states[ids["hold"]], text
+    assert states[ids["hold"]].endswith(f"(job {jobs[ids['hold']]['job']} TIMEOUT)"), text
+    assert len(list((out / "stage1-cache").glob("*.restart"))) == 1
+    assert not (out / "runs" / ids["hold"] / "out" / "t0.restart").exists()
+
+    p = ljbreak("sweep", out, *CONTINUED_SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
+    assert p.returncode == 0 and "2 run(s) submitted" in p.stderr, p.stderr
+    _wait_idle(cluster)
+    cont, hold = (out / "runs" / ids[n] for n in ("cont", "hold"))
+    assert [_summary(out, ids[n])["parts"] for n in ("cont", "hold")] == [2, 1]
+    assert f"\nsoil_layer: stage 2: continuing {cont}/part-1 from " in (cont / "out" / "log.lammps").read_text()
+    assert "\nsoil_layer: stage 1: computing" in (hold / "out" / "log.lammps").read_text()
+    lines = _task_lines(out, ids["cont"])
+    # (the stopped task's own last line, if SLURM's SIGKILL let it write it, then the next's)
+    assert re.fullmatch(rf"\[slurm\] {ids['cont']}: continuing part-1 from its restart\.\d+ \(part 2\)",
+                        lines[-2]) and lines[-1].endswith(": ok") and len(lines) <= 3, lines
+    assert _status(out, env)[1].splitlines()[-1] == "2 done of 2 runs"
+    assert table_without_timing(out / "results.csv") == _local_table(tmp_path, CONTINUED_SWEEP)
+    p = ljbreak("report", out, "--no-movie", env=env)
+    assert p.returncode == 0 and (out / "report.html").is_file(), p.stderr[-2000:]
+
+
+@current_only
+def test_resubmit_continues_a_run_before_its_time_limit(cluster, tmp_path):
+    """--resubmit: SLURM's warning signal (here sent at once with scancel --signal=USR1
+    --batch, as --signal=B:USR1@S sends it S seconds before the limit) makes a task in
+    stage 2 stop its run and submit the task that continues it; one in stage 1, which has no
+    new restart, is left to the next submission."""
+    out = tmp_path / "sweep"
+    env = holding_env(cluster, tmp_path)
+    p = ljbreak("sweep", out, *CONTINUED_SWEEP, "--scheduler", "slurm", "--time", "10",
+                "--resubmit", "60", env=env)
+    assert p.returncode == 0, p.stderr
+    ids, jobs = _ids(out), json.loads((out / "slurm" / "jobs.json").read_text())
+    assert jobs[ids["cont"]]["options"]["resubmit"] == 60 and "--resubmit" in jobs[ids["cont"]]["task_args"]
+    for name, ready in (("cont", lambda: _whole_restart_in(out, "cont")),
+                        ("hold", (tmp_path / "HELD").exists)):
+        assert wait_for(ready), cluster.squeue()
+        subprocess.run(["scancel", "--signal=USR1", "--batch", jobs[ids[name]]["job"]], env=env,
+                       check=True)
+    assert wait_for(lambda: _task_lines(out, ids["hold"])), cluster.squeue()
+    (tmp_path / "HOLD").unlink()
+    _wait_idle(cluster)
+    successor = json.loads((out / "slurm" / "jobs.json").read_text())[ids["cont"]]["job"]
+    assert successor != jobs[ids["cont"]]["job"]
+    lines = _task_lines(out, ids["cont"])
+    assert lines[0] == f"[slurm] {ids['cont']}: stopped before the time limit; job {successor} continues it", lines
+    assert lines[-1].endswith(": ok") and _summary(out, ids["cont"])["parts"] == 2, lines
+    assert "not resubmitted, left unfinished" in _task_lines(out, ids["hold"])[0]
+    assert _summary(out, ids["hold"]) is None
+    p = ljbreak("sweep", out, *CONTINUED_SWEEP, "--scheduler", "slurm", "--time", "10",
+                "--resubmit", "60", env=env)
+    assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
+    _wait_idle(cluster)
+    assert table_without_timing(out / "results.csv") == _local_table(tmp_path, CONTINUED_SWEEP)
+
+
+def test_throttle_account_and_a_job_gone_from_the_queue(cluster, tmp_path):
+    """-j J is the arrays' %J; --account reaches sbatch (this cluster has no accounting
+    database, and sbatch takes any account then); a run whose job the scheduler no longer
+    knows (squeue forgets ended jobs after MinJobAge, and there is no sacct) is unfinished,
+    and submitted again. The jobs are held (--sbatch --hold): none needs to run."""
+    env = cluster.env(child_env())
+    out = tmp_path / "sweep"
+    sweep = [*SET, *[a for n in ("a", "b", "c") for a in ("--run", f"name={n} preset=weak")]]
+    p = ljbreak("sweep", out, *sweep, "--scheduler", "slurm", "-j", "1", "--account", "proj123",
+                "--sbatch=--hold", env=env)
+    assert p.returncode == 0, p.stderr
+    jobs = json.loads((out / "slurm" / "jobs.json").read_text())
+    runs = sorted({j["job"].split("_")[0] for j in jobs.values()})
+    assert len(runs) == 2                              # the stage-1 array and the rest
+    for job in runs:
+        show = subprocess.run(["scontrol", "show", "job", job], env=env, capture_output=True,
+                              text=True, check=True).stdout
+        assert "ArrayTaskThrottle=1" in show and "Account=proj123" in show, show
+    subprocess.run(["scancel", *runs], env=env, check=True)
+    _wait_idle(cluster)
+    gone = next(iter(jobs))
+    jobs[gone]["job"] = "999999_0"
+    (out / "slurm" / "jobs.json").write_text(json.dumps(jobs))
+    states, text = _status(out, env)
+    assert states[gone].endswith("(job 999999_0 not known to the scheduler)"), text
+    assert all(states[r].endswith("CANCELLED)") for r in jobs if r != gone), text
+    p = ljbreak("sweep", out, *sweep, "--scheduler", "slurm", "--sbatch=--hold", env=env)
+    assert p.returncode == 0 and "3 run(s) submitted" in p.stderr, p.stderr
+    subprocess.run(["scancel", "-u", "root"], env=env, check=True)
+    _wait_idle(cluster)
 
 
 def chain_script():

@@ -1,7 +1,7 @@
 """Sweeps on SLURM: each run one task of a job array, in the sweep's own folder.
 
 ``ljbreak sweep OUT ... --scheduler slurm [--partition P] [--time T] [--np R]
-[--nodes N] [--account A] [--sbatch "OPTIONS"]`` plans the sweep as a local
+[--nodes N] [--account A] [--sbatch "OPTIONS"] [--resubmit [S]]`` plans the sweep as a local
 sweep does (same ``sweep.json``, ``runs/ID/``, ``stage1-cache/``), then submits
 the runs that are not finished and not already queued or running as at most
 two arrays of ``OUT/slurm/task.sh``, whose task ``I`` runs
@@ -23,11 +23,22 @@ Never twice: a run is submitted only when it has no ``summary.json`` (or a
 failed one, with ``--retry-failed``) and the scheduler (``squeue``, then
 ``sacct`` where accounting is on) does not hold its last job as pending or
 running; a task also locks its run and does nothing when the run is finished.
-A task that the scheduler stops (``scancel``, its time limit) leaves its run
-unfinished, without a summary: the next submission runs it again.
 
-``OUT/slurm/``: ``task.sh``, ``jobs.json`` (run ID to its last job ``A_I``),
-``logs/A_I.out`` (each task's output), ``locks/``.
+Time limits: a task that the scheduler stops (``scancel``, its time limit, a
+preemption) leaves its run unfinished, without a summary. The next task of that
+run (the next submission, a requeue) continues it from its last whole stage-2
+restart (:mod:`ljbreak.parts`: the stopped ``out/`` becomes ``part-K``), or, stopped
+in stage 1 or before its first restart, runs it again (stage 1 from the cache
+when another run computed it). With ``--time``, a task chooses ``restart_dt`` from
+its limit (:func:`restart_choice`). With ``--resubmit S`` (``--signal=B:USR1@S``),
+a task warned S seconds before its limit stops its run and, if it wrote a new
+restart, submits its successor (``--dependency=afterany`` on itself: it starts
+once this one has ended, and ``jobs.json`` names it at once, so that a submission
+meanwhile does not submit the run again).
+
+``OUT/slurm/``: ``task.sh``, ``jobs.json`` (run ID to its last job ``A_I``, with the
+options and task arguments it was submitted with), ``logs/A_I.out`` (each task's
+output), ``locks/``.
 """
 
 import argparse
