@@ -72,12 +72,14 @@ def _wait_idle(cluster):
     assert wait_for(cluster.idle), (cluster.squeue(states="all"), cluster.logs())
 
 
-def _task_lines(folder, run_id):
-    """The outcome lines of every task that worked on ``run_id``."""
+def _task_lines(folder, run_id, notes=False):
+    """The outcome lines of every task that worked on ``run_id`` (``notes``: also the lines
+    that say how a task starts it: the part it continues, its restart_dt)."""
     lines = []
     for log in sorted((folder / "slurm" / "logs").glob("*.out")):
         lines += [s for s in log.read_text().splitlines()
-                  if s.startswith(f"[slurm] {run_id}: ") and not s.startswith(f"[slurm] {run_id}: /")]
+                  if s.startswith(f"[slurm] {run_id}: ") and not s.startswith(f"[slurm] {run_id}: /")
+                  and (notes or not re.match(r"\[slurm\] \S+: (continuing|restart_dt:) ", s))]
     return lines
 
 
@@ -263,7 +265,7 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     assert [_summary(out, ids[n])["parts"] for n in ("cont", "hold")] == [2, 1]
     assert f"\nsoil_layer: stage 2: continuing {cont}/part-1 from " in (cont / "out" / "log.lammps").read_text()
     assert "\nsoil_layer: stage 1: computing" in (hold / "out" / "log.lammps").read_text()
-    lines = _task_lines(out, ids["cont"])
+    lines = _task_lines(out, ids["cont"], notes=True)
     # (the stopped task's own last line, if SLURM's SIGKILL let it write it, then the next's)
     assert re.fullmatch(rf"\[slurm\] {ids['cont']}: continuing part-1 from its restart\.\d+ \(part 2\)",
                         lines[-2]) and lines[-1].endswith(": ok") and len(lines) <= 3, lines
@@ -410,6 +412,20 @@ def test_time_limit_that_cannot_parse(tmp_path, text):
                 env={**child_env(), "PATH": f"{tmp_path}:{os.environ['PATH']}"})
     assert p.returncode == 2, p.stderr
     assert f"--time {text!r}: not a SLURM time limit" in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--resubmit"], "--resubmit 300: needs --time (SLURM sends its warning signal only"),
+    (["--resubmit", "600", "--time", "10:00"],
+     "--resubmit 600: SLURM signals a task that many seconds before its time limit, which must "
+     "be longer (--time 10:00: 600 s)")], ids=["no-time", "too-long"])
+def test_resubmit_needs_a_longer_time_limit(tmp_path, args, message):
+    out = tmp_path / "s"
+    _fake_sbatch(tmp_path)
+    p = ljbreak("sweep", out, *SET, "--scheduler", "slurm", *args,
+                env={**child_env(), "PATH": f"{tmp_path}:{os.environ['PATH']}"})
+    assert p.returncode == 2 and message in p.stderr and "Traceback" not in p.stderr, p.stderr
     assert not out.exists()
 
 

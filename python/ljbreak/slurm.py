@@ -150,12 +150,13 @@ def check(opts):
     _tool("sbatch")
     if opts.time is not None:
         parse_time(opts.time)
-    if opts.resubmit is not None:
-        limit = parse_time(opts.time) if opts.time is not None else None
-        if limit is None or not 0 < opts.resubmit < limit:
-            raise LJBreakInputError(
-                f"--resubmit {opts.resubmit}: SLURM signals a task that many seconds before its "
-                f"time limit, so it needs --time longer than that (--time {opts.time})")
+    if opts.resubmit is not None and opts.time is None:
+        raise LJBreakInputError(f"--resubmit {opts.resubmit}: needs --time (SLURM sends its "
+                                f"warning signal only before a time limit)")
+    if opts.resubmit is not None and opts.resubmit >= parse_time(opts.time):
+        raise LJBreakInputError(
+            f"--resubmit {opts.resubmit}: SLURM signals a task that many seconds before its "
+            f"time limit, which must be longer (--time {opts.time}: {parse_time(opts.time)} s)")
     if opts.launcher not in LAUNCHERS:
         raise LJBreakInputError(f"--launcher {opts.launcher!r}: must be auto, srun or mpirun")
     if opts.partition is not None:
