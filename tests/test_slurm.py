@@ -148,6 +148,10 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
     _wait_idle(cluster)
     assert _summary(out, ids["longA"])["status"] == "ok"
+    # its task chose restart_dt from --time 10 and the finished runs' speed
+    assert re.search(r" --var restart_dt \S+ ", (long_dir / "command.txt").read_text())
+    assert any(" restart_dt: " in line and "per time limit" in line
+               for line in _task_lines(out, ids["longA"], notes=True))
     p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", "--retry-failed",
                 env=env)
     assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
@@ -434,6 +438,47 @@ def _fake_sbatch(folder):
     path = folder / "sbatch"
     path.write_text("#!/bin/sh\necho called >&2\nexit 99\n")
     path.chmod(0o755)
+
+
+class _Timed:
+    """A sweep for :func:`ljbreak.slurm.restart_choice`: one run finished in ``wall`` s to
+    t_end = 50 with dt = 0.005 (None: none finished)."""
+
+    def __init__(self, folder, wall):
+        from ljbreak.plan import Run
+        self.runs = [Run(name="done", vars={}, run_id="done-1")]
+        self.folder, self.wall = folder, wall
+        (folder / "done-1").mkdir(parents=True, exist_ok=True)
+        (folder / "done-1" / "runner.json").write_text(json.dumps({"variables": {"dt": "0.005"}}))
+
+    def summary(self, run):
+        return None if self.wall is None else {"status": "ok", "wall_time": self.wall, "t_end": 50.0}
+
+    def run_dir(self, run):
+        return self.folder / run.run_id
+
+
+@pytest.mark.python_only
+def test_restart_dt_from_the_time_limit(tmp_path):
+    from ljbreak.plan import Run
+    from ljbreak.slurm import restart_choice
+
+    def choice(wall, limit, **given):
+        return restart_choice(_Timed(tmp_path / f"{wall}-{limit}-{len(given)}", wall),
+                              Run(name="r", vars=given, run_id="r-1"), limit)
+    assert choice(None, 600) == (None, "no run of this sweep has finished yet to time: the deck's "
+                                       "t_end/4 until one has")
+    # 2 s per time unit: a quarter of 600 s is 75 time units
+    value, note = choice(100.0, 600)
+    assert value == 75 and note.startswith("75 (a restart every ~150 s at the slowest"), note
+    assert choice(100.0, 600, restart_dt="50") == (None, None)     # the run's own, it fits
+    value, note = choice(100.0, 600, restart_dt="400")
+    assert value is None and "r: restart_dt = 400 takes about 800 s here" in note \
+        and "not less than the time limit (600 s)" in note, note
+    value, note = choice(100.0, 600, restart_dt="0")
+    assert value is None and "restart_dt = 0 writes no restarts" in note, note
+    value, note = choice(1e7, 60)        # 2e5 s per time unit: not even dt fits
+    assert value == 0.005 and "not less than the time limit (60 s)" in note, note
 
 
 def test_time_limit_formats():
