@@ -33,12 +33,15 @@ using namespace LAMMPS_NS;
 static const double B_OVER_A = std::pow(13.0 / 7.0, 1.0 / 6.0);
 static constexpr int DEFAULT_MAXBOND = 16;
 static constexpr int NEXTRA = 4;
+// restart settings: files written before the form keyword end them with mix_flag, followed
+// by a setflag (or pair hybrid's special flag), 0 or 1; later files put this tag and form there
+static constexpr int RESTART_FORM_TAG = -2;
 
 /* ---------------------------------------------------------------------- */
 
 PairLJBreak::PairLJBreak(LAMMPS *lmp) :
-    Pair(lmp), cut_global(0.0), maxbond(DEFAULT_MAXBOND), any_damping(false), D(nullptr),
-    a(nullptr), b(nullptr), gamma(nullptr), lj1(nullptr), lj2(nullptr), lj3(nullptr),
+    Pair(lmp), cut_global(0.0), maxbond(DEFAULT_MAXBOND), form(1.0), any_damping(false),
+    D(nullptr), a(nullptr), b(nullptr), gamma(nullptr), lj1(nullptr), lj2(nullptr), lj3(nullptr),
     lj4(nullptr), asq(nullptr), bsq(nullptr), offset(nullptr), bonds(nullptr), full_list(false)
 {
   restartinfo = 1;
@@ -282,13 +285,15 @@ void PairLJBreak::tally_network()
 }
 
 /* ----------------------------------------------------------------------
-   bond every pair closer than b; collective
+   bond every pair closer than form * b; collective
 ------------------------------------------------------------------------- */
 
 void PairLJBreak::form_network()
 {
   bonds->clear_network();
 
+  // form = 1 compares with bsq itself: the default network is the one without the keyword
+  const double formsq = form * form;
   double **x = atom->x;
   const int *type = atom->type;
   const tagint *tag = atom->tag;
@@ -302,7 +307,7 @@ void PairLJBreak::form_network()
       const double delx = x[i][0] - x[j][0];
       const double dely = x[i][1] - x[j][1];
       const double delz = x[i][2] - x[j][2];
-      if (delx * delx + dely * dely + delz * delz >= bsq[type[i]][type[j]]) continue;
+      if (delx * delx + dely * dely + delz * delz >= formsq * bsq[type[i]][type[j]]) continue;
       bonds->add_partner(i, tag[j]);
       if (full_list) continue;    // j's own row bonds j's side
       if (j < nlocal)
@@ -444,7 +449,7 @@ void PairLJBreak::allocate()
 }
 
 /* ----------------------------------------------------------------------
-   pair_style lj/break [cutoff Rc] [maxbond N]
+   pair_style lj/break [cutoff Rc] [maxbond N] [form F]
    issuing pair_style lj/break again starts a fresh bond network
 ------------------------------------------------------------------------- */
 
@@ -452,19 +457,25 @@ void PairLJBreak::settings(int narg, char **arg)
 {
   cut_global = 0.0;
   maxbond = DEFAULT_MAXBOND;
+  form = 1.0;
 
   for (int iarg = 0; iarg < narg; iarg += 2) {
     const std::string key = arg[iarg];
-    if (key != "cutoff" && key != "maxbond")
-      error->all(FLERR, "Unknown pair_style lj/break keyword: {} (expected cutoff or maxbond)", key);
+    if (key != "cutoff" && key != "maxbond" && key != "form")
+      error->all(FLERR,
+                 "Unknown pair_style lj/break keyword: {} (expected cutoff, maxbond or form)", key);
     if (iarg + 1 >= narg) error->all(FLERR, "pair_style lj/break: keyword {} needs a value", key);
     const char *value = arg[iarg + 1];
     if (key == "cutoff") {
       if (!utils::is_double(value) || (cut_global = utils::numeric(FLERR, value, false, lmp)) <= 0.0)
         error->all(FLERR, "pair_style lj/break: cutoff {} must be a number > 0", value);
-    } else {
+    } else if (key == "maxbond") {
       if (!utils::is_integer(value) || (maxbond = utils::inumeric(FLERR, value, false, lmp)) < 1)
         error->all(FLERR, "pair_style lj/break: maxbond {} must be an integer >= 1", value);
+    } else {
+      if (!utils::is_double(value) || (form = utils::numeric(FLERR, value, false, lmp)) <= 0.0 ||
+          form > 1.0)
+        error->all(FLERR, "pair_style lj/break: form {} must be a number in (0, 1]", value);
     }
   }
 
@@ -701,6 +712,8 @@ void PairLJBreak::write_restart_settings(FILE *fp)
   fwrite(&maxbond, sizeof(int), 1, fp);
   fwrite(&offset_flag, sizeof(int), 1, fp);
   fwrite(&mix_flag, sizeof(int), 1, fp);
+  fwrite(&RESTART_FORM_TAG, sizeof(int), 1, fp);
+  fwrite(&form, sizeof(double), 1, fp);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -712,11 +725,23 @@ void PairLJBreak::read_restart_settings(FILE *fp)
     utils::sfread(FLERR, &maxbond, sizeof(int), 1, fp, nullptr, error);
     utils::sfread(FLERR, &offset_flag, sizeof(int), 1, fp, nullptr, error);
     utils::sfread(FLERR, &mix_flag, sizeof(int), 1, fp, nullptr, error);
+    // a file from before the form keyword (it bonded every pair within b) has no tag:
+    // the int read belongs to what follows, so step back before it
+    int tag;
+    utils::sfread(FLERR, &tag, sizeof(int), 1, fp, nullptr, error);
+    if (tag == RESTART_FORM_TAG) {
+      utils::sfread(FLERR, &form, sizeof(double), 1, fp, nullptr, error);
+    } else {
+      form = 1.0;
+      if (fseek(fp, -(long) sizeof(int), SEEK_CUR) != 0)
+        error->one(FLERR, "Pair style lj/break: cannot step back in the restart file");
+    }
   }
   MPI_Bcast(&cut_global, 1, MPI_DOUBLE, 0, world);
   MPI_Bcast(&maxbond, 1, MPI_INT, 0, world);
   MPI_Bcast(&offset_flag, 1, MPI_INT, 0, world);
   MPI_Bcast(&mix_flag, 1, MPI_INT, 0, world);
+  MPI_Bcast(&form, 1, MPI_DOUBLE, 0, world);
 }
 
 /* ----------------------------------------------------------------------

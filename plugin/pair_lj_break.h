@@ -40,6 +40,7 @@ class PairLJBreak : public Pair {
  protected:
   double cut_global;    // neighbour cutoff requested with the cutoff keyword, 0 = use b
   int maxbond;          // capacity of each atom's bond list
+  double form;          // the network bonds only pairs closer than form * b (form keyword)
   bool any_damping;     // some gamma > 0: needs ghost velocities
   double **D, **a, **b, **gamma;
   double **lj1, **lj2, **lj3, **lj4;    // force and energy prefactors

@@ -9,6 +9,7 @@ from LAMMPS output.
 """
 
 import os
+import struct
 import subprocess
 
 import numpy as np
@@ -108,6 +109,20 @@ def run_deck(tmp_path, body, nprocs=1, name="in.test", variables=(), timeout=HAN
     proc = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True,
                           timeout=timeout, stdin=subprocess.DEVNULL, env=child_env())
     return LammpsRun(proc, log)
+
+
+#: What lj/break writes after its other restart settings since the form keyword: this tag
+#: (plugin/pair_lj_break.cpp, RESTART_FORM_TAG), then form.
+RESTART_FORM_TAG = -2
+
+
+def pre_form_restart(data, form=1.0):
+    """A restart file's bytes as lj/break wrote them before the form keyword: without the
+    tag and the value ``form`` after its settings (one lj/break in the file), the only
+    difference."""
+    mark = struct.pack("=id", RESTART_FORM_TAG, form)
+    assert data.count(mark) == 1, f"{data.count(mark)} lj/break form records in the file"
+    return data.replace(mark, b"")
 
 
 def contact_energy(r, D=1.0, a=1.0):

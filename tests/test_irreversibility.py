@@ -1,15 +1,18 @@
 """Bonds break for good: a broken pair never attracts again, and nothing re-bonds.
+A pair the network left out (``form F``: one formed at F b <= r < b) never attracts either.
 
 Motion is prescribed with ``fix move`` where the test needs an exactly known
 path, so that forces can be compared with the model formulas at each step.
 """
+
+from itertools import combinations
 
 import numpy as np
 import pytest
 
 from ljbreak.potential import B_OVER_A, bond_energy, bond_force
 from ljbreak_testlib import (THERMO_EXACT, box_commands, by_id, contact_energy, contact_force, fmt,
-                             global_vector, minimum_image)
+                             global_vector, hex_lattice, minimum_image, pairs_within)
 
 D, A, B = 1.0, 1.0, 1.1
 HALF_BOX = 4.0  # box [-4, 4]: longer than 2 b in every periodic direction
@@ -207,3 +210,88 @@ def test_chain_breaks_once_and_does_not_rebond(make_lmp, dim, periodic):
         closest = min(closest, x[broken + 1] - x[broken])
     # the broken pair came well inside b, into contact
     assert closest < A
+
+
+# --- the network's formation: pair_style lj/break form F ---------------------
+
+def formation_positions(r_lone):
+    """A 2D triangular patch of 16 atoms (spacing 1.03 a), each moved at random by up to
+    0.05 a along x and y, so that nearest-neighbour distances spread over 0.96 to 1.11 a,
+    and a lone pair ``r_lone`` apart (along DIRECTION[2]), farther than b from the patch."""
+    rng = np.random.default_rng(20250101)
+    patch = hex_lattice(4, 4, spacing=1.03) + [-3.0, -3.0, 0.0]
+    patch[:, :2] += rng.uniform(-0.05, 0.05, (len(patch), 2))
+    lone = np.array([[1.5, 1.5, 0.0], [1.5, 1.5, 0.0] + r_lone * DIRECTION[2]])
+    return np.vstack([patch, lone])
+
+
+def formed_network(make_lmp, x, style):
+    """Forces by atom ID, compute pair lj/break's vector and pe after ``run 0`` with the
+    atoms ``x`` and ``pair_style {style}``, where the network forms."""
+    lmp = make_lmp()
+    lmp.commands_string("\n".join([
+        box_commands(2, False, [-HALF_BOX] * 3, [HALF_BOX] * 3),
+        *[f"create_atoms 1 single {fmt(*xi)} units box" for xi in x],
+        f"pair_style {style}",
+        f"pair_coeff 1 1 {D} {A} {B}",
+        "compute p all pair lj/break",
+        "thermo_style custom step pe c_p[1] c_p[4]",
+        THERMO_EXACT,
+        "run 0",
+    ]))
+    return by_id(lmp, "f"), global_vector(lmp, "p"), lmp.get_thermo("pe")
+
+
+def model_forces(x, bonded):
+    """Forces and energy of the model when exactly the pairs in ``bonded`` are bonds
+    (Pi up to b) and every other pair is a contact (repulsion below a)."""
+    f, pe = np.zeros_like(x), 0.0
+    for i, j in combinations(range(len(x)), 2):
+        d = x[i] - x[j]
+        r = np.linalg.norm(d)
+        if (i, j) in bonded and r <= B:
+            fr, e = bond_force(r), bond_energy(r)
+        elif r < A:
+            fr, e = float(contact_force(r)), float(contact_energy(r))
+        else:
+            continue
+        f[i] += fr * d / r
+        f[j] -= fr * d / r
+        pe += e
+    return f, pe
+
+
+@pytest.mark.parametrize("form", [0.95, 0.98])
+def test_form_bonds_only_pairs_closer_than_form_b(make_lmp, form):
+    """``form F``: the network is the pairs closer than F b, counted here from the positions;
+    the pairs at F b <= r < b are contacts, and the lone pair between F b and b (and beyond
+    a) feels nothing at all, where a bond would pull with about 2.6 D/a."""
+    r_lone = 0.5 * (form * B + B)
+    x = formation_positions(r_lone)
+    bonded = {tuple(p) for p in pairs_within(x, form * B)}
+    left_out = {tuple(p) for p in pairs_within(x, B)} - bonded
+    # design: the patch has pairs on both sides of F b, and left-out pairs beyond a
+    assert len(bonded) >= 20 and len(left_out) >= 4
+    assert sum(np.linalg.norm(x[i] - x[j]) > A for i, j in left_out) >= 3
+
+    f, c, pe = formed_network(make_lmp, x, f"lj/break form {form}")
+    assert list(c[[0, 3]]) == [len(bonded), len(bonded)]
+    expected, pe_expected = model_forces(x, bonded)
+    np.testing.assert_allclose(f, expected, rtol=1e-11, atol=1e-12)
+    assert pe == pytest.approx(pe_expected, rel=1e-12)
+    assert np.all(f[-2:] == 0.0), f"the lone pair at r = {r_lone} is attracted"
+
+
+def test_form_1_is_the_default_network(make_lmp):
+    """``form 1`` and no keyword form the same network, every pair closer than b (the lone
+    pair too, at b - 1e-9), to the last bit of the forces."""
+    x = formation_positions(B - 1e-9)
+    bonded = {tuple(p) for p in pairs_within(x, B)}
+    default = formed_network(make_lmp, x, "lj/break")
+    explicit = formed_network(make_lmp, x, "lj/break form 1")
+    for run in (default, explicit):
+        assert list(run[1][[0, 3]]) == [len(bonded), len(bonded)]
+    assert np.array_equal(default[0], explicit[0]) and default[2] == explicit[2]
+    expected, _ = model_forces(x, bonded)
+    np.testing.assert_allclose(default[0], expected, rtol=1e-11, atol=1e-12)
+    assert np.all(default[0][-1] @ DIRECTION[2] < 0)  # the lone bond pulls atom 18 back

@@ -2,8 +2,9 @@
 
 That a restart continues a run (energies, forces, virial, network, on 1 and 2 ranks, with
 and without damping) is checked for every force-style case by ``test_force_styles.py``.
-Here: no bonding after ``read_restart`` until ``pair_style`` is issued again, and a break
-decided in the very step a restart file is written. The decks come from
+Here: no bonding after ``read_restart`` until ``pair_style`` is issued again, a break
+decided in the very step a restart file is written, and ``form`` kept by a restart (and an
+older file, from before the keyword, read as ``form 1``). The decks come from
 ``force_styles.deck`` (the atoms are listed cases); each runs in its own ``lmp`` process,
 so ``read_restart`` always starts from a fresh LAMMPS (the load line that ``run_deck``
 prepends registers the plugin before it).
@@ -14,7 +15,7 @@ import pytest
 
 from force_styles import deck
 from ljbreak.potential import bond_energy, bond_force
-from ljbreak_testlib import all_thermo_rows, pairs_within, read_dump, run_deck
+from ljbreak_testlib import all_thermo_rows, pairs_within, pre_form_restart, read_dump, run_deck
 
 HALF_BOX = 4.0  # the tests' box: [-4, 4] in each direction
 
@@ -216,3 +217,54 @@ def test_break_in_the_step_a_restart_is_written(tmp_path, geometry, nprocs, how)
         assert row["c_pr[3]"] == pytest.approx(released, rel=1e-9)
     # at 1.0495 a bond would pull with |f| = 2.1 D/a
     assert all(row["v_fx1"] == 0.0 for row in rows)
+
+
+#: Pair lengths of :func:`form_positions`, and the tilt of each pair: the right atom (on
+#: rank 1 of 2) lower in y (-1) or higher; with newton on the rank of the lower atom decides
+#: whether the pair is bonded.
+FORM_PAIRS = [(1.0, 1), (1.03, -1), (1.06, -1), (1.09, 1)]
+
+
+def form_positions(dim):
+    """Four pairs across x = 0 (the 2-rank boundary) at y = -3, -1, 1, 3, along (0.8, +-0.6):
+    1.0, 1.03, 1.06 and 1.09 long, so that with b = 1.1 and form 0.95 (F b = 1.045) the
+    last two (atoms 5-6 and 7-8) are left out; the rows are farther than b apart."""
+    z = 0.7 if dim == 3 else 0.0
+    x = []
+    for (r, tilt), y in zip(FORM_PAIRS, [-3.0, -1.0, 1.0, 3.0]):
+        half = 0.5 * r * np.array([0.8, 0.6 * tilt, 0.0])
+        x += [[-half[0], y - half[1], z], [half[0], y + half[1], z]]
+    return np.array(x)
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+@pytest.mark.parametrize("dim,periodic", [pytest.param(2, False, id="2d-fixed"),
+                                          pytest.param(3, True, id="3d-periodic")])
+def test_form_is_kept_by_a_restart_written_before_the_network(tmp_path, dim, periodic, nprocs):
+    """A restart written before the first run (the network not formed yet) keeps ``form``,
+    on every rank: the run after read_restart bonds only the pairs closer than F b, and the
+    pair at 1.06 (a < r < b, decided on rank 1 of 2) feels nothing. The same file as
+    lj/break wrote it before the keyword (no form record) reads as ``form 1``: every pair
+    within b bonded, the one at 1.06 pulling."""
+    form = 0.95
+    case = {**listed_case(dim, periodic, form_positions(dim), 0.01), "form": form}
+    written = run_deck(tmp_path, "\n".join(listed_head(tmp_path, case, nprocs, [5]) +
+                                           ["write_restart form.restart"]),
+                       nprocs=nprocs, name="in.write")
+    assert written.returncode == 0, written.output[-2000:]
+    restart = tmp_path / "form.restart"
+    (tmp_path / "older.restart").write_bytes(pre_form_restart(restart.read_bytes(), form))
+
+    pos = form_positions(dim)
+    lengths = np.full(3, 2 * HALF_BOX)
+    flags = [periodic, periodic, dim == 2 or periodic]
+    # a bond 5-6 would pull atom 5 towards atom 6, along +x: f(1.06) < 0
+    for name, cut, fx5 in [("form", form * 1.1, 0.0), ("older", 1.1, -0.8 * bond_force(1.06))]:
+        read = run_deck(tmp_path, "\n".join(
+            listed_head(tmp_path, case, nprocs, [5], f"{name}.restart") + ["run 0"]),
+            nprocs=nprocs, name=f"in.{name}")
+        assert read.returncode == 0, read.output[-2000:]
+        row = read.thermo()[-1]
+        nbonds = len(pairs_within(pos, cut, lengths, flags))
+        assert [row[f"c_pr[{k}]"] for k in (1, 2, 4)] == [nbonds, 0, nbonds], name
+        assert row["v_fx5"] == pytest.approx(fx5, rel=1e-9, abs=0.0), name

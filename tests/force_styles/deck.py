@@ -35,10 +35,11 @@ def pair_lines(case, style="lj/break"):
 
     ``style`` ``lj/cut`` gives the equivalent of an intact network: ``epsilon = D``,
     ``sigma = a 2^(-1/6)``, cutoff ``b`` (sigma and the cutoff mix as a and b do).
+    A case's ``form`` (optional) is lj/break's ``form`` keyword.
     """
     coeffs = type_coeffs(case)[1:]
     if style == "lj/break":
-        lines = ["pair_style lj/break"]
+        lines = ["pair_style lj/break" + (f" form {fmt(case['form'])}" if "form" in case else "")]
         lines += [f"pair_coeff {t} {t} {fmt(D, a, b)}" + (f" gamma {fmt(g)}" if g else "")
                   for t, (D, a, b, g) in enumerate(coeffs, 1)]
     elif style == "lj/cut":
