@@ -21,7 +21,7 @@ ERR = "ERROR: soil_layer.in: "
 NUMERIC = ["D", "a", "m", "scale", "W", "H", "gap", "pit", "obstacle_rows", "t_remove",
            "t_end", "g", "stack_factor", "D_stack", "drag", "damping", "dt", "ke_rest",
            "rest_window", "stack_tmax", "loose", "jitter", "seed", "skin", "thermo_dt",
-           "dump_dt", "restart_dt", "max_particles"]
+           "dump_dt", "restart_dt", "max_particles", "removal_drag", "bond_form"]
 
 #: Text that is not a decimal number both LAMMPS builds read the same way.
 NOT_NUMBERS = ["abc", "", "nan", "inf", "1,5", "1e", "0x10", "--1", "1 5", " 1", "+1",
@@ -85,6 +85,17 @@ def test_every_numeric_variable_is_checked(tmp_path, name):
 def test_numbers_in_every_accepted_form_pass(tmp_path):
     assert_passes(tmp_path, D="1.", D_stack=".5e1", a="1", m="1.0E0", gap="3e+1",
                   damping="-0")
+
+
+@pytest.mark.parametrize("value", ["1", "1.0", "0.5", "1e-3"])
+def test_bond_form_in_its_range_passes(tmp_path, value):
+    assert_passes(tmp_path, bond_form=value)
+
+
+@pytest.mark.parametrize("value", ["0", "-0.5", "1.0000001", "2"])
+def test_bond_form_out_of_range_is_refused(tmp_path, value):
+    assert_refused(tmp_path, f"bond_form = {value}: must be in (0, 1] (the t = 0 network "
+                   "bonds the pairs closer than bond_form*b; 1: all within b)", bond_form=value)
 
 
 # ------------------------------------------------------------------ item 7: dt, intervals, size

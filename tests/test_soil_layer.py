@@ -9,6 +9,7 @@ t_remove = 20, t_end = 70. The runs of this module, shared through fixtures:
 * ``weak``: ``-var preset weak`` (D = 0.2), 1 rank, reusing that cache.
 * ``strong_np2``: as ``strong`` on 2 MPI ranks, computing its own stage 1.
 * ``staged``: ``-var stage 1`` into a new cache, then ``-var stage 2`` from it.
+* ``formed_95``: as ``strong`` from its cache, the network formed with ``-var bond_form 0.95``.
 
 Expected values come from the problem's definition (N from W, H and a; the
 weight N m g; the isostatic coordination 2d), never from the deck's own prints.
@@ -24,6 +25,7 @@ from ljbreak_testlib import FLAVOR
 from ljbreak.dumpio import read_frames
 from ljbreak.logio import parse_log
 from ljbreak.postprocess import CRACK_MIN, summarize_run
+from ljbreak.potential import B_OVER_A
 from ljbreak_sweeplib import DECK, soil_deck
 
 INPUTS = DECK.parent
@@ -429,6 +431,43 @@ def test_drag_removes_the_dynamic_overshoot(removals):
     assert "removal_drag=0.6" in dragged.log
 
 
+# ------------------------------------------------------------------ the network's formation
+
+@pytest.fixture(scope="module")
+def formed_95(tmp_path_factory, cache, strong):
+    """The strong run's packing (the same cache), its network formed with -var bond_form 0.95."""
+    return deck_run(tmp_path_factory, "form95", {"preset": "strong", "cache": cache,
+                                                 "bond_form": 0.95})
+
+
+def test_bond_form_leaves_the_pairs_near_b_out(strong, formed_95):
+    """The t = 0 network of the same packing: every pair within b by default, only those
+    closer than 0.95 b with -var bond_form 0.95. Read from the bond dump at t = 0 (every pair
+    within b with its distance and energy, energy < 0 for a bond): below F b bonds, above it
+    (beyond a) energy 0, neither bond nor contact; so fewer bonds, and the deck's count says
+    so. (The packing's longest pair is about 0.975 b: bond_form 0.98 would leave none out.)"""
+    b = A * B_OVER_A
+    assert np.array_equal(strong.frames()[0][1], formed_95.frames()[0][1])
+    intact = {}
+    for run, form in ((strong, 1.0), (formed_95, 0.95)):
+        step, bonds = run.bonds()[0]
+        assert step == 0
+        r, e = bonds[:, 3], bonds[:, 4]
+        clear = np.abs(r - form * b) > 1e-5        # the dump's 6 digits decide these
+        assert np.all(e[clear & (r < form * b)] < 0)
+        assert np.all(e[clear & (r > form * b)] == 0)
+        intact[form] = np.count_nonzero(e < 0)
+        assert run.stage2()["c_net[1]"][0] == intact[form]
+        assert run.value("soil_layer: t = 0 network", "intact") == intact[form]
+    _, bonds = strong.bonds()[0]
+    r = bonds[:, 3]
+    near_b = np.count_nonzero(r >= 0.95 * b)
+    assert near_b >= 5                              # design: the packing has such pairs
+    assert abs(intact[1.0] - intact[0.95] - near_b) <= np.count_nonzero(np.abs(r - 0.95 * b) <= 1e-5)
+    assert intact[0.95] < intact[1.0]
+    assert "bond_form=0.95" in formed_95.log and "bond_form=1 " in strong.log
+
+
 # ------------------------------------------------------------------ bad inputs
 
 BAD = [
@@ -448,6 +487,7 @@ BAD = [
     ({"stage": 3}, "stage = 3"),
     ({"stage": 2}, "stage = 2: no stage-1 restart"),
     ({"removal_drag": -1}, "removal_drag = -1"),
+    ({"bond_form": 1.5}, "bond_form = 1.5: must be in (0, 1]"),
 ]
 
 

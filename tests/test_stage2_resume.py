@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ljbreak_testlib import new_lammps
+from ljbreak_testlib import new_lammps, pre_form_restart
 from ljbreak_sweeplib import TINY, killed_copy, soil_deck, wait_for
 
 VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
@@ -190,12 +190,32 @@ def test_a_restart_cut_after_its_thermo_row_is_not_resumed_from(tmp_path, cache,
     assert result(cont) == result(full)
 
 
+def test_a_run_from_before_bond_form_continues(tmp_path, cache, uninterrupted):
+    """A run stopped before the deck had bond_form: its parameter line lacks bond_form=1 and
+    its lj/break restart files have no form record (as they were then). It continues with
+    the default bond_form (1, the network it had) to the same result; -var bond_form 0.95
+    is another run, refused (test_resume_bad_input)."""
+    full = uninterrupted(1)
+    cut = killed_copy(full, tmp_path / "cut", 1600)
+    log = (cut / "log.lammps").read_text()
+    assert re.search(r"^soil_layer: parameters: .* bond_form=1 ", log, re.M)
+    (cut / "log.lammps").write_text(log.replace(" bond_form=1 ", " "))
+    for restart in [cut / "t0.restart", *cut.glob("restart.*")]:
+        restart.write_bytes(pre_form_restart(restart.read_bytes()))
+    cont = tmp_path / "cont"
+    p = deck(cont, cache, resume=cut)
+    assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
+    assert f"from {cut}/restart.1600 (t = 8)" in (cont / "log.lammps").read_text()
+    assert result(cont) == result(full)
+
+
 @pytest.mark.parametrize("case,words", [
     ("complete", "that run is complete (it holds COMPLETED): nothing to continue"),
     ("empty", "no t0.restart or log.lammps there"),
     ("no_restarts", "no restart.<step> there that its log shows whole"),
     ("same", "already holds a run"),
     ("other", "soil_layer: parameters: differs from this one in 1 value(s)"),
+    ("other_form", "soil_layer: parameters: differs from this one in 1 value(s)"),
 ])
 def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
     full = uninterrupted(1)
@@ -212,7 +232,8 @@ def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
                 p.unlink()
     out = src if case == "same" else tmp_path / "cont"
     before = sorted(p.name for p in src.iterdir())
-    p = deck(out, cache, resume=src, **({"gap": 10} if case == "other" else {}))
+    other = {"other": {"gap": 10}, "other_form": {"bond_form": 0.95}}.get(case, {})
+    p = deck(out, cache, resume=src, **other)
     assert p.returncode != 0
     assert "ERROR: soil_layer.in:" in p.stdout + p.stderr and words in p.stdout + p.stderr, \
         (p.stdout + p.stderr)[-1500:]
