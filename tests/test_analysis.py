@@ -227,6 +227,7 @@ import json  # noqa: E402
 from ljbreak import scenario  # noqa: E402
 from ljbreak.dumpio import read_bond_dump  # noqa: E402
 from ljbreak.logio import read_log  # noqa: E402
+from ljbreak.errors import LJBreakInputError  # noqa: E402
 from ljbreak.runparams import RunParams  # noqa: E402
 from ljbreak.postprocess import stage2_thermo  # noqa: E402
 
@@ -279,3 +280,23 @@ def test_real_run_fragments_and_breaks(tiny_weak_run):
     # damage from the dump's column is where the geometry says bonds broke
     col = A.DamageMap(u.atoms, method="columns", columns=cols).run().results.damage[-1]
     assert np.all(col[geo.net.damage() > 0] > 0)
+
+
+
+@python_only
+def test_run_params_bond_form_optional_and_checked():
+    """bond_form is 1 for a run made before the deck had it (the network then was every pair
+    within b), its value where given, and a value that is not a number is named."""
+    older = dict(dt=0.005, a=1, D=0.2, m=1, b=1.1087, Wb=100, Heff=10.39, N=1200, gap=12,
+                 xmid=50, t_remove=20, t_end=70, dump_dt=1.75, g=0.02)
+    assert RunParams.from_variables(older).bond_form == 1.0
+    assert RunParams.from_variables({**older, "bond_form": "0.95"}).bond_form == 0.95
+    with pytest.raises(LJBreakInputError, match="'bond_form'"):
+        RunParams.from_variables({**older, "bond_form": "abc"})
+
+
+def test_real_run_params_carry_bond_form(tiny_weak_run):
+    """The deck's variables, as the run recorded them, hold bond_form (its default, 1)."""
+    assert RunParams.from_run_dir(tiny_weak_run).bond_form == 1.0
+    variables = json.loads((tiny_weak_run / "runner.json").read_text())["variables"]
+    assert float(variables["bond_form"]) == 1.0

@@ -253,8 +253,8 @@ def analyse(frames, bonds_file, obstacle_file, p, logs, th):
         frag = Fragments(soil, cutoff=p.b, method="dumped", bonds=bonds,
                          min_size=MIN_FRAGMENT).run()
         numbers.update(crack_numbers(soil, bonds, p, oid[removed]))
-    else:  # dump_bonds no: rebuild the network from the t = 0 frame
-        frag = Fragments(soil, cutoff=p.b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
+    else:  # dump_bonds no: rebuild the network from the t = 0 frame, as the deck formed it
+        frag = Fragments(soil, cutoff=p.bond_form * p.b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
     numbers.update(gravity_work(u, soil, p))
     results = RunResults(
         thermo_time=th["time"], thermo_sag=th["sag"], thermo_broken=th["broken"],

@@ -39,6 +39,9 @@ class RunParams:
     gap, xmid : float
         Width of the removed part of the obstacle and its centre (midspan).
     t_remove, t_end, dump_dt, g : float
+    bond_form : float
+        The t = 0 network bonds the pairs closer than ``bond_form * b`` (1 for a run made
+        before the deck had the variable).
     """
 
     dt: float
@@ -55,9 +58,12 @@ class RunParams:
     t_end: float
     dump_dt: float
     g: float
+    bond_form: float = 1.0
 
     #: field to the deck's variable that holds it
     DECK_NAMES = {"W": "Wb", "H": "Heff"}
+    #: fields that a run made before the deck had their variable lacks (their default holds)
+    OPTIONAL = ("bond_form",)
 
     @classmethod
     def from_variables(cls, variables, source="the run's variables"):
@@ -71,6 +77,8 @@ class RunParams:
         values = {}
         for name in cls.__dataclass_fields__:
             deck_name = cls.DECK_NAMES.get(name, name)
+            if deck_name not in variables and name in cls.OPTIONAL:
+                continue
             try:
                 values[name] = float(variables[deck_name])
             except (KeyError, TypeError, ValueError):
