@@ -5,6 +5,10 @@
     scripts/with-lammps debian python bench/ensemble.py run [-j 2]       # the ensemble -> run table
     scripts/with-lammps debian python bench/ensemble.py run-quasistatic  # gap 18, removal_drag 0.6
     scripts/with-lammps debian python bench/ensemble.py run-size         # gap 18 at a = 2 and 0.5
+    scripts/with-lammps debian python bench/ensemble.py run-long         # gaps 24, 36 to t_end 110
+    scripts/with-lammps debian python bench/ensemble.py run-quasistatic-long   # gap 18, drag, t_end 110
+    scripts/with-lammps debian python bench/ensemble.py run-quasistatic-200    # gap 18, drag, t_end 200
+    scripts/with-lammps debian python bench/ensemble.py run-form         # gap 12, bonds formed < 0.98 b
     scripts/with-lammps debian python bench/ensemble.py analyse [--docs] # run table -> numbers, figure
     scripts/with-lammps debian python bench/ensemble.py quick            # the suite's smoke test
 
@@ -17,17 +21,27 @@ run: the sweeps inputs/sweeps/regime_ensemble_gap*.toml (20 packings x D per gap
   DIR/<sweep> (default DIR = build/ensemble; resumable: run it again), then their results
   joined into one run table, docs/data/regime_ensemble.csv (a row per run: the columns of
   RUN_COLUMNS). Nothing else is needed afterwards: analyse reads the committed tables only.
-run-quasistatic: regime_quasistatic_gap18.toml (the gap-18 cells with the drag that makes the
-  removal quasi-static) -> docs/data/regime_quasistatic.csv.
+run-quasistatic: regime_quasistatic_gap18.toml and regime_quasistatic_low_gap18.toml (the
+  gap-18 cells with the drag that makes the removal quasi-static, and lower D) ->
+  docs/data/regime_quasistatic.csv.
 run-size: regime_size_a*.toml (gap 18 at a = 2 and 0.5, D = D_stack = m ~ a^2, 10 packings)
   -> docs/data/regime_size.csv.
+run-long: regime_long_gap*.toml (gaps 24 and 36, to t_end = 110: two bending periods after
+  the removal) -> docs/data/regime_long.csv.
+run-quasistatic-long: regime_quasistatic_long_gap18.toml (the quasi-static removal to
+  t_end = 110) -> docs/data/regime_quasistatic_long.csv.
+run-quasistatic-200: regime_quasistatic_200_gap18.toml (the same to t_end = 200, at the D where
+  labels still change) -> docs/data/regime_quasistatic_200.csv.
+run-form: regime_form_gap12.toml (gap 12 with the network formed only below 0.98 b,
+  -var bond_form 0.98) -> docs/data/regime_form.csv.
 analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
   a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
   balanced accuracy and MCC with intervals against the baselines (always the majority; the
   best single threshold on D; on gap/H) and McNemar against the best baseline; how D50 moves
   with the crack threshold and without the bonds born within 2 % of b; the energies per gap.
   With the tables of run-quasistatic and run-size: the dynamic factor (D50 quasi-static /
-  sudden, packings paired) and D50/a^2 against H/a. Writes OUT/ensemble.md and
+  sudden, packings paired) and D50/a^2 against H/a; with run-long's, the labels at t_end = 70
+  against 110; with run-form's, D50 with the network formed below 0.98 b. Writes OUT/ensemble.md and
   OUT/regime_ensemble.png (docs/data/ and docs/ with --docs).
 quick: one packing, two D at one gap, run and analysed in DIR (no docs written).
 """
@@ -42,8 +56,8 @@ import numpy as np
 
 from benchlib import REPO, report_check, study_args
 from ljbreak import boundary
-from ljbreak.regime_table import (analyse, d50, flag, fmt_interval, interval, markdown, paired_ratio,
-                                  predictions, scaled_d50)
+from ljbreak.regime_table import (THRESHOLDS, analyse, d50, flag, fmt_interval, interval, markdown, paired_ratio,
+                                  predictions, scaled_d50, size_exponent, t_end_dependence, t_end_markdown)
 
 DATA = REPO / "docs" / "data"
 SWEEPS = REPO / "inputs" / "sweeps"
@@ -59,8 +73,13 @@ RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "gap", "t_end", "dt_stack", "sta
 STUDY_FILES = {
     "pilot": ([SWEEPS / "regime_ensemble_pilot.toml"], DATA / "regime_pilot.csv"),
     "run": (sorted(SWEEPS.glob("regime_ensemble_gap*.toml")), DATA / "regime_ensemble.csv"),
-    "run-quasistatic": ([SWEEPS / "regime_quasistatic_gap18.toml"], DATA / "regime_quasistatic.csv"),
+    "run-quasistatic": ([SWEEPS / "regime_quasistatic_gap18.toml", SWEEPS / "regime_quasistatic_low_gap18.toml"],
+                        DATA / "regime_quasistatic.csv"),
     "run-size": (sorted(SWEEPS.glob("regime_size_a*.toml")), DATA / "regime_size.csv"),
+    "run-long": (sorted(SWEEPS.glob("regime_long_gap*.toml")), DATA / "regime_long.csv"),
+    "run-quasistatic-long": ([SWEEPS / "regime_quasistatic_long_gap18.toml"], DATA / "regime_quasistatic_long.csv"),
+    "run-quasistatic-200": ([SWEEPS / "regime_quasistatic_200_gap18.toml"], DATA / "regime_quasistatic_200.csv"),
+    "run-form": ([SWEEPS / "regime_form_gap12.toml"], DATA / "regime_form.csv"),
     "quick": ([SWEEPS / "regime_ensemble_quick.toml"], DATA / "regime_ensemble.csv"),
 }
 
@@ -91,32 +110,50 @@ def run_sweeps(out, jobs, files):
     return rows, time.time() - t
 
 
-def dynamics_and_size(runs, res):
-    """The quasi-static removal against the sudden one at gap 18, and D50/a^2 against the
-    grain (the tables of run-quasistatic and run-size, where they exist), into ``res``."""
+def quasistatic_study(at18, path, res, key):
+    """The quasi-static removal's table ``path`` against the sudden removal's gap-18 runs
+    ``at18``: its fraction cracked per D and the dynamic factor (D50 sudden / quasi-static,
+    packings paired; a bound where its D50 lies below its grid), into ``res[key]``."""
+    qs = [r for r in read_csv(path) if r["status"] == "ok"]
+    sudden = interval(at18, lambda x: d50(x, "cracked"))
+    fractions = {D: np.mean([flag(r, "cracked") for r in qs if float(r["D"]) == D])
+                 for D in sorted({float(r["D"]) for r in qs})}
+    res[key] = study = {"fraction cracked": fractions}
+    md = ["", f"Gap 18, the same 20 packings, removed quasi-statically (removal_drag 0.6, {len(qs)} runs, "
+          f"t_end {float(qs[0]['t_end']):g}): fraction cracked at D = " +
+          ", ".join(f"{D:g}: {f:.2f}" for D, f in fractions.items()) + "."]
+    try:
+        study["dynamic factor"] = paired_ratio(at18, qs)
+        md += [f"D50 sudden / D50 quasi-static = {fmt_interval(study['dynamic factor'])} (packings paired)."]
+    except ValueError:
+        # the quasi-static runs crack too rarely to place their D50 in the grid: a bound
+        low = min(fractions)
+        study["dynamic factor"] = dict(bound=sudden["estimate"] / low, sudden=sudden, below=low)
+        md += [f"Its D50 lies below the grid (the fraction never reaches 1/2), so D50 quasi-static < "
+               f"{low:g}: the sudden removal's D50 ({fmt_interval(sudden)}) is more than "
+               f"{sudden['estimate'] / low:.2g} times it (lower end of its interval: "
+               f"{sudden['low'] / low:.2g})."]
+    return md, qs
+
+
+def side_studies(runs, res):
+    """The quasi-static removal against the sudden one at gap 18, D50/a^2 against the grain,
+    the network formed below 0.98 b, and the labels against t_end (the tables of
+    run-quasistatic, run-quasistatic-long, -200, run-size, run-form and run-long, where they exist),
+    into ``res``."""
     md = []
     at18 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 18]
     quasi = DATA / "regime_quasistatic.csv"
     if quasi.exists() and at18:
-        qs = [r for r in read_csv(quasi) if r["status"] == "ok"]
-        sudden = interval(at18, lambda x: d50(x, "cracked"))
-        fractions = {D: np.mean([flag(r, "cracked") for r in qs if float(r["D"]) == D])
-                     for D in sorted({float(r["D"]) for r in qs})}
-        res["quasi-static fraction cracked"] = fractions
-        md += ["", f"Gap 18, the same 20 packings and D, removed quasi-statically (removal_drag 0.6, "
-               f"{len(qs)} runs): fraction cracked at D = " +
-               ", ".join(f"{D:g}: {f:.2f}" for D, f in fractions.items()) + "."]
-        try:
-            res["dynamic factor"] = paired_ratio(at18, qs)
-            md += [f"D50 sudden / D50 quasi-static = {fmt_interval(res['dynamic factor'])} (packings paired)."]
-        except ValueError:
-            # the quasi-static runs crack too rarely to place their D50 in the grid: a bound
-            low = min(fractions)
-            res["dynamic factor"] = dict(bound=sudden["estimate"] / low, sudden=sudden, below=low)
-            md += [f"Its D50 lies below the grid (the fraction never reaches 1/2), so D50 quasi-static < "
-                   f"{low:g}: the sudden removal's D50 ({fmt_interval(sudden)}) is more than "
-                   f"{sudden['estimate'] / low:.2g} times it (lower end of its interval: "
-                   f"{sudden['low'] / low:.2g})."]
+        lines, qs = quasistatic_study(at18, quasi, res, "quasi-static")
+        md += lines
+        for t_end in (110, 200):
+            later = DATA / f"regime_quasistatic_{'long' if t_end == 110 else t_end}.csv"
+            if later.exists():
+                lines, qs_later = quasistatic_study(at18, later, res, f"quasi-static to t_end {t_end}")
+                res[f"quasi-static t_end {t_end}"] = t_end_dependence(qs, qs_later)
+                md += lines + ["", f"The quasi-static runs ended at t_end = 70 and continued to {t_end}:", "",
+                               t_end_markdown(res[f"quasi-static t_end {t_end}"]).rstrip()]
     size = DATA / "regime_size.csv"
     if size.exists() and at18:
         rows = [r for r in read_csv(size) if r["status"] == "ok"] + at18
@@ -124,13 +161,62 @@ def dynamics_and_size(runs, res):
         md += ["", "Gap 18 at a fixed geometry, D = D_stack = m ∝ a²: D50 of cracked in units of a²", "",
                "| a | H/a | runs | D50 / a² |", "|---|---|---|---|"]
         md += [f"| {a:g} | {v['H_over_a']:.1f} | {v['runs']} | {fmt_interval(v)} |" for a, v in res["size"].items()]
+        res["size exponent"] = size_exponent(rows)
+        md += ["", f"D50/a² ∝ (H/a)^p: p = {fmt_interval(res['size exponent'], 2)} (0: a strength criterion; "
+               "1/2: an energy one)."]
+    md += bond_form_study(runs, res)
+    long = DATA / "regime_long.csv"
+    if long.exists():
+        res["t_end"] = t_end_dependence(runs, read_csv(long))
+        md += ["", "The same runs ended at t_end = 70 and continued to a later t_end (the same packings and D); "
+               "'diverged' counts pairs whose first bond broke at different times before t = 70:", "",
+               t_end_markdown(res["t_end"]).rstrip(), "",
+               "Diverged: " + ", ".join(f"gap {g}: {v['diverged']}" for g, v in res["t_end"].items()) + "."]
     return "\n".join(md) + ("\n" if md else "")
+
+
+def bond_form_study(runs, res):
+    """Gap 12 with the network formed below 0.98 b (run-form's table) against all bonds within
+    b: D50 of "cracked" at each crack threshold, and the share of the strong runs (D >= 0.5)
+    that lose a soil-soil bond, into ``res``; markdown lines."""
+    form = DATA / "regime_form.csv"
+    at12 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 12]
+    if not form.exists() or not at12:
+        return []
+    fr = [r for r in read_csv(form) if r["status"] == "ok"]
+    res["bond form"] = study = {}
+    md = ["", f"Gap 12 with the network formed only below 0.98 b (-var bond_form 0.98, {len(fr)} runs) "
+          f"against all bonds within b ({len(at12)} runs; the same packings and D; the ensemble's runs hold "
+          f"{np.mean([int(r['born_near_b']) for r in at12]):.2f} bonds born within 2 % of b each, on average). "
+          "D50 of cracked by the crack threshold, and the ratio (packings paired):", "",
+          "| crack threshold | D50, all bonds | D50, formed below 0.98 b | ratio |", "|---|---|---|---|"]
+    for t in THRESHOLDS:
+        row = {}
+        for name, rows in (("all", at12), ("formed", fr)):
+            try:
+                row[name] = interval(rows, lambda x: d50(x, "cracked", threshold=t))
+            except ValueError as err:
+                row[name] = dict(error=str(err))
+        try:
+            row["ratio"] = paired_ratio(at12, fr, threshold=t)
+        except ValueError as err:
+            row["ratio"] = dict(error=str(err))
+        study[f"threshold {t:g}"] = row
+        md.append(f"| {t:g} H | " + " | ".join(fmt_interval(row[k]) for k in ("all", "formed", "ratio")) + " |")
+    for name, rows in (("all bonds", at12), ("formed below 0.98 b", fr)):
+        strong = [r for r in rows if float(r["D"]) >= 0.5]
+        study[f"strong runs losing a bond, {name}"] = (sum(int(r["broken_soil"]) > 0 for r in strong), len(strong))
+    md += ["", "Runs at D ≥ 0.5 that lose at least one soil-soil bond: " + "; ".join(
+        f"{name}: {k} of {n}" for name, (k, n) in
+        ((key.split(", ")[1], v) for key, v in study.items() if key.startswith("strong"))) + "."]
+    return md
 
 
 def figure(runs, preds, res, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     gaps = list(res["gaps"])
     fig, axes = plt.subplots(1, len(gaps), figsize=(3.2 * len(gaps), 3.4), sharey=True, squeeze=False)
@@ -149,15 +235,21 @@ def figure(runs, preds, res, path):
                     ax.plot(x, 1 / (1 + np.exp(-fit["sign"] * np.log(x / fit["D50"]) / fit["width"])), "-",
                             color=color, lw=1)
         g = res["gaps"][gap]
-        for name, style in (("static bending", "k--"), ("dynamic bending", "k:"), ("tear-off", "r-.")):
-            ax.axvline(g[f"predicted D50 {name}"], color=style[0], ls=style[1:], lw=1, label=f"predicted: {name}")
+        for name, color, ls in (("static bending", "k", "--"), ("dynamic bending", "k", ":"),
+                                ("static bending, self-stress apart", "tab:gray", "--"),
+                                ("dynamic bending, self-stress apart", "tab:gray", ":"),
+                                ("tear-off", "tab:red", "-.")):
+            ax.axvline(g[f"predicted D50 {name}"], color=color, ls=ls, lw=1, label=f"predicted: {name}")
         ax.set_xscale("log")
+        # the grid's own D as labels: log axes label their minor ticks on top of each other
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xticks(Ds[::2], [f"{D:g}" for D in Ds[::2]], fontsize=7)
         ax.set_title(f"gap {gap} (gap/H = {g['gap_over_H']:.2f})", fontsize=9)
         ax.set_xlabel("bond energy D")
     axes[0][0].set_ylabel("fraction of packings")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.14, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -197,7 +289,7 @@ def main():
     runs = read_csv(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
     preds = read_csv(DATA / "regime_predictions.csv")
     res = analyse(runs, preds)
-    md = markdown(res) + (dynamics_and_size(runs, res) if args.command == "analyse" else "")
+    md = markdown(res) + (side_studies(runs, res) if args.command == "analyse" else "")
     where, figdir = (DATA, REPO / "docs") if args.docs else (out, out)
     (where / "ensemble.md").write_text(md)
     (out / "ensemble.json").write_text(json.dumps(res, indent=1, default=str))

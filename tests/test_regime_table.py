@@ -124,3 +124,72 @@ def test_paired_ratio_and_scaled_d50_recover_known_factors():
     size = regime_table.scaled_d50(coarse + fine)
     assert size[2.0]["estimate"] == pytest.approx(size[1.0]["estimate"], rel=1e-9)
     assert size[2.0]["H_over_a"] == pytest.approx(H / 2)
+
+
+@python_only
+def test_t_end_dependence_counts_the_labels_a_longer_run_changes():
+    """Continued to t_end = 110, the gap-24 packings crack up to 1.5 D_k instead of D_k: the
+    changed labels are exactly those runs, D50 at 110 moves by 1.5, gap 12 moves not at all,
+    and a first break that moved before t = 70 is counted as a diverged trajectory."""
+    short, preds = ensemble()
+    dk = {(p["seed"], int(p["gap"])): float(p["D_static"]) for p in preds}
+    for r in short:
+        r.update(t_end="70", first_break_time="25" if r["crack_outcome"] != "intact" else "")
+    long = []
+    for r in short[:]:
+        lg = {**r, "t_end": "110"}
+        k, gap, D = r["seed"], int(r["gap"]), float(r["D"])
+        if gap == 24 and dk[k, gap] <= D < 1.5 * dk[k, gap]:
+            lg.update(crack_outcome="cracked", longest_crack=str(0.375 * H), first_crack_time="90",
+                      first_break_time="80")
+        long.append(lg)
+    long[0]["first_break_time"] = "26"          # gap 12, the weakest run of packing 0: it broke at 25
+    dep = regime_table.t_end_dependence(short, long)
+    late = sum(int(r["gap"]) == 24 and dk[r["seed"], 24] <= float(r["D"]) < 1.5 * dk[r["seed"], 24] for r in short)
+    assert late > 0
+    assert dep[24]["cracked: labels changed"] == late
+    assert dep[12]["cracked: labels changed"] == 0
+    assert dep[24]["broke-through: labels changed"] == 0
+    assert (dep[12]["diverged"], dep[24]["diverged"]) == (1, 0)
+    for gap, factor in ((12, 1.0), (24, 1.5)):
+        truth = factor * np.median([dk[p["seed"], gap] for p in preds if p["gap"] == str(gap)])
+        v = dep[gap]["D50 cracked at t_end 110"]
+        assert v["low"] <= truth <= v["high"] and v["high"] / v["low"] < 1.6, (gap, v, truth)
+    assert dep[24]["D50 cracked at t_end 70"]["high"] < dep[24]["D50 cracked at t_end 110"]["estimate"]
+    # read by t = 70 the long runs' cracks are the short runs' (the late ones come at 90)
+    assert dep[24]["D50 by t 70"] < dep[24]["D50 by t 110"]
+    table = regime_table.t_end_markdown(dep)
+    assert "| 24 | 240 | 110 |" in table
+    # read only up to the runs' own t_end: no column for t = 150 or 200 in a table that ends at 110
+    assert "cracked by t = 110 |" in table and "t = 150" not in table and "D50 by t 150" not in dep[24]
+
+
+@python_only
+def test_size_exponent_recovers_a_known_power():
+    """Grains a = 0.5, 1, 2 with D50/a^2 = c (H/a)^p built in: p recovered within its
+    interval for p = 1/2 (an energy criterion) and p = 0 (a strength one), and the two told
+    apart."""
+    base = [r for r in ensemble(d50=(0.4, 0.9))[0] if r["gap"] == "12"]
+    for p in (0.5, 0.0):
+        rows = []
+        for a in (0.5, 1.0, 2.0):
+            # cracked iff D / a^2 < D_k (H/a)^p / H^p: scale each run's D instead
+            factor = a ** 2 * (1 / a) ** p
+            rows += [{**r, "D": str(float(r["D"]) * factor), "a": str(a), "seed": f"{a}-{r['seed']}"}
+                     for r in base]
+        v = regime_table.size_exponent(rows)
+        assert v["estimate"] == pytest.approx(p, abs=1e-9)
+        assert v["low"] <= p <= v["high"] and v["high"] - v["low"] < 0.4, v
+
+
+@python_only
+def test_ceiling_between_the_baselines_and_the_oracle():
+    """D < the gap's own measured D50 beats a threshold on D that ignores the gap, and stays
+    below the oracle that knows each packing's D_k (the packings' spread is what it lacks)."""
+    runs, preds = ensemble(d50=(0.4, 0.9))
+    res = analyse(runs, preds)
+    ceiling = res["ceiling"]["cracked"]["balanced_accuracy"]["estimate"]
+    on_d = [v for k, v in res["baselines"]["cracked"].items() if k.startswith("threshold on D")][0]
+    assert on_d["balanced_accuracy"]["estimate"] < ceiling < 1.0
+    assert res["rules"]["static bending → cracked"]["balanced_accuracy"]["estimate"] == 1.0
+    assert "reference, in sample (cracked)" in markdown(res)

@@ -362,3 +362,22 @@ def test_sweep_under_mpirun(tmp_path):
         assert "2 procs" in (rd / "startup.log").read_text()
         assert json.loads((rd / "runner.json").read_text())["status"] == "ok"
         assert (rd / "out" / "done.txt").is_file()
+
+
+SHIPPED_SWEEPS = sorted((REPO / "inputs" / "sweeps").glob("*.toml"))
+
+
+@pytest.mark.python_only
+@pytest.mark.parametrize("path", SHIPPED_SWEEPS, ids=lambda p: p.name)
+def test_shipped_sweep_files_name_only_deck_variables(path):
+    """Every study's sweep file parses, builds distinct runs and sets only variables the deck
+    has: a typo (t_ned) or a variable the deck lost would otherwise surface only when the
+    study is run, after its first runs."""
+    from ljbreak.deckvars import check_names
+    from ljbreak.plan import build_runs, load_spec_file
+
+    spec = load_spec_file(path)
+    runs = build_runs(spec.get("grid"), spec.get("runs"), spec.get("set"))
+    assert runs
+    assert len({r.run_id for r in runs}) == len(runs)
+    check_names({k for r in runs for k in r.vars}, spec.get("deck", REPO / "inputs" / "soil_layer.in"))

@@ -21,6 +21,8 @@ from . import boundary
 THRESHOLDS = (0.0, 0.125, 0.25, 0.5, 1.0)
 #: times at which the "cracked" label is read as if the runs had ended there (t_end = 70)
 LABEL_TIMES = (30, 40, 50, 60, 70)
+#: times at which the "cracked" label of runs continued past t_end = 70 is read (up to their t_end)
+LONG_TIMES = (50, 70, 90, 110, 150, 200)
 #: the declared rules for "cracked", and the prediction-table column of each
 RULES = {"static bending": "D_static", "dynamic bending": "D_dynamic",
          "static bending, self-stress apart": "D_static_self",
@@ -116,6 +118,28 @@ def baseline_scores(rows, outcome):
     return out
 
 
+def ceiling_scores(rows, outcome):
+    """Scores of "outcome iff D < the gap's measured D50", fitted on the same runs (the gap's
+    majority where its fraction never crosses 1/2): about the best that a rule knowing only D
+    and the gap can do on these runs, for reference; with bootstrap intervals (refitted)."""
+    def predict(rs):
+        out = []
+        for gap in sorted({int(float(r["gap"])) for r in rs}):
+            sub = [r for r in rs if int(float(r["gap"])) == gap]
+            try:
+                line = d50(sub, outcome)
+                out += [(float(r["D"]) < line, flag(r, outcome)) for r in sub]
+            except ValueError:
+                majority = np.mean([flag(r, outcome) for r in sub]) >= 0.5
+                out += [(majority, flag(r, outcome)) for r in sub]
+        return out
+
+    def s(rs, what):
+        pairs = predict(rs)
+        return boundary.scores([p for p, _ in pairs], [o for _, o in pairs])[what]
+    return {what: interval(rows, lambda rs, w=what: s(rs, w)) for what in ("balanced_accuracy", "mcc")}
+
+
 def analyse(runs, preds):
     """Everything analyse reports, from the two tables."""
     key = {(p["seed"], int(float(p["gap"]))): p for p in preds}
@@ -126,7 +150,7 @@ def analyse(runs, preds):
         p = key[(r["seed"], int(float(r["gap"])))]
         rows.append({**r, **{k: v for k, v in p.items() if k not in ("seed", "gap")}})
     res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
-               gaps={}, rules={}, baselines={}, mcnemar={})
+               gaps={}, rules={}, baselines={}, ceiling={}, mcnemar={})
     for gap in sorted({int(float(r["gap"])) for r in rows}):
         rs = [r for r in rows if int(float(r["gap"])) == gap]
         g = dict(runs=len(rs), gap_over_H=statistics.mean(float(r["gap_over_H"]) for r in rs))
@@ -157,6 +181,7 @@ def analyse(runs, preds):
         for name, col in rules.items():
             res["rules"][f"{name} → {outcome}"] = rule_scores(rows, col, outcome)
         res["baselines"][outcome] = baseline_scores(rows, outcome)
+        res["ceiling"][outcome] = ceiling_scores(rows, outcome)
         best = max(res["baselines"][outcome].items(), key=lambda kv: kv[1]["balanced_accuracy"]["estimate"])
         table = [dict(D=float(r["D"]), gap_over_H=float(r["gap_over_H"]), y=flag(r, outcome)) for r in rows]
         observed = np.array([t["y"] for t in table])
@@ -190,12 +215,12 @@ def fmt_interval(v, digits=3):
 def markdown(res):
     md = [f"{res['runs']} runs ({res['failed']} failed), {res['packings']} packings; 95 % intervals "
           "from 1000 bootstrap resamples of whole packings.", "",
-          "| gap | gap/H | runs | D50 cracked | predicted D50: static | dynamic | D50 broke through | "
-          "predicted: tear-off |", "|---|---|---|---|---|---|---|---|"]
+          "| gap | gap/H | runs | D50 cracked | predicted D50: " + " | ".join(RULES) +
+          " | D50 broke through | predicted: tear-off |", "|---|---|---|---|" + "---|" * (len(RULES) + 2)]
     for gap, g in res["gaps"].items():
-        md.append(f"| {gap} | {g['gap_over_H']:.2f} | {g['runs']} | {fmt_interval(g['D50 cracked'])} | "
-                  f"{g['predicted D50 static bending']:.3g} | {g['predicted D50 dynamic bending']:.3g} | "
-                  f"{fmt_interval(g['D50 broke-through'])} | {g['predicted D50 tear-off']:.3g} |")
+        md.append(f"| {gap} | {g['gap_over_H']:.2f} | {g['runs']} | {fmt_interval(g['D50 cracked'])} | " +
+                  " | ".join(f"{g[f'predicted D50 {name}']:.3g}" for name in RULES) +
+                  f" | {fmt_interval(g['D50 broke-through'])} | {g['predicted D50 tear-off']:.3g} |")
     md += ["", "| rule | balanced accuracy | MCC |", "|---|---|---|"]
     for name, s in res["rules"].items():
         md.append(f"| {name} | {fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
@@ -203,17 +228,22 @@ def markdown(res):
         for name, s in bases.items():
             md.append(f"| baseline ({outcome}): {name} | {fmt_interval(s['balanced_accuracy'])} | "
                       f"{fmt_interval(s['mcc'])} |")
+    for outcome, s in res["ceiling"].items():
+        md.append(f"| reference, in sample ({outcome}): D < the gap's measured D50 | "
+                  f"{fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
     md += ["", "| McNemar: rule vs best baseline | runs only the rule gets right | only the baseline | p |",
            "|---|---|---|---|"]
     md += [f"| {k} | {b} | {c} | {p:.3g} |" for k, (b, c, p) in res["mcnemar"].items()]
     md += ["", "D50 of 'cracked' against the crack threshold (in H; 0 = any broken soil-soil bond), "
-           "with all bonds / without those born within 2 % of b:", "",
+           "with all bonds / without those born within 2 % of b (at 0 H all bonds only: the table "
+           "keeps no count of the other):", "",
            "| gap | " + " | ".join(f"{t:g} H" for t in THRESHOLDS) + " |", "|---|" + "---|" * len(THRESHOLDS)]
     for gap, g in res["gaps"].items():
         cells = []
         for t in THRESHOLDS:
             a, b = g[f"D50 threshold {t:g}"], g[f"D50 threshold {t:g} formed"]
-            cells.append(" / ".join("—" if v is None else f"{v:.3g}" for v in (a, b)))
+            cells.append(" / ".join("—" if v is None else f"{v:.3g}" for v in (a, b)) if t > 0 else
+                         "—" if a is None else f"{a:.3g}")
         md.append(f"| {gap} | " + " | ".join(cells) + " |")
     md += ["", "D50 of 'cracked' (a crack of H/4) read at earlier times, as if the runs had ended "
            "there (a crack, once there, stays):", "",
@@ -230,14 +260,90 @@ def markdown(res):
     return "\n".join(md) + "\n"
 
 
-def paired_ratio(first, second, outcome="cracked"):
-    """D50 of ``first`` over D50 of ``second`` (two run tables on the same packings), with a
-    95 % interval from resampling packings jointly in both (the pairing kept)."""
+def t_end_dependence(short, long):
+    """Runs ended at t_end = 70 (``short``) against the same runs continued further (``long``:
+    the same packing, gap and D), per gap: the labels that change, D50 of each outcome at
+    either end (on the long runs' packings), D50 of "cracked" read at LONG_TIMES, and how
+    many pairs broke their first bond at different times before 70 (0: the same trajectory)."""
+    index = {(r["seed"], int(float(r["gap"])), float(r["D"])): r for r in short if r["status"] == "ok"}
+    out = {}
+    for gap in sorted({int(float(r["gap"])) for r in long}):
+        pairs = [(index[k], r) for r in long
+                 if r["status"] == "ok" and (k := (r["seed"], int(float(r["gap"])), float(r["D"]))) in index
+                 and k[1] == gap]
+        ends = {70: [s for s, _ in pairs], float(pairs[0][1]["t_end"]): [lg for _, lg in pairs]}
+        g = dict(runs=len(pairs), t_end=max(ends),
+                 diverged=sum(_first_break_before(s, 70) != _first_break_before(lg, 70) for s, lg in pairs))
+        for outcome in ("cracked", "broke-through"):
+            g[f"{outcome}: labels changed"] = sum(flag(s, outcome) != flag(lg, outcome) for s, lg in pairs)
+            for t, rs in ends.items():
+                try:
+                    g[f"D50 {outcome} at t_end {t:g}"] = interval(rs, lambda x, o=outcome: d50(x, o))
+                except ValueError as err:
+                    g[f"D50 {outcome} at t_end {t:g}"] = dict(error=str(err))
+        for t in (t for t in LONG_TIMES if t <= g["t_end"]):
+            try:
+                g[f"D50 by t {t:g}"] = d50(ends[g["t_end"]], "cracked", by=t)
+            except ValueError:
+                g[f"D50 by t {t:g}"] = None
+        out[gap] = g
+    return out
+
+
+def _first_break_before(row, t):
+    """The run's first-break time if it is before ``t``, else None (rounded: two runs of one
+    trajectory write it alike)."""
+    v = row.get("first_break_time")
+    return round(float(v), 6) if v not in (None, "") and float(v) <= t else None
+
+
+def t_end_markdown(dep):
+    """:func:`t_end_dependence` as a table."""
+    times = [t for t in LONG_TIMES if any(t <= g["t_end"] for g in dep.values())]
+    md = ["| gap | runs | t_end | labels changed: cracked | broke through | D50 cracked at t_end 70 | at t_end "
+          "| D50 broke through at 70 | at t_end | " + " | ".join(f"cracked by t = {t:g}" for t in times)
+          + " |", "|---|" + "---|" * (8 + len(times))]
+    for gap, g in dep.items():
+        T = g["t_end"]
+        md.append(f"| {gap} | {g['runs']} | {T:g} | {g['cracked: labels changed']} | "
+                  f"{g['broke-through: labels changed']} | " + " | ".join(
+                      fmt_interval(g[f"D50 {o} at t_end {t:g}"]) for o in ("cracked", "broke-through")
+                      for t in (70, T)) + " | " +
+                  " | ".join("—" if g.get(f"D50 by t {t:g}") is None else f"{g[f'D50 by t {t:g}']:.3g}"
+                             for t in times) + " |")
+    return "\n".join(md) + "\n"
+
+
+def paired_ratio(first, second, outcome="cracked", **kw):
+    """D50 of ``first`` over D50 of ``second`` (two run tables on the same packings; ``kw``
+    as :func:`flag`'s), with a 95 % interval from resampling packings jointly in both (the
+    pairing kept)."""
     rows = [{**r, "_table": 0} for r in first] + [{**r, "_table": 1} for r in second]
 
     def ratio(rs):
-        return d50([r for r in rs if r["_table"] == 0], outcome) / d50([r for r in rs if r["_table"] == 1], outcome)
+        return (d50([r for r in rs if r["_table"] == 0], outcome, **kw) /
+                d50([r for r in rs if r["_table"] == 1], outcome, **kw))
     return interval(rows, ratio)
+
+
+def size_exponent(rows, outcome="cracked"):
+    """The exponent p of D50/a^2 ∝ (H/a)^p over the grain sizes a of ``rows`` (least squares
+    in logs), with a 95 % interval from resampling packings (each a's packings its own:
+    stacked at another a, a seed makes another packing). 0: a strength criterion; 1/2: an
+    energy (fracture-mechanics) one, with a crack length ∝ H."""
+    rows = [{**r, "_packing": f"{float(r['a']):g}:{r['seed']}"} for r in rows]
+
+    def slope(rs):
+        x, y = [], []
+        for a in sorted({float(r["a"]) for r in rs}):
+            sub = [{**r, "D": float(r["D"]) / a ** 2} for r in rs if float(r["a"]) == a]
+            x.append(math.log(float(sub[0]["H"]) / a))
+            y.append(math.log(d50(sub, outcome)))
+        if len(x) < 2:
+            raise ValueError("size_exponent: one grain size")
+        return float(np.polyfit(x, y, 1)[0])
+    est, low, high, used = boundary.cluster_bootstrap(rows, slope, cluster="_packing", n=RESAMPLES, rng=18)
+    return dict(estimate=est, low=low, high=high, resamples=used)
 
 
 def scaled_d50(rows, outcome="cracked"):
