@@ -106,6 +106,12 @@ def fit_power(summ, key):
     return fits
 
 
+def slope_se(fit):
+    """The standard error of a fit's slope c, scaled by sqrt(chi^2/dof) where that exceeds 1:
+    means that scatter more than their own errors allow do not make a trend."""
+    return fit["c_se"] * math.sqrt(max(1.0, fit["chi2_dof"]))
+
+
 def plot(res, path):
     import matplotlib
     matplotlib.use("Agg")
@@ -129,12 +135,12 @@ def plot(res, path):
                 color="C2", capsize=3, label="static sag (weight's share)")
     fit = res["fits"]["sag"].get("p=1")
     # a trend line only where the data show one: slope c beyond two standard errors
-    if fit and abs(fit["c"]) > 2 * fit["c_se"]:
+    if fit and abs(fit["c"]) > 2 * slope_se(fit):
         xs = np.linspace(0, 1.5, 50)
         bx.plot(xs, fit["s0"] + fit["c"] * xs, "--", color="grey",
                 label=f"fit s0 + c a: s0 = {fit['s0']:.4f} ± {fit['s0_se']:.4f}")
     elif fit:
-        bx.plot([], [], " ", label=f"no trend: slope c = {fit['c']:.3g} ± {fit['c_se']:.2g} (fit s0 + c a)")
+        bx.plot([], [], " ", label=f"no trend: slope c = {fit['c']:.3g} ± {slope_se(fit):.2g} (fit s0 + c a)")
     bx.set(xlabel="particle size a  (D = m = a²)", ylabel=f"midspan sag at g = {geo['g']:.3g}",
            xlim=(0, 1.5), title="absolute sag, mean ± s.e. (dots: each packing)")
     bx.legend(fontsize=7)
@@ -238,8 +244,8 @@ def expected(res):
     thickness (an elastic sag), and 0.3-3
     times clamped Timoshenko with the layer's own E (docs/regime.md: 1.49 at a = 0.5), whose
     E is at most the lattice's, whatever a (the same material at every a)."""
-    failed = [f"a {u['a']:g} seed {u['seed']}: FIRE stopped at |F| = {u['f_over_tol']:.3g} x tolerance"
-              for u in res["unconverged"]]
+    failed = [f"a {u['a']:g} seed {u['seed']}: {len(u['f_over_tol'])} relaxations stopped above their "
+              f"tolerance (|F| up to {max(u['f_over_tol']):.3g} x tolerance)" for u in res["unconverged"]]
     values = {}
     for r in res["cases"]:
         tag = f"a {r['a']:g} seed {r['seed']}"
