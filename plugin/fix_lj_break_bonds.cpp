@@ -186,26 +186,31 @@ double FixLJBreakBonds::released_share() const
   return released_local + (comm->me == 0 ? released_total : 0.0);
 }
 
-/* ---------------------------------------------------------------------- */
+/* ----------------------------------------------------------------------
+   true if a BREAK record removed a bond that atom i still had
+------------------------------------------------------------------------- */
 
-void FixLJBreakBonds::apply(const Record &rec, int i)
+bool FixLJBreakBonds::apply(const Record &rec, int i)
 {
   const int slot = find_partner(i, rec.partner);
   if (rec.op == ADD) {
     if (slot < 0) add_partner(i, rec.partner);
-  } else if (slot >= 0) {
-    remove_slot(i, slot);
-    released[i] += rec.energy;
+    return false;
   }
+  if (slot < 0) return false;
+  remove_slot(i, slot);
+  released[i] += rec.energy;
+  return true;
 }
 
 /* ----------------------------------------------------------------------
    collective: every rank receives all queued records and applies those
    whose target it owns.  Records are rare (one per bond that breaks across
    a subdomain boundary), so one allreduce per call is the usual cost.
+   removed, if given, receives the bond sides that BREAK records removed.
 ------------------------------------------------------------------------- */
 
-void FixLJBreakBonds::sync()
+void FixLJBreakBonds::sync(std::vector<Removal> *removed)
 {
   const int nmine = static_cast<int>(records.size());
   double mine[4] = {static_cast<double>(nmine), nbroken_local, released_local,
@@ -245,7 +250,9 @@ void FixLJBreakBonds::sync()
   const tagint *tag = atom->tag;
   for (int i = 0; i < atom->nlocal; i++) {
     auto range = by_target.equal_range(tag[i]);
-    for (auto it = range.first; it != range.second; ++it) apply(it->second, i);
+    for (auto it = range.first; it != range.second; ++it)
+      if (apply(it->second, i) && removed)
+        removed->push_back({i, it->second.partner, it->second.energy});
   }
 
   records.clear();

@@ -61,7 +61,14 @@ class FixLJBreakBonds : public Fix {
   void queue_add(tagint target, tagint t);
   void queue_break(tagint target, tagint t, double energy);
   void count_break(double energy);
-  void sync();
+  // an atom's side of a bond that a BREAK record removed (the record's
+  // sender had broken its side; this one had not)
+  struct Removal {
+    int i;
+    tagint partner;
+    double energy;
+  };
+  void sync(std::vector<Removal> *removed = nullptr);
   void forget_bond(int i, int slot);
   bool renumbered();
   void share_selftags();
@@ -95,7 +102,7 @@ class FixLJBreakBonds : public Fix {
   // an atom of this rank that had no room for a bond (0: none); sync() reports it on all ranks
   tagint overflow_tag;
 
-  void apply(const Record &, int i);
+  bool apply(const Record &, int i);
   void report_overflow();
 };
 

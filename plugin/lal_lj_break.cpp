@@ -58,6 +58,7 @@ int LJBreakT::init(int ntypes, double **lj1, double **lj2, double **lj3, double 
     return LJBREAK_GPU_UNSAFE_LANES;
 
   k_flag.set_function(*this->pair_program, "k_lj_break_flag");
+  k_unbond.set_function(*this->pair_program, "k_lj_break_unbond");
 
   const int max_shared_types = this->device->max_shared_types();
   _shared_types = ntypes <= max_shared_types && this->_block_size >= max_shared_types;
@@ -128,6 +129,7 @@ void LJBreakT::clear()
   dev_tag.clear();
   dev_npartner.clear();
   dev_partner.clear();
+  dev_unbond.clear();
   dev_v.clear();
   host_v.clear();
   dev_nevent.clear();
@@ -137,6 +139,7 @@ void LJBreakT::clear()
   host_event_ij.clear();
   host_event_energy.clear();
   k_flag.clear();
+  k_unbond.clear();
   this->clear_atomic();
 }
 
@@ -157,7 +160,7 @@ template <class numtyp, class acctyp>
 double LJBreakT::device_bytes() const
 {
   return bonded.row_bytes() + dev_tag.row_bytes() + dev_npartner.row_bytes() +
-      dev_partner.row_bytes() + dev_v.row_bytes() + dev_event_ij.row_bytes() +
+      dev_partner.row_bytes() + dev_unbond.row_bytes() + dev_v.row_bytes() + dev_event_ij.row_bytes() +
       dev_event_energy.row_bytes() + coef1.row_bytes() + coef2.row_bytes() + gamma.row_bytes();
 }
 
@@ -230,6 +233,30 @@ void LJBreakT::refresh_bonds()
   k_flag.set_size(GX, BX);
   k_flag.run(&this->nbor->dev_nbor, &this->_nbor_data->begin(), &dev_tag, &dev_npartner,
              &dev_partner, &bonded, &maxbond, &ainum, &nbor_pitch, &this->_threads_per_atom);
+}
+
+/* ----------------------------------------------------------------------
+   after this step's kernel (queued behind it): the tags and the list are
+   those of refresh_bonds(), valid until the next rebuild refreshes them all
+------------------------------------------------------------------------- */
+
+template <class numtyp, class acctyp>
+void LJBreakT::unbond(int n, const int *row_tag)
+{
+  if (n == 0) return;
+  UCL_Device &dev = *(this->ucl_device);
+  reserve(dev_unbond, 2 * (size_t) n, dev);
+  UCL_H_Vec<int> view;
+  view.view(const_cast<int *>(row_tag), 2 * n, dev);
+  // blocking: the caller's array may go once this returns
+  ucl_copy(dev_unbond, view, 2 * n, false);
+
+  const int BX = this->block_size();
+  const int GX = (n + BX - 1) / BX;
+  int nbor_pitch = this->nbor->nbor_pitch();
+  k_unbond.set_size(GX, BX);
+  k_unbond.run(&this->nbor->dev_nbor, &this->_nbor_data->begin(), &dev_tag, &dev_unbond,
+               &bonded, &n, &nbor_pitch, &this->_threads_per_atom);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -7,7 +7,9 @@
 // byte per device neighbour-list slot; k_lj_break_flag fills it from the
 // partner lists after every list rebuild, and the force kernels clear the
 // bytes of the bonds that break and append (i, j, half the released energy)
-// to an event list, the only data the host reads back about bonds.
+// to an event list, the only data the host reads back about bonds.  Where
+// the two rows of a bond decided differently (ghost images rounded apart),
+// the host breaks the other end too and k_lj_break_unbond clears its byte.
 
 #if defined(NV_KERNEL) || defined(USE_HIP)
 #include "lal_aux_fun1.h"
@@ -45,6 +47,29 @@ __kernel void k_lj_break_flag(const __global int *dev_nbor,
       for (int k=0; k<n; k++)
         if (mine[k]==t) found=1;
       bonded[nbor]=found;
+    }
+  }
+}
+
+// clear the bond bytes of n (row ii, partner tag) pairs: bonds whose other
+// end broke on the host's word (pair_lj_break_gpu.cpp), one work item each
+__kernel void k_lj_break_unbond(const __global int *dev_nbor,
+                                const __global int *dev_packed,
+                                const __global int *restrict tag,
+                                const __global int *restrict unbond,
+                                __global unsigned char *restrict bonded,
+                                const int n, const int nbor_pitch,
+                                const int t_per_atom) {
+  const int k=GLOBAL_ID_X;
+  if (k<n) {
+    const int ii=unbond[2*k];
+    const int t=unbond[2*k+1];
+    for (int offset=0; offset<t_per_atom; offset++) {
+      int i, numj, nbor, nbor_end, n_stride;
+      nbor_info(dev_nbor,dev_packed,nbor_pitch,t_per_atom,ii,offset,i,numj,
+                n_stride,nbor_end,nbor);
+      for ( ; nbor<nbor_end; nbor+=n_stride)
+        if (tag[dev_packed[nbor] & NEIGHMASK]==t) bonded[nbor]=0;
     }
   }
 }

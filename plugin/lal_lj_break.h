@@ -43,6 +43,9 @@ class LJBreak : public BaseAtomic<numtyp, acctyp> {
               int &host_start, double cpu_time, bool &success,
               const LJBreakBondInput &in);
 
+  // clear the bond bytes of n (list row ii, partner tag) pairs on the device
+  void unbond(int n, const int *row_tag);
+
   std::vector<int> event_ij;
   std::vector<double> event_energy;
 
@@ -52,9 +55,9 @@ class LJBreak : public BaseAtomic<numtyp, acctyp> {
   bool _shared_types;  // tables fit in local memory: k_lj_break_fast
   UCL_D_Vec<numtyp4> coef1, coef2;
   UCL_D_Vec<numtyp> gamma, sp_lj;
-  UCL_Kernel k_flag;
+  UCL_Kernel k_flag, k_unbond;
   UCL_D_Vec<unsigned char> bonded;
-  UCL_D_Vec<int> dev_tag, dev_npartner, dev_partner;
+  UCL_D_Vec<int> dev_tag, dev_npartner, dev_partner, dev_unbond;
   UCL_D_Vec<numtyp4> dev_v;
   UCL_H_Vec<numtyp4> host_v;
   UCL_D_Vec<int> dev_nevent, dev_event_ij;

@@ -100,6 +100,13 @@ int ljbreak_gpu_compute(int ago, int inum, int nall, double **host_x, int *host_
 
 /* ---------------------------------------------------------------------- */
 
+void ljbreak_gpu_unbond(int n, const int *row_tag)
+{
+  LJBMF.unbond(n, row_tag);
+}
+
+/* ---------------------------------------------------------------------- */
+
 double ljbreak_gpu_bytes()
 {
   return LJBMF.host_memory_usage();

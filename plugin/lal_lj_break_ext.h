@@ -45,6 +45,9 @@ int ljbreak_gpu_compute(int ago, int inum, int nall, double **host_x, int *host_
                         bool eatom, bool vatom, int &host_start, double cpu_time,
                         bool &success, const LJBreakBondInput &bonds, const int **event_ij,
                         const double **event_energy);
+// clear the device's bond bytes of n (list row ii, partner tag) pairs (row_tag[2 n]),
+// bonds whose other end broke, before the next step's kernel
+void ljbreak_gpu_unbond(int n, const int *row_tag);
 double ljbreak_gpu_bytes();
 double ljbreak_gpu_device_bytes();
 

@@ -6,6 +6,7 @@
 #include "pair_lj_break_gpu.h"
 
 #include "atom.h"
+#include "comm.h"
 #include "error.h"
 #include "fix_lj_break_bonds.h"
 #include "force.h"
@@ -73,27 +74,133 @@ void PairLJBreakGPU::compute(int eflag, int vflag)
       cpu_time, success, in, &event_ij, &event_energy);
   if (!success) error->one(FLERR, "Pair style lj/break/gpu: insufficient memory on accelerator");
   refresh = false;
-  apply_breaks(nevent, event_ij, event_energy);
-
-  if (neighbor->ago == 0) bonds->sync();
+  apply_breaks(nevent, event_ij, event_energy, eflag, vflag);
   if (eflag_global) tally_network();
 }
 
 /* ----------------------------------------------------------------------
-   each owned atom's side of a bond that broke on the device; the atom with
-   the lower ID counts the break (its partner's row reports the other side)
+   take the device's breaks into the partner lists, both ends in this step.
+   Each row decides its own end of a bond, and the two rows of a bond to a
+   ghost see different roundings of the image (x_j + L on one, x_i - L on
+   the other; 1e-4 apart in single precision at |x| ~ 1e3), so one end could
+   break while the other still pulled.  Here a break of either end breaks
+   both: the other end learns it from this rank's events (both atoms owned)
+   or from the BREAK record that this rank queues for the partner's owner,
+   as the CPU style does with newton on, delivered by sync() in this step.
+   The end that had not broken loses its pull of this step on the host, in
+   double precision, and its bond byte on the device.  (Running the step's
+   kernel again instead would cost a force pass per such step; this costs
+   one pair per one-sided bond.)  With several ranks, sync() is called every
+   step: one allreduce when nothing broke, the least that tells a rank what
+   the other end decided in the same step.
 ------------------------------------------------------------------------- */
 
-void PairLJBreakGPU::apply_breaks(int n, const int *event_ij, const double *event_energy)
+void PairLJBreakGPU::apply_breaks(int n, const int *event_ij, const double *event_energy,
+                                  int eflag, int vflag)
 {
   const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+
+  // this rank's own ends first: both rows of a bond between owned atoms report it
+  std::vector<char> took(n);
+  for (int k = 0; k < n; k++)
+    took[k] = break_side(event_ij[2 * k], tag[event_ij[2 * k + 1]], event_energy[k]);
+
+  std::vector<FixLJBreakBonds::Removal> removed;
   for (int k = 0; k < n; k++) {
+    if (!took[k]) continue;
     const int i = event_ij[2 * k];
     const int j = event_ij[2 * k + 1];
-    const int slot = bonds->find_partner(i, tag[j]);
-    if (slot >= 0) bonds->remove_slot(i, slot);
-    bonds->released[i] += event_energy[k];
-    if (tag[i] < tag[j]) bonds->count_break(2.0 * event_energy[k]);
+    if (j >= nlocal)
+      bonds->queue_break(tag[j], tag[i], event_energy[k]);
+    else if (break_side(j, tag[i], event_energy[k]))
+      removed.push_back({j, tag[i], event_energy[k]});
+  }
+  const std::size_t nmine = removed.size();
+  // a restart may be written after this step's forces (restart steps are
+  // reneighbouring steps): leave no break of this step in flight
+  if (comm->nprocs > 1 || bonds->pending_breaks() > 0 || neighbor->ago == 0)
+    bonds->sync(&removed);
+  for (std::size_t k = nmine; k < removed.size(); k++)
+    if (tag[removed[k].i] < removed[k].partner) bonds->count_break(2.0 * removed[k].energy);
+  if (removed.empty()) return;
+
+  std::vector<int> row(nlocal, -1);
+  for (int ii = 0; ii < list->inum; ii++) row[list->ilist[ii]] = ii;
+  std::vector<int> unbond;
+  for (const auto &r : removed) {
+    unpull(r.i, r.partner, eflag, vflag);
+    unbond.push_back(row[r.i]);
+    unbond.push_back(r.partner);
+  }
+  ljbreak_gpu_unbond(static_cast<int>(removed.size()), unbond.data());
+}
+
+/* ----------------------------------------------------------------------
+   owned atom i's end of its bond to t breaks, if it still has it; the end
+   with the lower ID counts the break
+------------------------------------------------------------------------- */
+
+bool PairLJBreakGPU::break_side(int i, tagint t, double energy)
+{
+  const int slot = bonds->find_partner(i, t);
+  if (slot < 0) return false;
+  bonds->remove_slot(i, slot);
+  bonds->released[i] += energy;
+  if (atom->tag[i] < t) bonds->count_break(2.0 * energy);
+  return true;
+}
+
+/* ----------------------------------------------------------------------
+   take off what the device's row i added this step for its bond to t (the
+   neighbour with that ID): the force on i, half the energy and virial, as
+   the kernel and store_answers() count a full list
+------------------------------------------------------------------------- */
+
+void PairLJBreakGPU::unpull(int i, tagint t, int eflag, int vflag)
+{
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  const int *type = atom->type;
+  const tagint *tag = atom->tag;
+  const int *jlist = list->firstneigh[i];
+  for (int jj = 0; jj < list->numneigh[i]; jj++) {
+    int j = jlist[jj];
+    const double factor_lj = force->special_lj[sbmask(j)];
+    j &= NEIGHMASK;
+    if (tag[j] != t) continue;
+
+    const int itype = type[i], jtype = type[j];
+    const double delx = x[i][0] - x[j][0];
+    const double dely = x[i][1] - x[j][1];
+    const double delz = x[i][2] - x[j][2];
+    const double r2inv = 1.0 / (delx * delx + dely * dely + delz * delz);
+    const double r6inv = r2inv * r2inv * r2inv;
+    double fpair = factor_lj * r6inv * (lj1[itype][jtype] * r6inv - lj2[itype][jtype]) * r2inv;
+    if (any_damping) {
+      const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
+          delz * (v[i][2] - v[j][2]);
+      fpair -= gamma[itype][jtype] * vr * r2inv;
+    }
+    f[i][0] -= delx * fpair;
+    f[i][1] -= dely * fpair;
+    f[i][2] -= delz * fpair;
+    if (eflag) {
+      const double half = 0.5 * factor_lj *
+          (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - offset[itype][jtype]);
+      eng_vdwl -= half;
+      if (eflag_atom) eatom[i] -= half;
+    }
+    if (vflag) {
+      const double w[6] = {0.5 * delx * delx * fpair, 0.5 * dely * dely * fpair,
+                           0.5 * delz * delz * fpair, 0.5 * delx * dely * fpair,
+                           0.5 * delx * delz * fpair, 0.5 * dely * delz * fpair};
+      for (int k = 0; k < 6; k++) virial[k] -= w[k];
+      if (vflag_atom)
+        for (int k = 0; k < 6; k++) vatom[i][k] -= w[k];
+    }
+    return;
   }
 }
 

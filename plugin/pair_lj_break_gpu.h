@@ -13,7 +13,8 @@ namespace LAMMPS_NS {
 // The bond network stays the CPU style's (the fix's partner lists, so that
 // migration, restarts and the computes behave alike); the device holds a
 // copy as one byte per full-list slot and reports each step only the bonds
-// that broke, which are then removed from the partner lists here.
+// that broke, which are then removed from the partner lists here, from both
+// ends in the same step.
 
 class PairLJBreakGPU : public PairLJBreak {
  public:
@@ -35,7 +36,10 @@ class PairLJBreakGPU : public PairLJBreak {
   double cpu_time;
   bool refresh;    // the host's network changed outside compute(): upload it
 
-  void apply_breaks(int n, const int *event_ij, const double *event_energy);
+  void apply_breaks(int n, const int *event_ij, const double *event_energy, int eflag,
+                    int vflag);
+  bool break_side(int i, tagint t, double energy);
+  void unpull(int i, tagint t, int eflag, int vflag);
   void answer_to_cpu_name();
 };
 

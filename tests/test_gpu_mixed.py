@@ -7,6 +7,10 @@ statistics of breaking: a 2D lattice heated far above its bond strength,
 one run per seed, double against mixed on the same seeds; the mean number of
 broken bonds must agree within three standard errors of the seed-to-seed
 spread (both precisions' spreads combined).
+
+And each break must be one decision for both ends of the bond: the two rows
+of a bond across the periodic boundary see differently rounded images of the
+partner, so their ends used to break in different steps.
 """
 
 import subprocess
@@ -16,7 +20,7 @@ import numpy as np
 import pytest
 
 from ljbreak_testlib import (HANG, LOAD_LINE, THERMO_EXACT, all_thermo_rows, child_env,
-                             gpu_deck_head, hex_lattice_box)
+                             gpu_deck_head, hex_lattice_box, mpirun_prefix)
 
 REPO = Path(__file__).resolve().parents[1]
 MIXED = REPO / "build" / "lammps-gpu" / "mixed" / "lmp"
@@ -75,3 +79,64 @@ def test_break_statistics_agree(tmp_path):
         f"broken bonds: double {double.tolist()}, mixed {mixed.tolist()}, se {se:.3g}")
     # and the trajectories do part: mixed is not double in disguise
     assert all(m[2] != d[2] for m, d in zip(results["mixed"], results["double"]))
+
+
+# Far from the origin (x ~ 16400, y ~ 16400) a coordinate's single-precision rounding is
+# 2e-3, so the image x +- L of a ghost rounds differently on the two rows of a bond across
+# the periodic boundary; the ranks split the box in x, so on 2 ranks those bonds are also
+# bonds between ranks. Two ways of breaking: the lattice heated far above its bond strength,
+# and pulled slowly in x (a bond's length then moves by less than the two rows' disagreement
+# in a step). Thermo every step: each broken bond recorded by both ends, i.e. the per-atom
+# broken counts sum to twice the broken bonds. Before the breaks were reconciled
+# (commit 0ad6b18's plugin) each scene had steps with a bond broken at one end only, on 1
+# and on 2 ranks alike: heated 630 and 1398, pulled 1550, 1551 and 1857 (PoCL 3.1).
+TWO_SIDED = """
+units lj
+dimension 2
+boundary p p p
+atom_modify map array
+processors * 1 1
+lattice hex 1.1547005383792517
+region box block 14200 14216 8200 8210 -0.5 0.5
+create_box 1 box
+create_atoms 1 box
+mass 1 1.0
+pair_style lj/break
+pair_coeff 1 1 1.0 1.0
+compute net all pair lj/break
+compute dmg all lj/break/atom
+compute ends all reduce sum c_dmg[2]
+thermo_style custom step c_net[1] c_net[2] c_ends
+{thermo}
+thermo 1
+velocity all create {temp} 5 loop geom
+fix 1 all nve
+fix 2 all enforce2d
+{pull}
+run {steps}
+"""
+SCENES = {"heated": dict(temp=0.5, pull="", steps=2000),
+          "pulled": dict(temp=0.01, pull="fix 3 all deform 1 x erate 0.01 remap x", steps=2600)}
+
+
+@pytest.mark.parametrize("nprocs", [1, 2])
+@pytest.mark.parametrize("scene", sorted(SCENES))
+def test_breaks_are_two_sided(tmp_path, scene, nprocs):
+    deck = TWO_SIDED.replace("{thermo}", THERMO_EXACT)
+    for key, value in SCENES[scene].items():
+        deck = deck.replace("{" + key + "}", str(value))
+    (tmp_path / "in.sym").write_text("\n".join([LOAD_LINE, gpu_deck_head(), deck]))
+    env = {**child_env(), "LJBREAK_GPU_PREC": "mixed"}
+    proc = subprocess.run([str(REPO / "scripts" / "with-lammps"), "gpu", *mpirun_prefix(nprocs),
+                           "lmp", "-in", "in.sym", "-log", "log.lammps", "-nocite"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=HANG,
+                          stdin=subprocess.DEVNULL, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    assert "Mixed Precision" in proc.stdout
+    assert f"{nprocs} by 1 by 1 MPI processor grid" in proc.stdout
+    rows = all_thermo_rows((tmp_path / "log.lammps").read_text())
+    assert len(rows) == SCENES[scene]["steps"] + 1
+    one_sided = [int(r["Step"]) for r in rows if r["c_ends"] != 2 * r["c_net[2]"]]
+    assert not one_sided, f"steps with bonds broken at one end only: {one_sided}"
+    assert {r["c_net[1]"] + r["c_net[2]"] for r in rows} == {16 * 20 * 3}
+    assert rows[-1]["c_net[2]"] > 100, "the lattice must break substantially"
