@@ -19,7 +19,7 @@ the lattice's E and with E_layer. g is fixed (a bending strain of 1e-3 at the cl
 nominal H, gap 80 by default), so the sags of all a are comparable in absolute terms.
 
 Writes DIR/beam_a-<version>.{json,md} and DIR/beam_a.png (default DIR = build/beam_a;
---docs: the figure into docs/beam_a.png); results in docs/regime.md ("What a means").
+--docs: the figure into docs/beam_a.png); results in docs/regime_issue12.md ("What a means").
 """
 
 import argparse
@@ -242,7 +242,7 @@ def expected(res):
     born within a few per cent of b break under any load: docs/regime.md); the sag is
     positive, below the
     thickness (an elastic sag), and 0.3-3
-    times clamped Timoshenko with the layer's own E (docs/regime.md: 1.49 at a = 0.5), whose
+    times clamped Timoshenko with the layer's own E (docs/regime_issue12.md: 1.49 at a = 0.5), whose
     E is at most the lattice's, whatever a (the same material at every a)."""
     failed = [f"a {u['a']:g} seed {u['seed']}: {len(u['f_over_tol'])} relaxations stopped above their "
               f"tolerance (|F| up to {max(u['f_over_tol']):.3g} x tolerance)" for u in res["unconverged"]]

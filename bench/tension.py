@@ -122,7 +122,7 @@ def tension(restart, log, D=1.0, a=1.0, rate=3e-4, gamma=0.5, dt=0.005, strain_m
 
     ``every`` (thermo interval, steps) defaults to 100, or fewer where that would be more
     than 2e-4 of strain (fine enough for the slope; 100 keeps the peaks at 3e-4 that
-    bench/regime.py and docs/regime.md quote).
+    bench/regime.py and docs/regime_issue12.md quote).
     """
     every = every or max(1, min(100, int(round(2e-4 / rate / dt))))
     lmp = bonded_packing(restart, log, D, a, gamma)
