@@ -96,6 +96,29 @@ def table_without_timing(path):
     return rows
 
 
+def assert_same_run_table(continued, whole, rel=1e-4):
+    """A table of runs continued from restarts against the same runs in one piece.
+
+    A continued part rebuilds its neighbour lists at the restart's step, where the run in
+    one piece did not, so its forces are summed in another order: the trajectories agree to
+    rounding, and a printed 6-digit number can differ in its last digit. Text and integer
+    columns (outcomes, broken bonds, fragments) must be equal; the others agree within
+    ``rel``.
+    """
+    assert len(continued) == len(whole)
+    for c, w in zip(continued, whole):
+        assert c.keys() == w.keys()
+        for key in c:
+            try:
+                x, y = float(c[key]), float(w[key])
+            except ValueError:
+                x = y = None
+            if x is None or (x.is_integer() and y.is_integer()):
+                assert c[key] == w[key], (c["run_id"], key, c[key], w[key])
+            else:
+                assert abs(x - y) <= rel * max(abs(x), abs(y)), (c["run_id"], key, c[key], w[key])
+
+
 def runner_processes(folder, parent=None):
     """``{pid: run folder}`` of the live ``ljbreak.runner`` processes working under ``folder``.
 

@@ -21,7 +21,8 @@ import pytest
 
 from ljbreak_testlib import FLAVOR, HANG, child_env
 from ljbreak.parts import whole_restart
-from ljbreak_sweeplib import DECK, REPO, TINY, runner_processes, table_without_timing, wait_for
+from ljbreak_sweeplib import (DECK, REPO, TINY, assert_same_run_table, runner_processes,
+                              table_without_timing, wait_for)
 from slurm_cluster import ClusterError, SlurmCluster
 from test_stage2_resume import result
 
@@ -274,7 +275,7 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     assert re.fullmatch(rf"\[slurm\] {ids['cont']}: continuing part-1 from its restart\.\d+ \(part 2\)",
                         lines[-2]) and lines[-1].endswith(": ok") and len(lines) <= 3, lines
     assert _status(out, env)[1].splitlines()[-1] == "2 done of 2 runs"
-    assert table_without_timing(out / "results.csv") == _local_table(tmp_path, CONTINUED_SWEEP)
+    assert_same_run_table(table_without_timing(out / "results.csv"), _local_table(tmp_path, CONTINUED_SWEEP))
     p = ljbreak("report", out, "--no-movie", env=env)
     assert p.returncode == 0 and (out / "report.html").is_file(), p.stderr[-2000:]
 
@@ -311,7 +312,7 @@ def test_resubmit_continues_a_run_before_its_time_limit(cluster, tmp_path):
                 "--resubmit", "60", env=env)
     assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
     _wait_idle(cluster)
-    assert table_without_timing(out / "results.csv") == _local_table(tmp_path, CONTINUED_SWEEP)
+    assert_same_run_table(table_without_timing(out / "results.csv"), _local_table(tmp_path, CONTINUED_SWEEP))
 
 
 def test_throttle_account_and_a_job_gone_from_the_queue(cluster, tmp_path):

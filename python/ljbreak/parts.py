@@ -9,7 +9,8 @@ t = 0, so it is the first part's. A run in one piece is one part, and its own fi
 
 A sweep's run folder continued by a SLURM task (:func:`shelve`) keeps its earlier parts
 beside ``out/`` as ``part-1``, ``part-2``, ...: ``out/`` is always the last part, so that
-whatever reads a run folder's ``out/`` reads the whole run.
+whatever reads a run folder's ``out/`` reads the whole run. ``parts.json`` in the run folder
+lists the shelved parts (folder, wall time, the restart step each ended at).
 """
 
 import json
