@@ -89,6 +89,11 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+def finished_runs(path):
+    """The rows of a run table whose runs finished (status ok)."""
+    return [r for r in read_csv(path) if r["status"] == "ok"]
+
+
 def write_csv(path, rows, columns):
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
@@ -110,12 +115,10 @@ def run_sweeps(out, jobs, files):
     return rows, time.time() - t
 
 
-def quasistatic_study(at18, path, res, key):
-    """The quasi-static removal's table ``path`` against the sudden removal's gap-18 runs
+def quasistatic_study(at18, qs, res, key):
+    """The quasi-static removal's runs ``qs`` against the sudden removal's gap-18 runs
     ``at18``: its fraction cracked per D and the dynamic factor (D50 sudden / quasi-static,
     packings paired; a bound where its D50 lies below its grid), into ``res[key]``."""
-    qs = [r for r in read_csv(path) if r["status"] == "ok"]
-    sudden = interval(at18, lambda x: d50(x, "cracked"))
     fractions = {D: np.mean([flag(r, "cracked") for r in qs if float(r["D"]) == D])
                  for D in sorted({float(r["D"]) for r in qs})}
     res[key] = study = {"fraction cracked": fractions}
@@ -127,13 +130,14 @@ def quasistatic_study(at18, path, res, key):
         md += [f"D50 sudden / D50 quasi-static = {fmt_interval(study['dynamic factor'])} (packings paired)."]
     except ValueError:
         # the quasi-static runs crack too rarely to place their D50 in the grid: a bound
+        sudden = interval(at18, lambda x: d50(x, "cracked"))
         low = min(fractions)
         study["dynamic factor"] = dict(bound=sudden["estimate"] / low, sudden=sudden, below=low)
         md += [f"Its D50 lies below the grid (the fraction never reaches 1/2), so D50 quasi-static < "
                f"{low:g}: the sudden removal's D50 ({fmt_interval(sudden)}) is more than "
                f"{sudden['estimate'] / low:.2g} times it (lower end of its interval: "
                f"{sudden['low'] / low:.2g})."]
-    return md, qs
+    return md
 
 
 def side_studies(runs, res):
@@ -143,20 +147,22 @@ def side_studies(runs, res):
     into ``res``."""
     md = []
     at18 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 18]
-    quasi = DATA / "regime_quasistatic.csv"
+    quasi = STUDY_FILES["run-quasistatic"][1]
     if quasi.exists() and at18:
-        lines, qs = quasistatic_study(at18, quasi, res, "quasi-static")
-        md += lines
-        for t_end in (110, 200):
-            later = DATA / f"regime_quasistatic_{'long' if t_end == 110 else t_end}.csv"
+        qs = finished_runs(quasi)
+        md += quasistatic_study(at18, qs, res, "quasi-static")
+        for study in ("run-quasistatic-long", "run-quasistatic-200"):
+            later = STUDY_FILES[study][1]
             if later.exists():
-                lines, qs_later = quasistatic_study(at18, later, res, f"quasi-static to t_end {t_end}")
+                qs_later = finished_runs(later)
+                t_end = f"{float(qs_later[0]['t_end']):g}"
+                lines = quasistatic_study(at18, qs_later, res, f"quasi-static to t_end {t_end}")
                 res[f"quasi-static t_end {t_end}"] = t_end_dependence(qs, qs_later)
                 md += lines + ["", f"The quasi-static runs ended at t_end = 70 and continued to {t_end}:", "",
                                t_end_markdown(res[f"quasi-static t_end {t_end}"]).rstrip()]
-    size = DATA / "regime_size.csv"
+    size = STUDY_FILES["run-size"][1]
     if size.exists() and at18:
-        rows = [r for r in read_csv(size) if r["status"] == "ok"] + at18
+        rows = finished_runs(size) + at18
         res["size"] = scaled_d50(rows)
         md += ["", "Gap 18 at a fixed geometry, D = D_stack = m ∝ a²: D50 of cracked in units of a²", "",
                "| a | H/a | runs | D50 / a² |", "|---|---|---|---|"]
@@ -165,7 +171,7 @@ def side_studies(runs, res):
         md += ["", f"D50/a² ∝ (H/a)^p: p = {fmt_interval(res['size exponent'], 2)} (0: a strength criterion; "
                "1/2: an energy one)."]
     md += bond_form_study(runs, res)
-    long = DATA / "regime_long.csv"
+    long = STUDY_FILES["run-long"][1]
     if long.exists():
         res["t_end"] = t_end_dependence(runs, read_csv(long))
         md += ["", "The same runs ended at t_end = 70 and continued to a later t_end (the same packings and D); "
@@ -179,11 +185,11 @@ def bond_form_study(runs, res):
     """Gap 12 with the network formed below 0.98 b (run-form's table) against all bonds within
     b: D50 of "cracked" at each crack threshold, and the share of the strong runs (D >= 0.5)
     that lose a soil-soil bond, into ``res``; markdown lines."""
-    form = DATA / "regime_form.csv"
+    form = STUDY_FILES["run-form"][1]
     at12 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 12]
     if not form.exists() or not at12:
         return []
-    fr = [r for r in read_csv(form) if r["status"] == "ok"]
+    fr = finished_runs(form)
     res["bond form"] = study = {}
     md = ["", f"Gap 12 with the network formed only below 0.98 b (-var bond_form 0.98, {len(fr)} runs) "
           f"against all bonds within b ({len(at12)} runs; the same packings and D; the ensemble's runs hold "
