@@ -56,12 +56,13 @@ import numpy as np
 
 from benchlib import REPO, report_check, study_args
 from ljbreak import boundary
+from ljbreak.table import read_rows
 from ljbreak.regime_table import (THRESHOLDS, analyse, d50, flag, fmt_interval, interval, markdown, paired_ratio,
                                   predictions, scaled_d50, size_exponent, t_end_dependence, t_end_markdown)
 
 DATA = REPO / "docs" / "data"
 SWEEPS = REPO / "inputs" / "sweeps"
-RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "gap", "t_end", "dt_stack", "status", "outcome",
+RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "gap", "t_end", "dt_stack", "status", "any_bond_broken",
                "crack_outcome", "broken_soil", "broken_support", "cracks", "longest_crack",
                "longest_crack_formed", "born_near_b", "first_break_time", "first_crack_time",
                "final_sag", "peak_sag", "fragments", "broken_bonds", "work_gravity",
@@ -85,8 +86,9 @@ STUDY_FILES = {
 
 
 def read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    """A table's rows; a run table's with today's column names (ljbreak.table.read_rows: the
+    committed docs/data/regime_*.csv name any_bond_broken by its old name, outcome)."""
+    return read_rows(path)
 
 
 def finished_runs(path):

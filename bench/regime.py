@@ -8,8 +8,8 @@ Each study is one sweep file in inputs/sweeps/, run by `python -m ljbreak sweep`
 DIR/<study> (resumable: run the command again), then tabulated and drawn from its
 results.csv and series.npz. --docs writes the figures into docs/ (else into DIR).
 
-map (regime_map_small.toml): outcome (intact / cracked / broke-through, as ljbreak's
-  results.csv has it) over D x gap at the small size, 3 stage-1 seeds per cell. The
+map (regime_map_small.toml): outcome by single bonds (intact: no bond broke, cracked: some
+  did, broke-through: results.csv's crack_outcome; :func:`bond_outcome`) over D x gap at the small size, 3 stage-1 seeds per cell. The
   boundary from strength: the layer, clamped at the supports (docs/beam.md: the bonded
   support acts as a clamp 0.39 H beyond the gap edge, L = gap + 0.78 H), carries its weight
   per length w = N m g / W with the largest bending stress sigma = w L^2 / (2 H^2) at the
@@ -38,6 +38,7 @@ import time
 
 from benchlib import REPO, report_check, study_args
 from ljbreak import boundary
+from ljbreak.table import upgrade_row
 from tension import tension
 
 SWEEPS = REPO / "inputs" / "sweeps"
@@ -58,9 +59,22 @@ def run_sweep(out, study, jobs):
     return folder, time.time() - t, rc
 
 
+def bond_outcome(row):
+    """Issue 12's label of a run, by single bonds: ``intact`` (no bond broke), ``broke-through``
+    (results.csv's crack_outcome), else ``cracked`` (results.csv before issue 25 called it
+    ``outcome``)."""
+    if row.get("any_bond_broken") == "no":
+        return "intact"
+    return "broke-through" if row.get("crack_outcome") == "broke-through" else "cracked"
+
+
 def table(folder):
+    """The sweep's results.csv (old or new column names), each row with its ``outcome``
+    (:func:`bond_outcome`; a table from before issue 25 has it already)."""
     with open(folder / "results.csv", newline="") as f:
-        return [r for r in csv.DictReader(f)]
+        raw = list(csv.DictReader(f))
+    return [{**upgrade_row(r), "outcome": r.get("outcome") or
+             (bond_outcome(upgrade_row(r)) if r.get("status") == "ok" else "")} for r in raw]
 
 
 def num(row, key):

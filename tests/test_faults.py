@@ -197,7 +197,7 @@ def test_a_hand_run_deck_folder_is_analysable(tiny_weak_run, tmp_path):
     mine = json.loads((outdir / "summary.json").read_text())
     theirs = json.loads((tiny_weak_run / "summary.json").read_text())
     for key in ("t_end", "final_sag", "peak_sag", "broken_bonds", "broken_fraction", "fragments",
-                "first_break_time", "outcome", "N", "D", "a", "gap"):
+                "first_break_time", "crack_outcome", "any_bond_broken", "N", "D", "a", "gap"):
         assert mine[key] == theirs[key], key
     assert mine["H"] == pytest.approx(theirs["H"], rel=1e-5)    # the log prints it with %.6g
     # the version from the log's "lj/break v... (git ...)" line, as the sweep's from the library

@@ -34,7 +34,8 @@ def test_gpu_sweep_gives_the_cpu_table(tmp_path):
     cpu, gpu = tables["cpu"], tables["gpu"]
     assert [r["run_id"] for r in cpu] == [r["run_id"] for r in gpu]
     for c, g in zip(cpu, gpu):
-        for key in ("status", "outcome", "broken_bonds", "fragments", "first_break_time"):
+        for key in ("status", "crack_outcome", "any_bond_broken", "broken_bonds", "fragments",
+                    "first_break_time"):
             assert c[key] == g[key], (key, c[key], g[key])
         for key in ("final_sag", "peak_sag", "broken_fraction"):
             assert float(g[key]) == pytest.approx(float(c[key]), rel=1e-9, abs=1e-12), key

@@ -23,7 +23,7 @@ from test_stage2_resume import VARS, deck, whole_restart
 
 EXACT = ("N", "D", "a", "gap", "t_remove", "t_end", "broken_bonds", "broken_fraction",
          "broken_before_removal", "first_break_time", "fragments", "debris_particles",
-         "n_frames", "outcome", "plugin_version", "lammps_version")
+         "n_frames", "crack_outcome", "any_bond_broken", "plugin_version", "lammps_version")
 
 
 def cut_back(full, cut, step):

@@ -306,7 +306,7 @@ def test_cracks_and_energies_of_the_weak_run(weak):
     s = summarize_run(weak.outdir, write=False)
     assert s["broken_soil"] + s["broken_support"] == s["broken_bonds"] > 0
     assert s["longest_crack"] >= CRACK_MIN * s["H"]
-    assert s["crack_outcome"] == s["outcome"] == "broke-through"
+    assert s["crack_outcome"] == "broke-through" and s["any_bond_broken"] == "yes"
     balance = s["kinetic_end"] + s["elastic_change"] - s["released_after_removal"]
     # positions in the dump are single precision: the drop of the mean height to ~1e-6 relative
     assert s["work_gravity"] == pytest.approx(balance, rel=1e-3, abs=0.05)

@@ -1,13 +1,16 @@
-"""The ``ljbreak`` command: sweeps, post-processing, figures and reports.
+"""The ljbreak command: sweeps, post-processing, figures and reports.
 
-::
+Commands:
 
     ljbreak sweep OUT [--file sweep.toml] [--grid D=0.1,0.3] [--run "name=weak preset=weak"]
                       [--set size=small] [-j JOBS] [--np RANKS] [--gpu G] [--deck DECK]
                       [--run-timeout SECONDS] [--retry-failed] [--no-report] [--no-movie]
     ljbreak presets OUT [--size default]    the shipped parameter sets (weak, medium, strong)
     ljbreak report OUT [--times 20,40,60] [--no-movie]
-                                            figures and report.md/.html of a sweep folder
+                                            figures and report.md/.html of a sweep folder,
+                                            or of a deck's outdir run by hand (lmp -in
+                                            soil_layer.in -var outdir OUT), or of a folder
+                                            of such outdirs
     ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
     ljbreak check FILE...                   check LAMMPS dumps and logs
     ljbreak variables [--deck DECK]         the deck's overridable variables
@@ -16,10 +19,11 @@
                       [--account A] [--sbatch 'OPTS'] [--launcher auto|srun|mpirun]
                       [--resubmit [S]]      submit as a SLURM job array
 
-``ljbreak COMMAND --help`` lists every option of a command.
+"ljbreak COMMAND --help" lists every option of a command. results.csv's columns
+are explained under the report's table and in docs/python.md.
 
-Exit status: 0 all runs ok (``check``: every file whole); 1 some runs
-failed (recorded in results.csv); 2 bad input (``check``: a damaged,
+Exit status: 0 all runs ok (check: every file whole); 1 some runs
+failed (recorded in results.csv); 2 bad input (check: a damaged,
 truncated or incomplete file; message on stderr, nothing finished
 touched); 4 a file could not be
 written (a full disk, no permission: one line names it; no half-written file
@@ -208,12 +212,17 @@ def cmd_presets(args):
 
 
 def cmd_report(args):
-    from .report import make_figures, write_report
+    from .report import collect, hand_run_dirs, make_figures, write_report
 
     folder = Path(args.folder)
-    figs = make_figures(folder, times=_times(args.times), movie=not args.no_movie,
-                        log=lambda line: print(line, file=sys.stderr))
-    md, html = write_report(folder, figs)
+    log = lambda line: print(line, file=sys.stderr)  # noqa: E731
+    runs = collect(folder, log)
+    title = "ljbreak sweep report" if not hand_run_dirs(folder) else "ljbreak report of runs by hand"
+    figs = make_figures(folder, times=_times(args.times), movie=not args.no_movie, log=log,
+                        runs=runs)
+    md, html = write_report(folder, figs, title=title, runs=runs)
+    for note in figs["notes"]:
+        print(f"[ljbreak] note: {note}", file=sys.stderr)
     print(f"[ljbreak] report: {html} ({md.name})")
     return 0
 
@@ -226,39 +235,73 @@ def cmd_analyse(args):
     return 0
 
 
-def cmd_check(args):
+def _plural(n, word):
+    from .table import plural
+    return plural(n, word)
+
+
+def _check_file(path, require):
+    """One line on one file for ``check``; LJBreakInputError if it is damaged."""
     from .dumpio import read_bond_dump, scan_dump
     from .logio import read_log
 
+    head = path.read_bytes()[:4096] if path.is_file() else b""
+    if b"ITEM: ENTRIES" in head:
+        return f"{path}: local dump, {_plural(len(read_bond_dump(path)), 'frame')}"
+    if head.startswith(b"ITEM:") or path.suffix in (".lammpstrj", ".dump"):
+        index = scan_dump(path, required=("id", "x", "y", *require), constant_count=False)
+        steps = (f"step {index.steps[0]}" if index.n_frames == 1
+                 else f"steps {index.steps[0]}..{index.steps[-1]}")
+        return (f"{path}: dump, {_plural(index.n_frames, 'frame')}, {steps}, "
+                f"{_plural(index.n_atoms, 'atom')} in the first, columns {' '.join(index.columns)}")
+    log = read_log(path)
+    if not log.finished and not log.errors:
+        raise LJBreakInputError(
+            f"{path}: the log is truncated or incomplete: its runs are whole, but LAMMPS "
+            f"never printed 'Total wall time' (cut short, killed, or still going)")
+    rows = sum(len(b.data) for b in log.blocks)
+    return (f"{path}: log, LAMMPS {log.version or 'version unknown'}, "
+            f"{_plural(len(log.blocks), 'run')}, {_plural(rows, 'thermo row')}"
+            + (f", last error: {log.errors[-1]}" if log.errors else ""))
+
+
+def cmd_check(args):
     for name in args.files:
-        path = Path(name)
-        head = path.read_bytes()[:4096] if path.is_file() else b""
-        if b"ITEM: ENTRIES" in head:
-            frames = read_bond_dump(path)
-            print(f"{path}: local dump, {len(frames)} frames")
-        elif head.startswith(b"ITEM:") or path.suffix in (".lammpstrj", ".dump"):
-            index = scan_dump(path, required=("id", "x", "y", *args.require), constant_count=False)
-            print(f"{path}: dump, {index.n_frames} frames, steps {index.steps[0]}..{index.steps[-1]}, "
-                  f"{index.n_atoms} atoms in the first, columns {' '.join(index.columns)}")
-        else:
-            log = read_log(path)
-            if not log.finished and not log.errors:
-                raise LJBreakInputError(
-                    f"{path}: the log is truncated or incomplete: its runs are whole, but LAMMPS "
-                    f"never printed 'Total wall time' (cut short, killed, or still going)")
-            rows = sum(len(b.data) for b in log.blocks)
-            print(f"{path}: log, LAMMPS {log.version or 'version unknown'}, {len(log.blocks)} runs, "
-                  f"{rows} thermo rows" + (f", last error: {log.errors[-1]}" if log.errors else ""))
+        print(_check_file(Path(name), args.require))
     return 0
 
 
-def cmd_variables(args):
-    from .deckvars import deck_variables
+def variable_lines(deck):
+    """The lines of ``ljbreak variables``: name, default, what it is.
 
-    deck = args.deck or scenario.DECK
-    for v in deck_variables(deck).values():
+    A default that the deck computes shows the number it comes to at the deck's own
+    defaults (size default) and its formula in plain text; one that follows the size says
+    so; one computed from the deck's internal variables shows its formula.
+    """
+    from .deckvars import deck_variables, evaluated_defaults
+
+    variables = deck_variables(deck)
+    defaults = evaluated_defaults(variables)
+    size = variables.get("size")
+    lines = []
+    for v in variables.values():
+        d = defaults[v.name]
         note = "[set by the sweep] " if v.name in scenario.RESERVED else ""
-        print(f"{v.name:14s} {v.default:24s} {note}{v.description}")
+        shown, desc = d.value, v.description
+        scales = size is not None and "size" in d.depends_on and v.name != "scale"
+        where = f" at size {size.default}" if scales else ""
+        if d.evaluated and d.formula:
+            desc += f" (default {d.formula}: {d.value}{where}"
+            desc += ", scales with size)" if scales else ")"
+        elif d.formula:
+            shown, desc = "computed", f"{desc} (default {d.formula}, computed by the deck)"
+        lines.append(f"{v.name:14s} {shown:10s} {note}{desc}")
+    return lines
+
+
+def cmd_variables(args):
+    for line in variable_lines(args.deck or scenario.DECK):
+        print(line)
     return 0
 
 
@@ -331,8 +374,10 @@ def parser():
     s.add_argument("--size", default=None, help="the deck's size (small, default, large)")
     _sweep_options(s)
     s.set_defaults(func=cmd_presets)
-    s = sub.add_parser("report", help="figures and report of a sweep folder")
-    s.add_argument("folder", help="a sweep folder (ljbreak sweep OUT)")
+    s = sub.add_parser("report", help="figures and report of a sweep folder or of hand runs")
+    s.add_argument("folder", help="a sweep folder (ljbreak sweep OUT), a deck's outdir run by "
+                                  "hand (lmp -in soil_layer.in -var outdir DIR), or a folder "
+                                  "of such outdirs")
     _report_options(s)
     s.set_defaults(func=cmd_report)
     s = sub.add_parser("analyse", help="post-process one run folder")

@@ -8,6 +8,8 @@ beside the deck), with their defaults and any trailing ``# comment`` as the
 description.
 """
 
+import ast
+import math
 import re
 import shlex
 from dataclasses import dataclass
@@ -23,6 +25,15 @@ _INCLUDE = re.compile(r"^\s*include\s+(\S+)")
 _BESIDE = re.compile(r"^\$\{\w+\}/")
 # an include anywhere on a line, also in an if command's branch
 _ANY_INCLUDE = re.compile(r"\binclude\s+([^\s\"']+)")
+# an if branch that sets a variable by another's value: "x${size} == xsmall" ... "variable ..."
+_BRANCH_CASE = re.compile(r"[\"']x\$\{(\w+)\}\s*==\s*x(\w+)[\"']\s*(?:then\s*)?"
+                          r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
+# an immediate formula $(EXPR) or $(EXPR:FORMAT)
+_FORMULA = re.compile(r"^\$\((.*?)(?::%[^)]*)?\)$")
+_FUNCTIONS = {"abs": abs, "sqrt": math.sqrt, "exp": math.exp, "ln": math.log, "log": math.log10,
+              "sin": math.sin, "cos": math.cos, "floor": math.floor, "ceil": math.ceil,
+              "round": round}
+_OPS = {ast.Add: "+", ast.Sub: "−", ast.Mult: "×", ast.Div: "/", ast.Pow: "^"}
 
 
 @dataclass
@@ -41,6 +52,31 @@ class DeckVariable:
     name: str
     default: str
     description: str = ""
+    cases: dict = None
+
+
+@dataclass
+class DefaultValue:
+    """A variable's default as a reader wants it (:func:`evaluated_defaults`).
+
+    Attributes
+    ----------
+    value : str
+        The number it comes to at the deck's defaults (``%.10g``), the value itself when
+        it is plain, or the readable formula when the deck computes it from internal
+        variables.
+    formula : str
+        The formula in plain text (``200 × scale``), '' for a plain value.
+    depends_on : frozenset of str
+        The index variables it follows, directly or not (``size`` for one that scales).
+    evaluated : bool
+        Whether ``value`` is a number computed from the formula.
+    """
+
+    value: str
+    formula: str = ""
+    depends_on: frozenset = frozenset()
+    evaluated: bool = False
 
 
 def _logical_lines(text):
@@ -78,6 +114,7 @@ def deck_variables(deck):
         raise LJBreakInputError(f"{deck}: no such input deck")
     found = {}
     branches = {}
+    cases = {}
     seen = set()
 
     def scan(path):
@@ -88,6 +125,8 @@ def deck_variables(deck):
             code, _, comment = line.partition("#")
             for name, value in _BRANCH_VARIABLE.findall(code):
                 branches.setdefault(name, []).append(value.strip())
+            for by, case, name, value in _BRANCH_CASE.findall(code):
+                cases.setdefault(name, (by, {}))[1][case] = value.strip()
             m = _VARIABLE.match(code)
             if m and m.group(1) not in found:
                 try:
@@ -103,9 +142,117 @@ def deck_variables(deck):
 
     scan(deck.resolve())
     for name, values in branches.items():
-        found.setdefault(name, DeckVariable(name, "|".join(dict.fromkeys(values)),
-                                            "default: one of these, chosen by an if of the deck"))
+        by, table = cases.get(name, (None, {}))
+        found.setdefault(name, DeckVariable(
+            name, "|".join(dict.fromkeys(values)),
+            f"set by {by}: " + ", ".join(f"{v} at {by} {k}" for k, v in table.items())
+            if table else "default: one of these, chosen by an if of the deck",
+            cases={by: table} if table else None))
     return found
+
+
+_PRECEDENCE = {ast.Add: 1, ast.Sub: 1, ast.Mult: 2, ast.Div: 2, ast.Pow: 3}
+
+
+def _readable(node, names, outer=0, right=False):
+    """A formula's AST as plain text (``v_scale`` as ``scale``, ``PI`` as π), with the
+    parentheses it needs."""
+    if isinstance(node, ast.BinOp):
+        mine = _PRECEDENCE.get(type(node.op), 0)
+        text = f"{_readable(node.left, names, mine)} {_OPS.get(type(node.op), '?')} " \
+               f"{_readable(node.right, names, mine, right=True)}"
+        return f"({text})" if mine < outer or (right and mine == outer) else text
+    if isinstance(node, ast.UnaryOp):
+        return f"−{_readable(node.operand, names, 3)}"
+    if isinstance(node, ast.Call):
+        return f"{node.func.id}({', '.join(_readable(a, names) for a in node.args)})"
+    if isinstance(node, ast.Name):
+        names.add(node.id)
+        return "π" if node.id == "PI" else node.id.removeprefix("v_")
+    return f"{node.value:g}" if isinstance(node, ast.Constant) else "?"
+
+
+def _evaluate(node, values):
+    """The value of a formula's AST; KeyError for a variable without a number."""
+    if isinstance(node, ast.BinOp):
+        a, b = _evaluate(node.left, values), _evaluate(node.right, values)
+        return {ast.Add: a + b, ast.Sub: a - b, ast.Mult: a * b,
+                ast.Div: a / b if b else math.inf, ast.Pow: a ** b}[type(node.op)]
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        return -_evaluate(node.operand, values)
+    if isinstance(node, ast.Call) and node.func.id in _FUNCTIONS:
+        return _FUNCTIONS[node.func.id](*[_evaluate(a, values) for a in node.args])
+    if isinstance(node, ast.Name):
+        return math.pi if node.id == "PI" else values[node.id.removeprefix("v_")]
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+        return node.value
+    raise KeyError(ast.dump(node))
+
+
+def _number(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+def evaluated_defaults(variables):
+    """Every variable's default as a reader wants it: ``$(200*v_scale:%.10g)`` comes to 200
+    at the deck's defaults (size default), a formula of internal variables stays a formula.
+
+    Parameters
+    ----------
+    variables : dict of str to DeckVariable
+        :func:`deck_variables`' answer.
+
+    Returns
+    -------
+    dict of str to DefaultValue
+        In the order of ``variables``.
+    """
+    out = {}
+
+    def resolve(name, busy=()):
+        if name not in out:
+            if name not in variables or name in busy:
+                return None
+            out[name] = _default(variables[name], lambda n: resolve(n, (*busy, name)))
+        return out[name]
+
+    for name in variables:
+        resolve(name)
+    return {name: out[name] for name in variables}
+
+
+def _default(v, resolve):
+    """:class:`DefaultValue` of one variable; ``resolve(name)`` gives another's."""
+    if v.cases:  # set by another variable's value: the value at that one's default
+        ((by, table),) = v.cases.items()
+        chosen = table.get(getattr(resolve(by), "value", None))
+        return DefaultValue(chosen or v.default, depends_on=frozenset({by}),
+                            evaluated=chosen is not None)
+    m = _FORMULA.match(v.default)
+    if not m:
+        return DefaultValue(v.default)
+    try:
+        tree = ast.parse(m.group(1).replace("^", "**"), mode="eval").body
+    except SyntaxError:
+        return DefaultValue(v.default)
+    names = set()
+    formula = _readable(tree, names)
+    used = [n.removeprefix("v_") for n in names if n != "PI"]
+    values, deps = {}, set(used)
+    for n in used:
+        d = resolve(n)
+        if d is not None:
+            deps |= d.depends_on
+            if _number(d.value) is not None:
+                values[n] = _number(d.value)
+    try:
+        value = _evaluate(tree, values)
+    except (KeyError, ValueError, OverflowError, ZeroDivisionError, TypeError):
+        return DefaultValue(formula, formula, frozenset(deps))
+    return DefaultValue(f"{value:.10g}", formula, frozenset(deps), True)
 
 
 def deck_files(deck):

@@ -13,7 +13,18 @@ because the analyses need the deck's own coordinates and time:
 * it moves every frame so that the box's lower corner is the origin; with a
   shrink-wrapped box that shift changes from frame to frame, which would
   read as motion. A transformation adds the corner back.
-* its ``time`` is ``step * dt``; the transformation adds ``time_offset``.
+* its ``time`` is ``step * dt`` with ``dt`` 1 (and a warning, "set to 1.0 ps") unless told:
+  a LAMMPS text dump carries the step, not the time (``dump_modify time yes`` adds an
+  ``ITEM: TIME`` that this MDAnalysis reader cannot read). :func:`open_dump` passes the
+  run's timestep, by default the last ``timestep`` command of the ``log.lammps`` beside the
+  dump (:func:`log_timestep`; the deck's stage 2, whose step 0 is t = 0), and the
+  transformation adds ``time_offset``.
+
+Units: ``ts.time`` (and every analysis's ``results.time``) is then the simulation time in
+LJ units, t = 0 at step 0 (the start of stage 2 in the deck's dumps); ``ts.data["step"]``
+is the step; ``u.trajectory.dt`` is the timestep (MDAnalysis's "dt" of this reader), not
+the time between frames; ``u.trajectory.units["time"]`` is None: nothing is converted, and
+no time is in ps. Lengths are in the bond length scale, as the deck writes them.
 
 Extra columns (damage, ...) are in ``ts.data[name]``, by their header name.
 
@@ -138,23 +149,27 @@ def frames(path, read=True, item=None):
                 columns = cols
             elif cols != columns:
                 raise _bad(path, f"the columns change at step {step}")
-            rows = [f.readline() for _ in range(n)]
-            done = sum(1 for r in rows if r.endswith(b"\n"))
-            if done < n - 1 or (n and not rows[-1]):
-                raise _bad(path, f"truncated at step {step}: {done} of {n} lines")
-            if n and len(rows[-1].split()) != len(cols):
-                raise _bad(path, f"truncated at step {step}: the last line is incomplete")
-            data = None
-            if read:
-                try:
-                    data = (np.loadtxt(rows, ndmin=2, dtype=float) if n
-                            else np.zeros((0, len(cols))))
-                except ValueError as err:
-                    raise _bad(path, f"step {step}: unreadable line ({err})") from None
+            data = _frame_rows(f, path, step, n, len(cols), read)
             yield Frame(step, box, cols, offset, n, data)
             count += 1
     if not count:
         raise _bad(path, "the dump file holds no frame")
+
+
+def _frame_rows(f, path, step, n, n_columns, read):
+    """The ``n`` rows of a frame from ``f``, checked whole; parsed when ``read`` (else None)."""
+    rows = [f.readline() for _ in range(n)]
+    done = sum(1 for r in rows if r.endswith(b"\n"))
+    if done < n - 1 or (n and not rows[-1]):
+        raise _bad(path, f"truncated at step {step}: {done} of {n} line{'' if n == 1 else 's'}")
+    if n and len(rows[-1].split()) != n_columns:
+        raise _bad(path, f"truncated at step {step}: the last line is incomplete")
+    if not read:
+        return None
+    try:
+        return np.loadtxt(rows, ndmin=2, dtype=float) if n else np.zeros((0, n_columns))
+    except ValueError as err:
+        raise _bad(path, f"step {step}: unreadable line ({err})") from None
 
 
 def read_frames(path, item=None):
@@ -255,6 +270,33 @@ def scan_dump(path, required=("id", "x", "y"), constant_count=True):
     return index
 
 
+_TIMESTEP = re.compile(rb"^\s*timestep\s+([-+0-9.eE]+)\s*$", re.M)
+
+
+def log_timestep(dump_path, log_name="log.lammps"):
+    """The timestep of the last ``timestep`` command that LAMMPS echoed into the log beside
+    a dump (the deck's stage-2 ``dt``), or None without one.
+
+    Parameters
+    ----------
+    dump_path : str or os.PathLike
+    log_name : str
+
+    Returns
+    -------
+    float or None
+    """
+    log = Path(dump_path).parent / log_name
+    try:
+        found = _TIMESTEP.findall(log.read_bytes())
+    except OSError:
+        return None
+    try:
+        return float(found[-1]) if found else None
+    except ValueError:
+        return None
+
+
 class _DeckFrame:
     """MDAnalysis transformation: the deck's coordinates (box corner back) and time."""
 
@@ -268,7 +310,7 @@ class _DeckFrame:
         return ts
 
 
-def open_dump(path, dt=1.0, time_offset=0.0, extra=("damage",), required=("id", "x", "y", "z"),
+def open_dump(path, dt=None, time_offset=0.0, extra=("damage",), required=("id", "x", "y", "z"),
               mass=1.0):
     """Open a per-atom dump as an MDAnalysis universe in the deck's coordinates and time.
 
@@ -276,8 +318,9 @@ def open_dump(path, dt=1.0, time_offset=0.0, extra=("damage",), required=("id", 
     ----------
     path : str or os.PathLike
         The dump file: ``id x y z`` and a constant atom set.
-    dt : float
-        The deck's timestep: ``ts.time = step * dt + time_offset``.
+    dt : float, optional
+        The deck's timestep: ``ts.time = step * dt + time_offset``, in LJ time units.
+        Default: :func:`log_timestep` (the log beside the dump); without a log, an error.
     time_offset : float
         Time of step 0.
     extra : sequence of str
@@ -297,9 +340,15 @@ def open_dump(path, dt=1.0, time_offset=0.0, extra=("damage",), required=("id", 
     Raises
     ------
     LJBreakInputError
-        See :func:`scan_dump`.
+        See :func:`scan_dump`; or no ``dt`` and no log beside the dump to take it from.
     """
     import MDAnalysis as mda
+    if dt is None:
+        dt = log_timestep(path)
+        if dt is None:
+            raise _bad(path, "no timestep: the dump holds steps, not times, and there is no "
+                             "log.lammps with a timestep command beside it; pass dt= (the "
+                             "run's timestep, ljbreak.runparams.RunParams.dt)")
     index = scan_dump(path, required=tuple(dict.fromkeys([*required, "id", "x", "y", "z"])))
     found = {}
     for meaning in extra:
@@ -312,6 +361,7 @@ def open_dump(path, dt=1.0, time_offset=0.0, extra=("damage",), required=("id", 
         u = mda.Universe(str(index.path), format="LAMMPSDUMP", dt=dt,
                          lammps_coordinate_convention="unscaled",
                          additional_columns=list(found.values()))
+    u.trajectory.units["time"] = None    # LJ time: nothing to convert (not ps)
     u.trajectory.add_transformations(_DeckFrame(index, float(time_offset)))
     if not hasattr(u.atoms, "masses"):
         u.add_TopologyAttr("masses")

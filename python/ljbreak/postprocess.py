@@ -9,7 +9,8 @@ checks that they are whole, reads the stage-2 thermo data from the log
 
 * ``summary.json``: status, parameters, the table's numbers (final and peak
   sag, broken-bond fraction, fragment count, time of first break, wall
-  time, LAMMPS and plugin versions), and a one-word outcome;
+  time, LAMMPS and plugin versions), the outcome by cracks (``crack_outcome``)
+  and whether any bond broke (``any_bond_broken``, yes/no);
 * ``series.npz``: the analysis results (:class:`ljbreak.series.RunResults`),
   which the figures and the report draw.
 
@@ -100,30 +101,26 @@ def check_dump_end(path, last_time, t_end, dump_dt, dt):
             f"to another run; not analysed")
 
 
-def outcome(summary):
-    """A one-word verdict: ``broke-through``, ``cracked`` or ``intact``.
-
-    ``broke-through``: the soil fell apart into several fragments and the
-    midspan dropped more than the layer is thick; ``cracked``: some bonds
-    broke; ``intact``: none did.
-    """
-    if summary.get("broken_bonds", 0) == 0:
-        return "intact"
-    if summary.get("fragments", 1) >= 2 and summary.get("final_sag", 0) > summary.get("H", np.inf):
-        return "broke-through"
-    return "cracked"
+def broke_through(summary):
+    """Whether the soil fell apart into several fragments and the midspan dropped more than
+    the layer is thick (bonds broke, ``fragments >= 2`` and ``final_sag > H``)."""
+    return (summary.get("broken_bonds", 0) > 0 and summary.get("fragments", 1) >= 2
+            and summary.get("final_sag", 0) > summary.get("H", np.inf))
 
 
 def crack_outcome(summary, min_length=CRACK_MIN):
-    """``broke-through``, ``cracked`` or ``intact`` by cracks, not single bonds.
+    """The run's outcome (the ``crack_outcome`` column): ``broke-through``, ``cracked`` or
+    ``intact``, by cracks, not single bonds.
 
-    ``cracked``: the longest crack of broken soil-soil bonds (:mod:`ljbreak.cracks`) is at
-    least ``min_length`` H long; broke-through as :func:`outcome`; None without the bonds dump.
+    ``broke-through``: :func:`broke_through`; ``cracked``: the longest crack of broken
+    soil-soil bonds (:mod:`ljbreak.cracks`) is at least ``min_length`` H long; ``intact``:
+    neither. Without the bonds dump (no ``longest_crack``) a run that did not break through
+    gets None: no verdict. Whether any bond at all broke is ``any_bond_broken``, apart.
     """
+    if broke_through(summary):
+        return "broke-through"
     if summary.get("longest_crack") is None:
         return None
-    if outcome(summary) == "broke-through":
-        return "broke-through"
     return "cracked" if summary["longest_crack"] >= min_length * summary["H"] else "intact"
 
 
@@ -218,8 +215,11 @@ def obstacle(path, p, logs):
     for log in logs:
         m = re.search(scenario.REMOVED_LINE, log.path.read_text(errors="replace"), re.M)
         if m and int(m.group(1)) != int(removed.sum()):
-            raise LJBreakInputError(f"{path}: {int(removed.sum())} obstacle particles lie within "
-                                    f"gap/2 of xmid, but the log says {m.group(1)} were removed")
+            n = int(removed.sum())
+            raise LJBreakInputError(
+                f"{path}: {n} obstacle {'particle lies' if n == 1 else 'particles lie'} within "
+                f"gap/2 of xmid, but the log says {m.group(1)} "
+                f"{'was' if m.group(1) == '1' else 'were'} removed")
     return x, y, removed, frame["id"].astype(np.int64)
 
 
@@ -348,8 +348,8 @@ def summarize_run(run_dir, write=True):
         **numbers,
         **removal_energies(th, after_removal(logs, p), p, numbers.get("work_gravity")),
     }
-    summary["outcome"] = outcome(summary)
     summary["crack_outcome"] = crack_outcome(summary)
+    summary["any_bond_broken"] = "yes" if summary["broken_bonds"] > 0 else "no"
     if write:
         results.save(run_dir / layout.SERIES)
         _write_json(run_dir / layout.SUMMARY, summary)

@@ -3,25 +3,141 @@
 
 Everything goes into the sweep folder: ``figures/`` (PNG, a GIF), then the
 two report files, which refer to the figures by relative paths.
+
+A deck run by hand (``lmp -in soil_layer.in -var outdir DIR``) gets the same report: DIR
+(a folder with the deck's outputs: ``COMPLETED``, ``log.lammps``) is a one-run report, a
+folder of several such outdirs one row and one set of figures per outdir. Each is
+analysed first where it has no ``summary.json`` and ``series.npz`` yet (as ``ljbreak
+analyse DIR`` does), and its ``results.csv`` is written next to the report.
 """
 
 import html
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import figures, layout
-from .fileio import write_atomic
+from . import figures, layout, scenario
+from .errors import LJBreakInputError
+from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
 from .sweep import Sweep
-from .table import read_table
+from .table import GLOSSARY, METRICS, _cell, plural, read_table, write_table
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",
-           "fragments", "first_break_time", "outcome", "wall_time")
+           "fragments", "first_break_time", "crack_outcome", "any_bond_broken", "wall_time")
+#: The deck's variables a hand run's table shows (from its log's parameter line).
+HAND_RUN_PARAMS = ("preset", "size", "D", "gap", "seed")
 
 
-def make_figures(folder, times=None, movie=True, log=print):
-    """Draw every figure of a sweep folder.
+@dataclass
+class Runs:
+    """What a report draws: the runs of a sweep folder, or the outdirs of hand runs.
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+    entries : list of (str, pathlib.Path, dict or None)
+        Run ID, run folder (with ``series.npz``) and summary (None: not finished).
+    rows : list of dict
+        The results table.
+    intro : list
+        The report's first blocks after its title (see :func:`sections`).
+    """
+
+    folder: Path
+    entries: list
+    rows: list
+    intro: list = field(default_factory=list)
+
+
+def is_outdir(folder):
+    """Whether ``folder`` is a soil-layer deck's outdir (its completion marker or its log)."""
+    folder = Path(folder)
+    return (folder / scenario.MARKER).is_file() or (folder / scenario.LOG).is_file()
+
+
+def hand_run_dirs(folder):
+    """The hand-run outdirs a report of ``folder`` draws: the folder itself if it is one,
+    else its subfolders that are; none for a sweep folder (its ``sweep.json``)."""
+    folder = Path(folder)
+    if not folder.is_dir() or (folder / layout.MANIFEST).is_file():
+        return []
+    if is_outdir(folder):
+        return [folder]
+    return sorted(d for d in folder.iterdir() if d.is_dir() and is_outdir(d))
+
+
+def _analysed(outdir, log):
+    """The summary of a hand-run outdir, analysing it first where needed (a failure is
+    recorded as a failed run, not raised)."""
+    from .postprocess import summarize_run
+
+    summary = read_json(outdir / layout.SUMMARY, default=None, corrupt=None)
+    marker = outdir / scenario.MARKER
+    fresh = (isinstance(summary, dict) and summary.get("status") == "ok"
+             and (outdir / layout.SERIES).is_file() and marker.is_file()
+             and (outdir / layout.SUMMARY).stat().st_mtime >= marker.stat().st_mtime)
+    if fresh:
+        return summary
+    try:
+        summary = summarize_run(outdir)
+    except LJBreakInputError as err:
+        return {"status": "failed", "reason": str(err)}
+    log(f"[report] analysed {outdir} (summary.json, series.npz)")
+    return summary
+
+
+def _hand_runs(folder, outdirs, log):
+    entries, rows = [], []
+    for d in outdirs:
+        summary = _analysed(d, log)
+        logged = scenario.logged_parameters(d / scenario.LOG)
+        row = {"run_id": d.name, "name": d.name, "status": summary.get("status")}
+        row.update({k: logged.get(k, "") for k in HAND_RUN_PARAMS})
+        row.update({k: _cell(summary.get(k)) for k in METRICS})
+        row["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
+        rows.append(row)
+        entries.append((d.name, d, summary))
+    write_table(folder / layout.TABLE, rows)
+    intro = [("p", f"{plural(len(outdirs), 'run')} of the deck by hand (lmp -in soil_layer.in "
+                   f"-var outdir DIR): {', '.join(str(d) for d in outdirs)}; report written "
+                   f"{time.strftime('%Y-%m-%d %H:%M')}.")]
+    return Runs(folder, entries, rows, intro)
+
+
+def collect(folder, log=print):
+    """The :class:`Runs` of a sweep folder or of hand-run outdirs (:func:`hand_run_dirs`).
+
+    Raises
+    ------
+    LJBreakInputError
+        Neither (from :meth:`ljbreak.sweep.Sweep.open`: no sweep.json, a damaged one, ...).
+    """
+    folder = Path(folder)
+    outdirs = hand_run_dirs(folder)
+    if outdirs:
+        return _hand_runs(folder, outdirs, log)
+    try:
+        sweep = Sweep.open(folder)
+    except LJBreakInputError as err:
+        if folder.is_dir() and not (folder / layout.MANIFEST).exists():
+            raise LJBreakInputError(
+                f"{err}; nor is it a deck's outdir run by hand (no {scenario.MARKER} or "
+                f"{scenario.LOG} in it or in a folder in it)") from None
+        raise
+    rows = read_table(folder / layout.TABLE)
+    manifest = sweep.recorded
+    intro = [("code_p", "Deck ", manifest["deck"],
+              f" (sha256 {manifest['deck_sha256'][:12]}), {plural(len(rows), 'run')}, "
+              f"{plural(manifest.get('nprocs', 1), 'MPI rank')} each; report written "
+              f"{time.strftime('%Y-%m-%d %H:%M')}.")]
+    entries = [(r.run_id, sweep.run_dir(r), sweep.summary(r)) for r in sweep.runs]
+    return Runs(folder, entries, rows, intro)
+
+
+def make_figures(folder, times=None, movie=True, log=print, runs=None):
+    """Draw every figure of a sweep folder (or of hand-run outdirs, :func:`collect`).
 
     Parameters
     ----------
@@ -32,6 +148,8 @@ def make_figures(folder, times=None, movie=True, log=print):
         Also write a GIF of the first finished run (when Pillow is there).
     log : callable
         Receives one line per figure.
+    runs : Runs, optional
+        :func:`collect`'s answer for ``folder`` (default: collected now).
 
     Returns
     -------
@@ -40,50 +158,50 @@ def make_figures(folder, times=None, movie=True, log=print):
         (title, path); ``notes``: list of str.
     """
     folder = Path(folder)
+    runs = collect(folder, log) if runs is None else runs
     out = {"sweep": [], "runs": {}, "notes": []}
-    ok = []
-    sweep = Sweep.open(folder)
-    for r in sweep.runs:
-        rd = sweep.run_dir(r)
-        if (sweep.summary(r) or {}).get("status") == "ok":
-            ok.append((r, figures.Run(rd)))      # each run's results loaded once
+    ok = [(rid, figures.Run(rd)) for rid, rd, s in runs.entries   # each run's results loaded once
+          if (s or {}).get("status") == "ok"]
     if not ok:
         out["notes"].append("no run finished successfully: no figures")
         return out
     fig_dir = folder / layout.FIGURES
-    runs = [run for _, run in ok]
+    drawn = [run for _, run in ok]
 
     def add(where, title, path):
         where.append((title, path))
         log(f"[report] {path.relative_to(folder)}")
 
     add(out["sweep"], "Layer across the sweep, coloured by damage",
-        figures.sweep_panels(runs, fig_dir / "sweep-damage.png", times, "damage"))
+        figures.sweep_panels(drawn, fig_dir / "sweep-damage.png", times, "damage"))
     add(out["sweep"], "Layer across the sweep, coloured by displacement",
-        figures.sweep_panels(runs, fig_dir / "sweep-displacement.png", times, "displacement"))
+        figures.sweep_panels(drawn, fig_dir / "sweep-displacement.png", times, "displacement"))
     add(out["sweep"], "Midspan sag and broken bonds against time",
-        figures.curves(runs, fig_dir / "curves.png", runs[0].results.t_remove))
-    for r, run in ok:
-        mine = out["runs"].setdefault(r.run_id, [])
-        base = fig_dir / r.run_id
-        add(mine, "Snapshots, damage",
-            figures.snapshot_panels(run, base / "snapshots-damage.png", times, "damage"))
-        add(mine, "Snapshots, displacement",
-            figures.snapshot_panels(run, base / "snapshots-displacement.png", times, "displacement"))
-        add(mine, "Damage map (final frame)", figures.damage_map(run, base / "damage-map.png"))
-        add(mine, "Profile of the deformed layer", figures.profile_plot(run, base / "profile.png"))
-        add(mine, "Energy budget", figures.energy_plot(run, base / "energy.png"))
+        figures.curves(drawn, fig_dir / "curves.png", drawn[0].results.t_remove))
+    for rid, run in ok:
+        _run_figures(run, fig_dir / rid, times, lambda t, p, m=out["runs"].setdefault(rid, []):
+                     add(m, t, p))
     if movie:
-        r, run = ok[0]
-        gif = figures.movie(run, fig_dir / r.run_id / "movie.gif")
+        rid, run = ok[0]
+        gif = figures.movie(run, fig_dir / rid / "movie.gif")
         if gif is None:
             out["notes"].append("movie skipped: matplotlib has no Pillow writer here")
         else:
-            add(out["runs"][r.run_id], "Movie", gif)
+            add(out["runs"][rid], "Movie", gif)
     return out
 
 
-def sections(folder, figs, title):
+def _run_figures(run, base, times, add):
+    add("Snapshots, damage",
+        figures.snapshot_panels(run, base / "snapshots-damage.png", times, "damage"))
+    add("Snapshots, displacement",
+        figures.snapshot_panels(run, base / "snapshots-displacement.png", times, "displacement"))
+    add("Damage map (final frame)", figures.damage_map(run, base / "damage-map.png"))
+    add("Profile of the deformed layer", figures.profile_plot(run, base / "profile.png"))
+    add("Energy budget", figures.energy_plot(run, base / "energy.png"))
+
+
+def sections(folder, figs, title, runs=None):
     """The report's content once, as blocks that :func:`to_markdown` and :func:`to_html` render.
 
     Each block is ``(kind, ...)``: ``("h", level, text)``, ``("p", text)``,
@@ -92,20 +210,15 @@ def sections(folder, figs, title):
     ``("image", title, relative path)``, ``("note", text)``.
     """
     folder = Path(folder)
-    rows = read_table(folder / layout.TABLE)
-    manifest = Sweep.open(folder).recorded
-    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS)
-              and c not in ("lammps_version", "plugin_version")] if rows else []
+    runs = collect(folder) if runs is None else runs
+    rows = runs.rows
+    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS, *METRICS)] if rows else []
     cols = ["name", *params, *COLUMNS[1:]]
     versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
                        if r.get("status") == "ok"})
     rel = lambda p: str(Path(p).relative_to(folder))  # noqa: E731
     failed = [r for r in rows if r["status"] != "ok"]
-    out = [("h", 1, title),
-           ("code_p", "Deck ", manifest["deck"],
-            f" (sha256 {manifest['deck_sha256'][:12]}), {len(rows)} runs, "
-            f"{manifest.get('nprocs', 1)} MPI rank(s) each; report written "
-            f"{time.strftime('%Y-%m-%d %H:%M')}.")]
+    out = [("h", 1, title), *runs.intro]
     out += [("p", f"LAMMPS {lv}, lj/break plugin {pv}.") for lv, pv in versions]
     out += [("p", "Units: LJ (lengths of the bond length scale, energies of D, dimensionless "
                   "time, t = 0 at the start of stage 2). Sag: drop of the midspan, positive down. "
@@ -113,7 +226,11 @@ def sections(folder, figs, title):
                   f"intact bonds."),
             ("h", 2, "Results"),
             ("table", cols, [[str(r.get(c, "")) for c in cols] for r in rows]),
-            ("link_p", "The full table: ", layout.TABLE, ".")]
+            ("p", "The columns:"),
+            ("items", [(c, GLOSSARY.get(c, "the run's -var value of this deck variable"))
+                       for c in cols]),
+            ("link_p", "The full table (every column explained in docs/python.md): ",
+             layout.TABLE, ".")]
     if failed:
         out += [("h", 2, "Runs that did not finish"),
                 ("items", [(r["run_id"], f"{r['status']}: {r.get('reason', '')}") for r in failed])]
@@ -188,7 +305,7 @@ def to_html(blocks, title):
     return "\n".join(h) + "\n"
 
 
-def write_report(folder, figs=None, title="ljbreak sweep report"):
+def write_report(folder, figs=None, title="ljbreak sweep report", runs=None):
     """Write ``report.md`` and ``report.html`` for a sweep folder.
 
     Parameters
@@ -197,6 +314,8 @@ def write_report(folder, figs=None, title="ljbreak sweep report"):
     figs : dict, optional
         :func:`make_figures` output (default: draw them now).
     title : str
+    runs : Runs, optional
+        :func:`collect`'s answer for ``folder`` (default: collected now).
 
     Returns
     -------
@@ -204,8 +323,9 @@ def write_report(folder, figs=None, title="ljbreak sweep report"):
         ``(report.md, report.html)``.
     """
     folder = Path(folder)
-    figs = make_figures(folder) if figs is None else figs
-    blocks = sections(folder, figs, title)
+    runs = collect(folder) if runs is None else runs
+    figs = make_figures(folder, runs=runs) if figs is None else figs
+    blocks = sections(folder, figs, title, runs)
     md_path, html_path = folder / layout.REPORT_MD, folder / layout.REPORT_HTML
     write_atomic(md_path, to_markdown(blocks))
     write_atomic(html_path, to_html(blocks, title))

@@ -1,4 +1,11 @@
-"""The results table of a sweep (``results.csv``): its columns, written and read here."""
+"""The results table of a sweep (``results.csv``): its columns, written and read here.
+
+:data:`GLOSSARY` says what every column holds (the report prints it under its table,
+docs/python.md lists it). Tables written before issue 25 named ``any_bond_broken``
+``outcome`` (intact / cracked / broke-through, "cracked" as soon as one bond broke);
+:func:`upgrade_row` reads them with today's names (:data:`RENAMED`), so every reader of a
+run table (``read_table``, ``read_rows``, bench/ensemble.py, bench/regime.py) takes both.
+"""
 
 import csv
 import io
@@ -9,12 +16,93 @@ from .fileio import write_atomic
 
 #: Columns of results.csv after the parameters.
 METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragments",
-           "first_break_time", "outcome", "crack_outcome", "broken_soil", "broken_support",
-           "cracks", "longest_crack", "longest_crack_formed", "born_near_b", "first_crack_time",
-           "work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
+           "first_break_time", "crack_outcome", "any_bond_broken", "broken_soil",
+           "broken_support", "cracks", "longest_crack", "longest_crack_formed", "born_near_b",
+           "first_crack_time", "work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
            "released_after_removal", "fracture_work", "a", "m", "W", "H", "N", "g", "dt_stack",
            "t_end",
            "wall_time", "lammps_version", "plugin_version")
+
+#: What each column of results.csv holds (LJ units: lengths in the bond length scale, energies
+#: in D, time dimensionless with t = 0 at the start of stage 2). The parameter columns between
+#: ``status`` and the metrics are the run's ``-var`` values.
+GLOSSARY = {
+    "run_id": "the run's folder under runs/",
+    "name": "the run's label (name= of --run, else its variables)",
+    "status": "ok, failed, or pending (not finished yet)",
+    "final_sag": "drop of the midspan at t_end (length, positive down)",
+    "peak_sag": "largest drop of the midspan after the removal",
+    "broken_fraction": "broken bonds / bonds formed at t = 0",
+    "broken_bonds": "bonds broken by t_end (the plugin's exact count)",
+    "fragments": "clusters of at least 3 soil particles joined by intact bonds, at t_end",
+    "first_break_time": "time of the first broken bond (empty: none broke)",
+    "crack_outcome": "THE outcome: broke-through (several fragments and a final sag larger "
+                     "than H), cracked (a crack of broken soil-soil bonds at least H/4 long), "
+                     "else intact; empty without the bonds dump (dump_bonds no) unless it "
+                     "broke through",
+    "any_bond_broken": "yes if at least one bond broke (a bond born near b breaks under any "
+                       "load, so yes is not a crack; see crack_outcome), else no",
+    "broken_soil": "broken soil-soil bonds at t_end",
+    "broken_support": "broken soil-obstacle bonds at t_end (the layer peeling off its supports)",
+    "cracks": "cracks (connected sets of broken soil-soil bonds) at t_end",
+    "longest_crack": "length of the longest crack at t_end (length; one broken bond is a)",
+    "longest_crack_formed": "longest_crack without the bonds born longer than 0.98 b",
+    "born_near_b": "soil-soil bonds born longer than 0.98 b (left out of longest_crack_formed)",
+    "first_crack_time": "time a crack first reached H/4 (empty: never)",
+    "work_gravity": "work of gravity on the soil from t_remove to t_end (D)",
+    "elastic_change": "change of the pair (elastic) energy from t_remove to t_end (D)",
+    "kinetic_end": "kinetic energy at t_end (D)",
+    "kinetic_peak": "largest kinetic energy after the removal (D)",
+    "released_after_removal": "energy released by the bonds broken after the removal (D)",
+    "fracture_work": "bonds broken after the removal times the work to break one from rest (D)",
+    "a": "equilibrium distance (bond length)", "m": "particle mass",
+    "W": "width of the periodic window", "H": "thickness of the layer (whole rows)",
+    "N": "soil particles", "g": "gravity of stage 2", "dt_stack": "stage-1 time step",
+    "t_end": "end time of stage 2",
+    "wall_time": "seconds the run took (both stages)",
+    "lammps_version": "LAMMPS version of the run", "plugin_version": "lj/break plugin version",
+    "reason": "why a run failed (empty when ok)",
+}
+
+#: Old column name -> (today's name, the old value -> today's).
+RENAMED = {"outcome": ("any_bond_broken", lambda v: "" if v == "" else
+                       ("no" if v == "intact" else "yes"))}
+
+
+def plural(n, word, words=None):
+    """``"1 run"``, ``"2 runs"``: ``n`` and the word in the number it needs (``words``:
+    an irregular plural)."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
+def upgrade_row(row):
+    """A row of a run table with today's column names (:data:`RENAMED`); a new dict.
+
+    Parameters
+    ----------
+    row : dict of str to str
+        As ``csv.DictReader`` gives it, from a table of any age.
+
+    Returns
+    -------
+    dict of str to str
+        The old columns renamed and their values converted; a row that has today's
+        column already keeps it.
+    """
+    out = {}
+    for key, value in row.items():
+        new, convert = RENAMED.get(key, (key, None))
+        if convert is None:
+            out[key] = value
+        elif new not in row:
+            out[new] = convert(value)
+    return out
+
+
+def read_rows(path):
+    """Every row of a run table (results.csv, docs/data/regime_*.csv), :func:`upgrade_row`-ed."""
+    with open(path, newline="") as f:
+        return [upgrade_row(r) for r in csv.DictReader(f)]
 
 
 def rows(runs, summaries):
@@ -70,8 +158,7 @@ def read_table(path):
     if not path.is_file():
         raise LJBreakInputError(f"{path}: no results table (has the sweep run?)")
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
+        rows = read_rows(path)
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise LJBreakInputError(f"{path}: unreadable results table ({err}); rerun the sweep's "
                                 f"command, which rewrites it") from None
