@@ -16,12 +16,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import figures, layout, scenario
+from . import figures, layout, scenario, table
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
 from .sweep import Sweep
-from .table import GLOSSARY, METRICS, _cell, plural, read_table, write_table
+from .table import GLOSSARY, METRICS, plural, read_table, write_table
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",
@@ -93,11 +93,8 @@ def _hand_runs(folder, outdirs, log):
     for d in outdirs:
         summary = _analysed(d, log)
         logged = scenario.logged_parameters(d / scenario.LOG)
-        row = {"run_id": d.name, "name": d.name, "status": summary.get("status")}
-        row.update({k: logged.get(k, "") for k in HAND_RUN_PARAMS})
-        row.update({k: _cell(summary.get(k)) for k in METRICS})
-        row["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
-        rows.append(row)
+        rows.append(table.row(d.name, d.name, {k: logged.get(k, "") for k in HAND_RUN_PARAMS},
+                              summary))
         entries.append((d.name, d, summary))
     write_table(folder / layout.TABLE, rows)
     intro = [("p", f"{plural(len(outdirs), 'run')} of the deck by hand (lmp -in soil_layer.in "

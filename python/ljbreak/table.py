@@ -1,8 +1,9 @@
 """The results table of a sweep (``results.csv``): its columns, written and read here.
 
 :data:`GLOSSARY` says what every column holds (the report prints it under its table,
-docs/python.md lists it). Tables written before issue 25 named ``any_bond_broken``
-``outcome`` (intact / cracked / broke-through, "cracked" as soon as one bond broke);
+docs/python.md lists it). Older tables (the committed docs/data/regime_*.csv among them)
+named ``any_bond_broken`` ``outcome`` (intact / cracked / broke-through, "cracked" as soon as
+one bond broke);
 :func:`upgrade_row` reads them with today's names (:data:`RENAMED`), so every reader of a
 run table (``read_table``, ``read_rows``, bench/ensemble.py, bench/regime.py) takes both.
 """
@@ -117,14 +118,25 @@ def rows(runs, summaries):
     params = []
     for r in runs:
         params += [k for k in r.vars if k not in params]
-    out = []
-    for r, s in zip(runs, summaries):
-        s = s or {"status": "pending"}
-        row = {"run_id": r.run_id, "name": r.name, "status": s.get("status")}
-        row.update({k: r.vars.get(k, "") for k in params})
-        row.update({k: _cell(s.get(k)) for k in METRICS})
-        row["reason"] = s.get("reason", "") if s.get("status") != "ok" else ""
-        out.append(row)
+    return [row(r.run_id, r.name, {k: r.vars.get(k, "") for k in params}, s)
+            for r, s in zip(runs, summaries)]
+
+
+def row(run_id, name, params, summary):
+    """One row of the table: the run, its parameter columns, its metrics.
+
+    Parameters
+    ----------
+    run_id, name : str
+    params : dict of str to str
+        The parameter columns, in their order.
+    summary : dict or None
+        The run's summary (None: not finished).
+    """
+    summary = summary or {"status": "pending"}
+    out = {"run_id": run_id, "name": name, "status": summary.get("status"), **params}
+    out.update({k: _cell(summary.get(k)) for k in METRICS})
+    out["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
     return out
 
 
