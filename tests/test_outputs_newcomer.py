@@ -188,8 +188,8 @@ def test_synthetic_dump_time_from_the_log_beside_it(tmp_path):
     x = rng.uniform(0, 10, (3, 20, 2))
     steps = [0, 400, 800]
     write_dump(tmp_path / "frames.lammpstrj", steps, x, [[-1, 11], [-1, 11], [-0.5, 0.5]])
-    (tmp_path / "log.lammps").write_text("timestep     ${dt_stack}\ntimestep     0.02\n"
-                                         "timestep     ${dt}\ntimestep     0.0025\nrun 800\n")
+    (tmp_path / "log.lammps").write_text("soil_layer: parameters: D=1 dt_stack=0.02 dt=0.0025 "
+                                         "g=0.01\ntimestep     0.02\nrun 800\n")
     from ljbreak.dumpio import log_timestep, open_dump
     assert log_timestep(tmp_path / "frames.lammpstrj") == 0.0025
     with warnings.catch_warnings():

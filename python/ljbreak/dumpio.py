@@ -16,8 +16,8 @@ because the analyses need the deck's own coordinates and time:
 * its ``time`` is ``step * dt`` with ``dt`` 1 (and a warning, "set to 1.0 ps") unless told:
   a LAMMPS text dump carries the step, not the time (``dump_modify time yes`` adds an
   ``ITEM: TIME`` that this MDAnalysis reader cannot read). :func:`open_dump` passes the
-  run's timestep, by default the last ``timestep`` command of the ``log.lammps`` beside the
-  dump (:func:`log_timestep`; the deck's stage 2, whose step 0 is t = 0), and the
+  run's timestep, by default the stage-2 ``dt`` of the deck's parameter line in the
+  ``log.lammps`` beside the dump (:func:`log_timestep`; stage 2's step 0 is t = 0), and the
   transformation adds ``time_offset``.
 
 Units: ``ts.time`` (and every analysis's ``results.time``) is then the simulation time in
@@ -270,30 +270,24 @@ def scan_dump(path, required=("id", "x", "y"), constant_count=True):
     return index
 
 
-_TIMESTEP = re.compile(rb"^\s*timestep\s+([-+0-9.eE]+)\s*$", re.M)
-
-
-def log_timestep(dump_path, log_name="log.lammps"):
-    """The timestep of the last ``timestep`` command that LAMMPS echoed into the log beside
-    a dump (the deck's stage-2 ``dt``), or None without one.
+def log_timestep(dump_path):
+    """The stage-2 timestep ``dt`` of the deck's run whose dump this is, from the
+    parameter line of the ``log.lammps`` beside it (:func:`ljbreak.scenario.logged_parameters`,
+    the one reader of that line), or None without one.
 
     Parameters
     ----------
     dump_path : str or os.PathLike
-    log_name : str
 
     Returns
     -------
     float or None
     """
-    log = Path(dump_path).parent / log_name
+    from .scenario import LOG, logged_parameters
+
     try:
-        found = _TIMESTEP.findall(log.read_bytes())
-    except OSError:
-        return None
-    try:
-        return float(found[-1]) if found else None
-    except ValueError:
+        return float(logged_parameters(Path(dump_path).parent / LOG)["dt"])
+    except (KeyError, ValueError):
         return None
 
 
@@ -347,7 +341,7 @@ def open_dump(path, dt=None, time_offset=0.0, extra=("damage",), required=("id",
         dt = log_timestep(path)
         if dt is None:
             raise _bad(path, "no timestep: the dump holds steps, not times, and there is no "
-                             "log.lammps with a timestep command beside it; pass dt= (the "
+                             "log.lammps with the deck's parameter line beside it; pass dt= (the "
                              "run's timestep, ljbreak.runparams.RunParams.dt)")
     index = scan_dump(path, required=tuple(dict.fromkeys([*required, "id", "x", "y", "z"])))
     found = {}
