@@ -1,7 +1,9 @@
 /* -*- c++ -*- ----------------------------------------------------------
    ljbreak/deck: what an input deck cannot do with LAMMPS's own commands
-   (test that a text is a number, find its own folder, create folders
-   with their parents on every LAMMPS version). GPL-2.0, like LAMMPS.
+   (test that a text is a number or an integer in range, refuse variables
+   it does not know, find its own folder, test and create folders with
+   their parents on every LAMMPS version, drop the default log of a check).
+   GPL-2.0, like LAMMPS.
 ------------------------------------------------------------------------- */
 
 #ifndef LJBREAK_DECK_H
@@ -22,10 +24,16 @@ class LJBreakDeck : public Command {
  private:
   std::string label;
   [[noreturn]] void refuse(const std::string &);
+  double lo = 0.0, hi = 0.0;    // number: magnitude window (within), integer: range
   void here(const char *);
   void number(const char *);
+  void integer(const char *);
+  void known(int, char **);
   void path(const char *);
+  void writable(const char *);
+  void length(const char *, int, char **);
   void make_folder(const char *);
+  void drop_log();
   void choose(const char *, int, char **);
 };
 

@@ -135,16 +135,18 @@ def test_stage1_bound_admits_a_surviving_dt(tmp_path):
 
 def test_size_limit_names_the_particle_count(tmp_path):
     n = particles(W_SMALL, 1e9)
-    assert_refused(tmp_path, f"W = 100, H = 1e9: that is {n} particles (soil and obstacle), "
-                   "more than max_particles = 1000000; raise -var max_particles if you mean it",
-                   H="1e9")
+    assert_refused(tmp_path, f"W = 100, H = 1e9: that is {n} particles (soil and obstacle: "
+                   "(round(H/h) + obstacle_rows) round(W/a) with a = 1.0, obstacle_rows = 2, "
+                   "scale = 0.5), more than max_particles = 1000000; raise -var max_particles if "
+                   "you mean it", H="1e9")
 
 
 def test_size_limit_is_a_variable(tmp_path):
     n = particles(W_SMALL, H_SMALL)
-    assert_refused(tmp_path, f"W = 100, H = 10: that is {n} particles (soil and obstacle), "
-                   f"more than max_particles = {n - 1}; raise -var max_particles if you mean it",
-                   max_particles=n - 1)
+    assert_refused(tmp_path, f"W = 100, H = 10: that is {n} particles (soil and obstacle: "
+                   "(round(H/h) + obstacle_rows) round(W/a) with a = 1.0, obstacle_rows = 2, "
+                   f"scale = 0.5), more than max_particles = {n - 1}; raise -var max_particles if "
+                   "you mean it", max_particles=n - 1)
     assert_passes(tmp_path / "raised", max_particles=n)
 
 
@@ -229,8 +231,10 @@ def test_a_copy_of_the_deck_reads_its_own_includes(tmp_path):
 def _deck_lists():
     from ljbreak.deckvars import deck_variables
     text = DECK.read_text()
-    call = text[text.index("ljbreak/deck soil_layer.in number"):].split("\n\n")[0]
+    call = text[text.index("ljbreak/deck soil_layer.in number"):].split("\n#")[0]
     numeric = call.replace("&\n", " ").split()[3:]
+    if numeric[0] == "within":          # within LO HI: the magnitude window
+        numeric = numeric[3:]
     return deck_variables(DECK), numeric
 
 
