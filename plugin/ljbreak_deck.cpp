@@ -367,7 +367,8 @@ void LJBreakDeck::length(const char *name, int nfile, char **file)
    LAMMPS opens ./log.lammps before it reads the first command (unless
    -log is given); a check that writes nothing closes and removes it, if
    it is still the file this process opened (same inode: not another run's
-   log, nor a -log FILE elsewhere) and the screen shows what it held
+   log, nor a -log FILE elsewhere; an explicit -log log.lammps looks the
+   same) and the screen shows what it held
 ------------------------------------------------------------------------- */
 
 void LJBreakDeck::drop_log()
