@@ -138,18 +138,25 @@ def test_extreme_accepted_values_run(tmp_path, variables):
 
 
 @pytest.mark.parametrize("variables,message", [
-    ({"g": "1e30"}, "pit = "),
+    ({"pit": "1e8"}, "pit = 1e8: the stage-2 box"),
+    ({"g": "1e30"}, "dt = 0.005: beyond the stage-1 bound"),    # a fall that hard: by name
     ({"t_end": "1e7"}, "pit = "),
     ({"t_end": "1e8"}, "t_end = 1e8: that is 2e+10 steps of dt = 0.005, more than a LAMMPS run "
      "takes (2147483647)"),
     ({"dt": "1e-12"}, "t_end = 70: that is 7e+13 steps of dt = 1e-12"),
     ({"thermo_dt": "1e8"}, "thermo_dt = 1e8: that is 2e+10 steps of dt = 0.005"),
     ({"skin": "100"}, "skin = 100: the neighbour cutoff"),
+    ({"drag": "1e30"}, "drag = 1e30: fix viscous is explicit"),
+    ({"removal_drag": "200"}, "removal_drag = 200: fix viscous is explicit"),
+    ({"damping": "40"}, "damping = 40: the pair damping is explicit"),
+    # its fall once read as 0 (0.5 (x + y - |x - y|) of 1e56 and 1e29)
+    ({"stack_factor": "1e30"}, "dt = 0.005: beyond the stage-1 bound"),
 ])
 def test_derived_quantities_are_named(tmp_path, variables, message):
     """A value that passes its own check but makes a derived quantity that LAMMPS cannot
     take (a step count past 2^31, a box of too many neighbour bins, a cutoff past the
-    periodic images) is refused by name in the checks, not by LAMMPS after stage 1."""
+    periodic images, an explicit drag that flips velocities) is refused by name in the
+    checks, not by LAMMPS (or NaN) after stage 1."""
     rc, output = run_deck(tmp_path, stage="check", **variables)
     assert rc == 1, output[-3000:]
     found = errors(output)
