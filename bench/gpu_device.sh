@@ -17,6 +17,9 @@
 #                                        pack (tests/test_gpu_bench.py): 4,000 atoms
 #   bash bench/gpu_device.sh run ARGS    gpu_bench.py with these arguments
 #
+# gpu_bench.py runs under the machine's python3, which needs numpy (checked first);
+# LJBREAK_GPU_PYTHON=PATH names another Python (e.g. .venv/gpu/bin/python after setup.sh gpu).
+#
 # Results: $OUT/bench-gpu/ (results.md, results.json, check.json, run.log: 4 files; the runs'
 # folders go to a temporary folder). LJBREAK_GPU_PACK=DIR names another pack folder.
 #
@@ -101,6 +104,15 @@ run() {
         quick) args=(--quick --cpu-ranks 1,2) ;;
         "") echo "usage: bash bench/gpu_device.sh run smoke|main|quick|GPU_BENCH_ARGS" >&2; exit 2 ;;
     esac
+    # gpu_bench.py needs numpy: a plain shell's python3 (Debian's) has none unless python3-numpy
+    # is installed; say so before anything runs, not with a traceback after the pack's checks
+    local py=${LJBREAK_GPU_PYTHON:-python3}
+    if ! "$py" -c 'import numpy' 2>/dev/null; then
+        echo "[gpu_device] bench/gpu_bench.py needs numpy, which $(command -v "$py" || echo "$py") lacks:" \
+             "install it (Debian: apt-get install python3-numpy), or name a Python that has it" \
+             "(LJBREAK_GPU_PYTHON=.venv/gpu/bin/python bash bench/gpu_device.sh run $*)" >&2
+        exit 1
+    fi
     [[ -x $pack/bin/lmp ]] || { echo "[gpu_device] no $pack: run 'bench/gpu_device.sh pack' first" >&2; exit 1; }
     local out=${OUT:-$repo/build}/bench-gpu
     work=$(mktemp -d "${TMPDIR:-/tmp}/ljbreak-gpu-runs.XXXXXX")
@@ -122,7 +134,7 @@ run() {
     nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv 2>/dev/null || true
     ocl_get_devices
     mkdir -p "$out"
-    python3 bench/gpu_bench.py --repeats 1 "${args[@]}" --out "$out" --work "$work" 2>&1 | tee "$out/run.log"
+    "$py" bench/gpu_bench.py --repeats 1 "${args[@]}" --out "$out" --work "$work" 2>&1 | tee "$out/run.log"
 }
 
 case ${1:-} in

@@ -7,7 +7,8 @@
 #   scripts/setup.sh                  the two builds above
 #   scripts/setup.sh gpu [mixed]      and the gpu flavour: LAMMPS built from source with
 #                                     the GPU package (OpenCL, PoCL as the CPU device;
-#                                     double precision unless mixed), 5-8 min once
+#                                     double precision unless mixed), once: 8 min on a
+#                                     fresh 2-core machine, up to 19 min under load
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -112,7 +113,7 @@ make_venv() {
     local site
     site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
     echo "$repo/python" > "$site/ljbreak-checkout.pth"
-    printf '#!%s\nimport sys\nfrom ljbreak.cli import main\nsys.exit(main())\n' \
+    printf '#!%s\nimport sys\nfrom ljbreak.__main__ import main\nsys.exit(main())\n' \
         "$venv/bin/python" > "$venv/bin/ljbreak"
     chmod +x "$venv/bin/ljbreak"
     echo "$hash" > "$stamp"
@@ -161,6 +162,13 @@ if [[ -f CMakeLists.txt ]]; then
     if ((EUID == 0)) && [[ -z ${LJBREAK_NO_SYSTEM_INSTALL:-} ]]; then
         say "install debian: ljbreak with its plugin into /usr/local/lib/python3.11/dist-packages"
         cmake --install build/debian --prefix /usr/local >/dev/null
+        # the ljbreak command in any shell: this checkout's current build (README, "The
+        # ljbreak command"); LJBREAK_FLAVOR=debian picks the other one
+        say "install: /usr/local/bin/ljbreak (runs scripts/with-lammps \${LJBREAK_FLAVOR:-current} ljbreak)"
+        printf '#!/bin/sh\n# written by %s/scripts/setup.sh\nexec %q "${LJBREAK_FLAVOR:-current}" ljbreak "$@"\n' \
+            "$repo" "$repo/scripts/with-lammps" > /usr/local/bin/ljbreak.new
+        chmod 755 /usr/local/bin/ljbreak.new
+        mv /usr/local/bin/ljbreak.new /usr/local/bin/ljbreak
     else
         say "install debian: skipped (not root, or LJBREAK_NO_SYSTEM_INSTALL); see docs/install.md"
     fi
@@ -192,3 +200,6 @@ if [[ $extra == gpu ]]; then
     say "  GPU LAMMPS:     build/lammps-gpu/$gpu_prec/lmp (OpenCL), plugin $gpu_build/ljbreakplugin.so"
 fi
 say "  run a command:  scripts/with-lammps debian|current|gpu CMD...   tests: scripts/test.sh"
+if [[ -x /usr/local/bin/ljbreak ]] && grep -qF "$repo/scripts/with-lammps" /usr/local/bin/ljbreak; then
+    say "  the command:    ljbreak ... (/usr/local/bin/ljbreak: the current build's environment)"
+fi

@@ -2,8 +2,9 @@
 
 Debian's LAMMPS: ``scripts/setup.sh`` (as root) ran ``cmake --install build/debian
 --prefix /usr/local``; without root, a prefix and ``PYTHONPATH``. The PyPI wheel:
-``pip install <checkout>`` into a fresh virtual environment that holds the wheel builds
-the plugin and installs it inside the package, where the wheel's ``lmp`` finds it
+``pip install <checkout>`` into a fresh virtual environment (docs/install.md's two lines,
+literally: the package pulls the wheel and MPICH) builds the plugin and installs it inside
+the package, where the wheel's ``lmp`` finds it
 through the ``lammps.plugins`` entry point. Each runs the TINY soil-layer problem in an
 environment that holds only ``PATH=/usr/bin:/bin`` and ``HOME``.
 """
@@ -86,18 +87,37 @@ def test_prefix_install_without_root(tmp_path):
     _finished(proc, out)
 
 
+def documented_pip_route():
+    """The commands of docs/install.md's "Installing with pip", as a newcomer types them."""
+    doc = (REPO / "docs" / "install.md").read_text()
+    section = doc[doc.index("### Installing with pip"):]
+    block = re.search(r"```bash\n(.*?)```", section, re.S).group(1)
+    return [line.split("#")[0].split() for line in block.splitlines() if line.strip()]
+
+
 @pytest.fixture(scope="module")
 def wheel_venv(tmp_path_factory):
-    """A new venv with the PyPI LAMMPS wheel and ``pip install <checkout>``."""
+    """A new venv with ``pip install <checkout>`` and nothing else: the documented commands,
+    literally (docs/install.md), which must bring the LAMMPS wheel and its MPICH too."""
     venv = tmp_path_factory.mktemp("pip") / "venv"
-    subprocess.run(["/usr/bin/python3", "-m", "venv", venv], check=True, timeout=HANG)
-    pip = [venv / "bin" / "python", "-m", "pip", "install", "-q", "--disable-pip-version-check"]
+    commands = documented_pip_route()
+    assert commands == [["python3", "-m", "venv", "~/ljbreak-venv"],
+                        ["~/ljbreak-venv/bin/pip", "install", "/path/to/ljbreak"]], commands
+    for words in commands:
+        cmd = [w.replace("~/ljbreak-venv", str(venv)).replace("/path/to/ljbreak", str(REPO)) for w in words]
+        if cmd[0] == "python3":
+            cmd[0] = "/usr/bin/python3"
+        else:
+            cmd[1:2] = ["-q", "--disable-pip-version-check", cmd[1]]
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, (p.stdout + p.stderr)[-4000:]
     wheel = subprocess.run([sys.executable, "-c", "import importlib.metadata as m; "
                             "print(m.version('lammps'), m.version('mpich'))"],
                            capture_output=True, text=True).stdout.split()
-    for args in ([f"lammps=={wheel[0]}", f"mpich=={wheel[1]}"], [str(REPO)]):
-        p = subprocess.run([str(c) for c in pip] + args, capture_output=True, text=True, timeout=900)
-        assert p.returncode == 0, (p.stdout + p.stderr)[-4000:]
+    got = subprocess.run([venv / "bin" / "python", "-c", "import importlib.metadata as m; "
+                          "print(m.version('lammps'), m.version('mpich'))"],
+                         capture_output=True, text=True).stdout.split()
+    assert got == wheel, (got, wheel)          # the wheel the setup's venv runs, and its MPICH
     return venv
 
 

@@ -1,7 +1,10 @@
 """Register the ``lj/break`` styles in a running LAMMPS instance."""
 
 import ctypes
+import importlib.util
+import mmap
 import os
+import warnings
 from pathlib import Path
 
 PLUGIN_NAME = "ljbreakplugin.so"
@@ -19,9 +22,16 @@ if not (CHECKOUT / "CMakeLists.txt").is_file() or not (CHECKOUT / "plugin").is_d
     CHECKOUT = None
 
 #: What fixes a missing plugin, for an installed package and for a checkout.
-FIX = ("pip install <path to the ljbreak source> (PyPI LAMMPS), or cmake --install "
-       "<build folder> (Debian's LAMMPS, see docs/install.md)")
+FIX = ("pip install <path to the ljbreak source> (PyPI LAMMPS: docs/install.md, \"Installing "
+       "with pip\"), or cmake --install <build folder> (Debian's LAMMPS, docs/install.md)")
 FIX_CHECKOUT = "bash scripts/setup.sh"
+
+#: The MPI of the PyPI lammps wheel, as pyproject.toml's dependencies pin it (the wheel
+#: itself does not depend on it; tests/test_newcomer.py checks the two agree).
+MPICH_REQUIREMENT = "mpich==5.0.2"
+MPI_LIBRARY = "libmpi.so.12"
+
+_preloaded = None
 
 
 def preload_mpich():
@@ -33,13 +43,22 @@ def preload_mpich():
     reads ``LD_LIBRARY_PATH`` once, at start). Loading the library first (``RTLD_GLOBAL``)
     satisfies ``liblammps.so``'s dependency by its name, and the folder goes on
     ``LD_LIBRARY_PATH`` for child processes, as the launcher does. Without the ``mpich``
-    package (Debian's LAMMPS, Open MPI, a LAMMPS built from source) nothing happens.
+    package (Debian's LAMMPS, Open MPI, a LAMMPS built from source) nothing happens, unless
+    the wheel is there without MPICH: then a warning names the missing library and the
+    command that installs it (:func:`mpi_problem`).
 
     Returns
     -------
     pathlib.Path or None
         The library loaded.
     """
+    path = _preload_mpich()
+    if path is None:
+        warn_mpi_problem()
+    return path
+
+
+def _preload_mpich():
     from importlib import metadata
     try:
         files = metadata.files("mpich") or []
@@ -53,7 +72,70 @@ def preload_mpich():
     paths = [p for p in os.environ.get("LD_LIBRARY_PATH", "").split(":") if p]
     if str(path.parent) not in paths:
         os.environ["LD_LIBRARY_PATH"] = ":".join([*paths, str(path.parent)])
+    global _preloaded
+    _preloaded = path
     return path
+
+
+def _wheel_liblammps():
+    """The PyPI wheel's ``liblammps.so`` (inside its ``lammps`` package), or None.
+
+    Found without importing ``lammps``. Debian's module and a LAMMPS built from source keep
+    their library elsewhere, with their own MPI: None.
+    """
+    try:
+        spec = importlib.util.find_spec("lammps")
+    except (ImportError, ValueError):
+        return None
+    for folder in (spec.submodule_search_locations or []) if spec else []:
+        lib = Path(folder) / "liblammps.so"
+        if lib.is_file():
+            return lib
+    return None
+
+
+def mpi_problem():
+    """None, or why the PyPI lammps wheel cannot start here, with the command that fixes it.
+
+    The wheel's ``liblammps.so`` needs MPICH's ``libmpi.so.12``, which only the PyPI ``mpich``
+    package brings (``pip install lammps`` alone does not: ``lammps.lammps()`` then stops
+    with ``OSError: libmpi.so.12: cannot open shared object file``). Asked after
+    :func:`preload_mpich`; the library looked for as the loader would
+    (``LD_LIBRARY_PATH``, the system's).
+    """
+    if _preloaded is not None:
+        return None
+    lib = _wheel_liblammps()
+    if lib is None:
+        return None
+    try:
+        ctypes.CDLL(MPI_LIBRARY)
+        return None
+    except OSError:
+        pass
+    try:
+        with open(lib, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as m:
+            if m.find(MPI_LIBRARY.encode() + b"\0") < 0:
+                return None             # a wheel built with another MPI
+    except (OSError, ValueError):
+        return None
+    return (f"the PyPI lammps wheel ({lib}) needs MPICH's {MPI_LIBRARY}, which this "
+            f"environment lacks (the mpich package). Fix: pip install {MPICH_REQUIREMENT} "
+            f"(pip install <path to the ljbreak source> installs it with the wheel; "
+            f"docs/install.md, \"Installing with pip\")")
+
+
+def warn_mpi_problem():
+    """At ``import ljbreak``: warn (once) when :func:`mpi_problem` finds one.
+
+    A warning, not an error: the package's commands that need no LAMMPS still work, and the
+    ``ljbreak`` command's LAMMPS commands stop with the same words (``ljbreak.__main__``).
+    Returns the problem (or None).
+    """
+    problem = mpi_problem()
+    if problem:
+        warnings.warn(f"lj/break: {problem}", RuntimeWarning, stacklevel=3)
+    return problem
 
 
 def installed_plugin_dir():
