@@ -116,7 +116,7 @@ def test_every_repository_path_the_docs_name_exists(md):
 
 @pytest.mark.python_only
 def test_no_reference_leaves_the_repository():
-    """The paper and the machine notes were ``../shared/...`` files that a clone does not have."""
+    """The paper and the machine notes were files of a folder beside the checkout (``..`` then ``shared``), which a clone does not have."""
     outside = "../" + "shared"
     hits = []
     for path in tracked():
