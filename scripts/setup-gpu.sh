@@ -73,7 +73,7 @@ if [[ -x $build/lmp && -f $build/.ljbreak-stamp && $(<"$build/.ljbreak-stamp") =
     say "LAMMPS ($prec): up to date in $build"
     exit 0
 fi
-say "LAMMPS ($prec): building in $build (5-8 min on 2 cores; log $build/build.log)"
+say "LAMMPS ($prec): building in $build (5-17 min on 2 cores, depending on the load; log $build/build.log)"
 mkdir -p "$build"
 start=$SECONDS
 cmake -S "$src/cmake" -B "$build" -G Ninja "${flags[@]}" > "$build/build.log" 2>&1

@@ -2,7 +2,7 @@
 # The project's test command: set up (idempotent), then run the Python test
 # suite once against each LAMMPS build, and its GPU tests (tests/test_gpu*.py)
 # on the gpu flavour (LAMMPS with the GPU package on PoCL, built once by
-# `scripts/setup.sh gpu`: 4 min on an idle 2-core machine, 17 min on a busy one;
+# `scripts/setup.sh gpu`: 8 min on a fresh 2-core machine, up to 19 min on a busy one;
 # LJBREAK_TEST_GPU=0 leaves it out; LJBREAK_TEST_GPU_MIXED=1 builds the mixed
 # precision too, whose test is skipped otherwise).
 # Extra arguments go to pytest. Fails if the linter (ruff) finds a problem, or if
