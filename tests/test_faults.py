@@ -229,7 +229,8 @@ def test_damaged_summary_is_redone_and_damaged_manifest_named(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["presets", "{out}", "--size", "huge"], ["size = huge"]),
     (["sweep", "{out}", *SET, "--grid", "D=abc,1"], ["D=abc", "ERROR"]),
-    (["sweep", "{out}", *SET, "--grid", "gap=12,0.5"], ["gap=0.5", "gap = 0.5"]),
+    (["sweep", "{out}", *(a for k, v in TINY.items() if k != "gap" for a in ("--set", f"{k}={v}")),
+      "--grid", "gap=12,0.5"], ["gap=0.5", "gap = 0.5"]),
     (["sweep", "{out}", *SET, "--np", "0"], ["--np", "'0'"]),
     (["sweep", "{out}", *SET, "-j", "0"], ["-j/--jobs", "'0'"]),
     (["sweep", "{out}", *SET, "-j", "-3"], ["-j/--jobs", "'-3'"]),
@@ -384,9 +385,10 @@ def test_full_disk_during_a_sweep(small_disk):
     last = p.stderr.strip().splitlines()[-1]
     assert last.startswith(f"ljbreak: error: {out}") and "errno 28, ENOSPC" in last, last
     assert not list(small_disk.rglob("*.tmp")), list(small_disk.rglob("*.tmp"))
-    # with space again, the same command resumes and finishes
+    # with space again, the same command resumes and finishes: a run the full disk failed
+    # is redone without --retry-failed (a failure of its environment, not of itself)
     (small_disk / "filler").unlink()
-    p = ljbreak(*args, "--retry-failed")
+    p = ljbreak(*args)
     assert p.returncode == 0, p.stderr[-3000:]
     assert [r["status"] for r in table_without_timing(out / "results.csv")] == ["ok", "ok"]
 

@@ -87,7 +87,7 @@ def test_sweep_task_continues_its_last_whole_restart(tmp_path):
     cut_back(full / "runs" / rid / "out", rd / "out", 1600)
     p = ljbreak("status", stopped)
     assert p.returncode == 0 and p.stdout.splitlines()[0].endswith(
-        "  unfinished  w  (continues from restart.1400 (1 part(s) so far))"), p.stdout
+        "  unfinished  w  (continues from restart.1400 (1 part so far))"), p.stdout
     p = subprocess.run([sys.executable, "-m", "ljbreak.slurm", "task", stopped, "0"],
                        capture_output=True, text=True, timeout=HANG, env=child_env(),
                        stdin=subprocess.DEVNULL)
@@ -99,6 +99,6 @@ def test_sweep_task_continues_its_last_whole_restart(tmp_path):
     assert json.loads((rd / "parts.json").read_text())[0]["restart"] == 1400
     assert table_without_timing(stopped / "results.csv") == table_without_timing(full / "results.csv")
     p = ljbreak("status", stopped)
-    assert p.returncode == 0 and p.stdout.splitlines()[-1] == "1 done of 1 runs", p.stdout
+    assert p.returncode == 0 and p.stdout.splitlines()[-1] == "1 done of 1 run", p.stdout
     p = ljbreak("report", stopped, "--no-movie")
     assert p.returncode == 0 and (stopped / "report.html").is_file(), p.stderr[-2000:]

@@ -97,7 +97,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", "--partition",
                 "debug", env=env)
     assert p.returncode == 0, p.stderr
-    assert "2 run(s) that compute a stage-1 packing first" in p.stderr, p.stderr
+    assert "2 runs that compute a stage-1 packing first" in p.stderr, p.stderr
     ids = _ids(out)
     jobs = json.loads((out / "slurm" / "jobs.json").read_text())
     assert sorted(jobs) == sorted(ids.values())
@@ -118,7 +118,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     assert re.search(r"\d+ (queued|running)", text.splitlines()[-1]), text
     # submitted again at once: everything is queued, running or finished, nothing goes twice
     again = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
-    assert again.returncode == 0 and "0 run(s) submitted" in again.stderr, again.stderr
+    assert again.returncode == 0 and "0 runs submitted" in again.stderr, again.stderr
     assert json.loads((out / "slurm" / "jobs.json").read_text()) == jobs
 
     # cancel longA while its LAMMPS runs
@@ -146,7 +146,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     kept = {n: (out / "runs" / rid / "summary.json").stat().st_mtime_ns for n, rid in ids.items()
             if n != "longA"}
     p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
-    assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
+    assert p.returncode == 0 and "1 run submitted" in p.stderr, p.stderr
     _wait_idle(cluster)
     assert _summary(out, ids["longA"])["status"] == "ok"
     # its task chose restart_dt from --time 10 and the finished runs' speed
@@ -155,7 +155,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
                for line in _task_lines(out, ids["longA"], notes=True))
     p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", "--retry-failed",
                 env=env)
-    assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
+    assert p.returncode == 0 and "1 run submitted" in p.stderr, p.stderr
     _wait_idle(cluster)
     now = {n: (out / "runs" / ids[n] / "summary.json").stat().st_mtime_ns for n in kept}
     assert [now[n] == kept[n] for n in ("weakA", "badB", "weakB")] == [True, False, True]
@@ -256,7 +256,7 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     (tmp_path / "HOLD").unlink()                     # (the held shim exits: no cache entry)
     _wait_idle(cluster)
     states, text = _status(out, env)
-    assert re.search(r"unfinished .*TIMEOUT; continues from restart\.\d+ \(1 part\(s\) so far\)\)$",
+    assert re.search(r"unfinished .*TIMEOUT; continues from restart\.\d+ \(1 part so far\)\)$",
                      states[ids["cont"]]), text
     assert " unfinished " in states[ids["hold"]], text
     assert states[ids["hold"]].endswith(f"(job {jobs[ids['hold']]['job']} TIMEOUT)"), text
@@ -264,7 +264,7 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     assert not (out / "runs" / ids["hold"] / "out" / "t0.restart").exists()
 
     p = ljbreak("sweep", out, *CONTINUED_SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
-    assert p.returncode == 0 and "2 run(s) submitted" in p.stderr, p.stderr
+    assert p.returncode == 0 and "2 runs submitted" in p.stderr, p.stderr
     _wait_idle(cluster)
     cont, hold = (out / "runs" / ids[n] for n in ("cont", "hold"))
     assert [_summary(out, ids[n])["parts"] for n in ("cont", "hold")] == [2, 1]
@@ -310,7 +310,7 @@ def test_resubmit_continues_a_run_before_its_time_limit(cluster, tmp_path):
     assert _summary(out, ids["hold"]) is None
     p = ljbreak("sweep", out, *CONTINUED_SWEEP, "--scheduler", "slurm", "--time", "10",
                 "--resubmit", "60", env=env)
-    assert p.returncode == 0 and "1 run(s) submitted" in p.stderr, p.stderr
+    assert p.returncode == 0 and "1 run submitted" in p.stderr, p.stderr
     _wait_idle(cluster)
     assert_same_run_table(table_without_timing(out / "results.csv"), _local_table(tmp_path, CONTINUED_SWEEP))
 
@@ -342,7 +342,7 @@ def test_throttle_account_and_a_job_gone_from_the_queue(cluster, tmp_path):
     assert states[gone].endswith("(job 999999_0 not known to the scheduler)"), text
     assert all(states[r].endswith("CANCELLED)") for r in jobs if r != gone), text
     p = ljbreak("sweep", out, *sweep, "--scheduler", "slurm", "--sbatch=--hold", env=env)
-    assert p.returncode == 0 and "3 run(s) submitted" in p.stderr, p.stderr
+    assert p.returncode == 0 and "3 runs submitted" in p.stderr, p.stderr
     subprocess.run(["scancel", "-u", "root"], env=env, check=True)
     _wait_idle(cluster)
 

@@ -64,7 +64,8 @@ def test_two_run_sweep_end_to_end(tmp_path):
 
 # The second run is longer (10x: stage 1 is cheap since dt_stack, a 50-unit run could end
 # before the signal came), so that the interruption finds it running.
-RESUME_ARGS = [*SET, "--grid", "t_end=30,300", "--set", "preset=weak", "-j", "1", "--no-report",
+RESUME_ARGS = [*(a for k, v in TINY.items() if k != "t_end" for a in ("--set", f"{k}={v}")),
+               "--grid", "t_end=30,300", "--set", "preset=weak", "-j", "1", "--no-report",
                "--no-progress"]
 
 

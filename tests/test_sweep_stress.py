@@ -2,7 +2,8 @@
 
 Its table must end equal to an undisturbed sweep's, with nothing lost or
 duplicated on the way. A runner killed while its sweep lives is recorded as
-failed ("killed by signal 9") and stays so on resume, until --retry-failed.
+failed ("killed by signal 9"), by its environment (a kill from outside): the next
+sweep process of the folder runs it again, without --retry-failed.
 When and what to kill comes from a seeded generator: a new seed each time,
 printed in every assertion message; LJBREAK_STRESS_SEED=N replays its choices
 (the timing of the runs is the machine's). Runs only with the current build.
@@ -130,12 +131,14 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
 
     folder = tmp_path / "sweep"
     killed = set()           # runs whose runner was killed -9 while the sweep lived
+    killed_now = set()       # ... while the last sweep process lived (the others it redid)
     finished = {}            # runs seen finished and ok: never redone
     kills = rng.sample(KILLS, len(KILLS))
     start = time.time()
     for round_ in range(KILLS.count("sweep") + 1):      # each kill of the sweep ends one
         output = tmp_path / f"sweep-{round_}.txt"
         sweep = _start_sweep(folder, ARGS, output)
+        killed_now = set()
         log.append(f"{time.time() - start:6.1f} s: sweep {round_} started")
         while kills and sweep.poll() is None:
             if kills[0] == "sweep":
@@ -168,7 +171,9 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
             s = _summary(run_dir)
             assert s["status"] == "failed" and "killed by signal 9" in s["reason"], \
                 f"{s}\n{why()}"
+            assert s["failure"] == "environment", f"{s}\n{why()}"
             killed.add(run_dir.name)
+            killed_now.add(run_dir.name)
         try:
             rc = sweep.wait(timeout=HANG)
         except subprocess.TimeoutExpired:
@@ -182,14 +187,15 @@ def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undis
     else:
         pytest.fail(f"the last sweep process did not end by itself\n{why()}")
 
-    # done without --retry-failed: what was killed stays failed, the rest is as undisturbed
+    # done: what the last sweep process saw killed is failed (a later sweep process redid
+    # what its predecessors saw killed), the rest is as undisturbed
     text = output.read_text()
-    assert rc == (1 if killed else 0), f"{text[-2000:]}\n{why()}"
+    assert rc == (1 if killed_now else 0), f"{text[-2000:]}\n{why()}"
     rows = table_without_timing(folder / "results.csv")
-    assert {r["run_id"] for r in rows if r["status"] != "ok"} == killed, why()
+    assert {r["run_id"] for r in rows if r["status"] != "ok"} == killed_now, why()
     assert all("killed by signal 9" in r["reason"] for r in rows if r["status"] != "ok"), why()
 
-    p = ljbreak("sweep", folder, *ARGS, "--retry-failed")
+    p = ljbreak("sweep", folder, *ARGS)          # the same command: it redoes them
     assert p.returncode == 0, f"{p.stderr[-3000:]}\n{why()}"
     assert table_without_timing(folder / "results.csv") == undisturbed, why()
     _check_table(folder, undisturbed, set(), finished, why)     # redid only the failed ones

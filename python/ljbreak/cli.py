@@ -36,6 +36,7 @@ from pathlib import Path
 
 from . import layout, scenario
 from .errors import LJBreakInputError
+from .plan import MAX_RUNS
 
 
 #: Seconds a run of a sweep may take before it is stopped and recorded as failed:
@@ -79,6 +80,7 @@ def _times(text):
 
 
 def _runs_from_args(args):
+    from .plan import check_size
     from .sweep import build_runs, load_spec_file, parse_assignment
 
     spec = load_spec_file(args.file) if args.file else {}
@@ -102,7 +104,41 @@ def _runs_from_args(args):
     nprocs = args.np or spec.get("np") or 1
     if args.run_timeout is None and "run_timeout" in spec:
         args.run_timeout = spec["run_timeout"]
+    # the size first, before any work that grows with it
+    n = check_size(grid, runs, args.max_runs or spec.get("max_runs") or MAX_RUNS)
+    _say(f"[ljbreak] planning a sweep of {_plural(n, 'run')}")
     return build_runs(grid, runs, fixed), deck, jobs, int(nprocs)
+
+
+def _say(line):
+    print(line, file=sys.stderr, flush=True)
+
+
+def _plural(n, word):
+    from .plan import plural
+    return plural(n, word)
+
+
+def _stop_on_sigterm():
+    """SIGTERM (timeout, a batch system) stops a sweep like Ctrl-C, also while it plans.
+
+    Both also set :data:`ljbreak.processes.STOP`, which the sweep's loops check: a
+    KeyboardInterrupt raised while Python runs a destructor is lost.
+    """
+    from .processes import STOP
+
+    def stop(signum, frame):
+        STOP.set()
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, stop)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # (not if ignored)
+        signal.signal(signal.SIGINT, stop)
+
+
+def _check_stop():
+    from .processes import check_stop
+    check_stop()
 
 
 def _run_sweep(folder, runs, deck, jobs, nprocs, args):
@@ -113,7 +149,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
 
     if args.scheduler == "slurm":
         opts = _slurm_options(args, nprocs)
-        slurm.check(opts)
+        slurm.check(opts, runs=len(runs))
     else:
         given = [f"--{k}" for k in SLURM_ONLY if getattr(args, k, None) is not None]
         if given:
@@ -126,26 +162,24 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         raise LJBreakInputError((f"--gpu {args.gpu}: " if args.gpu else "") + why
                                 + " (nothing was written)")
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
+    _check_stop()
     if not sweep.resuming:
-        check_values(sweep.deck, runs, folder=sweep.folder)
+        check_values(sweep.deck, runs, folder=sweep.folder, log=_say)
     if args.scheduler == "slurm":
         return _submit(sweep, opts, args)
     jobs = int(jobs or _default_jobs(nprocs))
     timeout = DEFAULT_RUN_TIMEOUT if args.run_timeout is None else args.run_timeout
     state = "resuming" if sweep.resuming else "starting"
-    print(f"[ljbreak] {state} sweep of {len(runs)} run(s) in {sweep.folder} "
-          f"({jobs} at a time, {nprocs} rank(s) each)", file=sys.stderr)
-    def stop(signum, frame):  # SIGTERM (timeout, a batch system) stops like Ctrl-C
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, stop)
+    _say(f"[ljbreak] {state} sweep of {_plural(len(runs), 'run')} in {sweep.folder} "
+         f"({min(jobs, len(runs))} at a time, {_plural(nprocs, 'rank')} each)")
     try:
         summaries = sweep.run(jobs=jobs, progress=not args.no_progress,
                               retry_failed=args.retry_failed, run_timeout=timeout or None)
     except KeyboardInterrupt:
-        done = sum(1 for r in sweep.runs if sweep.summary(r))
-        print(f"\n[ljbreak] interrupted: {done} of {len(sweep.runs)} runs finished; run the same "
-              f"command again to resume", file=sys.stderr)
+        done = getattr(sweep, "finished_count", None)
+        _say("\n[ljbreak] interrupted: " + (f"{done:,} of " if done is not None else "")
+             + f"{_plural(len(sweep.runs), 'run')}" + (" finished" if done is not None else "")
+             + "; run the same command again to resume")
         return 130
     failed = [s for s in summaries if s and s.get("status") != "ok"]
     table = sweep.folder / layout.TABLE
@@ -159,7 +193,9 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         print(f"[ljbreak] report: {html} ({md.name}), figures in {sweep.folder / layout.FIGURES}")
     print(f"[ljbreak] results: {table}")
     for s in failed:
-        print(f"[ljbreak] failed: {s.get('run_id')}: {s.get('reason')}", file=sys.stderr)
+        whose = (" (environment: retried on the next run of the sweep)"
+                 if s.get("failure") == "environment" else "")
+        _say(f"[ljbreak] failed{whose}: {s.get('run_id')}: {s.get('reason')}")
     print(f"[ljbreak] output folder: {sweep.folder}")
     return 1 if failed else 0
 
@@ -186,8 +222,8 @@ def _submit(sweep, opts, args):
 
     res = submit(sweep, opts, retry_failed=args.retry_failed,
                  log=lambda line: print(line, file=sys.stderr))
-    print(f"[ljbreak] {len(res['submitted'])} run(s) submitted, {len(res['active'])} still "
-          f"queued or running, {res['finished']} finished, in {sweep.folder}", file=sys.stderr)
+    _say(f"[ljbreak] {_plural(len(res['submitted']), 'run')} submitted, {len(res['active']):,} "
+         f"still queued or running, {res['finished']:,} finished, in {sweep.folder}")
     print(f"[ljbreak] follow: ljbreak status {sweep.folder}; when done: ljbreak report "
           f"{sweep.folder}")
     print(f"[ljbreak] output folder: {sweep.folder}")
@@ -195,12 +231,20 @@ def _submit(sweep, opts, args):
 
 
 def cmd_sweep(args):
-    runs, deck, jobs, nprocs = _runs_from_args(args)
-    return _run_sweep(args.folder, runs, deck, jobs, nprocs, args)
+    _stop_on_sigterm()
+    try:
+        runs, deck, jobs, nprocs = _runs_from_args(args)
+        _check_stop()
+        return _run_sweep(args.folder, runs, deck, jobs, nprocs, args)
+    except KeyboardInterrupt:  # (one while the runs run is told in _run_sweep)
+        _say("\n[ljbreak] interrupted before any run started")
+        return 130
 
 
 def cmd_presets(args):
     from .sweep import build_runs
+
+    _stop_on_sigterm()
 
     runs = build_runs(runs=[{"name": p, "preset": p} for p in scenario.PRESETS],
                       fixed={"size": args.size} if args.size else None)
@@ -235,10 +279,10 @@ def cmd_check(args):
         head = path.read_bytes()[:4096] if path.is_file() else b""
         if b"ITEM: ENTRIES" in head:
             frames = read_bond_dump(path)
-            print(f"{path}: local dump, {len(frames)} frames")
+            print(f"{path}: local dump, {_plural(len(frames), 'frame')}")
         elif head.startswith(b"ITEM:") or path.suffix in (".lammpstrj", ".dump"):
             index = scan_dump(path, required=("id", "x", "y", *args.require), constant_count=False)
-            print(f"{path}: dump, {index.n_frames} frames, steps {index.steps[0]}..{index.steps[-1]}, "
+            print(f"{path}: dump, {_plural(index.n_frames, 'frame')}, steps {index.steps[0]}..{index.steps[-1]}, "
                   f"{index.n_atoms} atoms in the first, columns {' '.join(index.columns)}")
         else:
             log = read_log(path)
@@ -247,8 +291,8 @@ def cmd_check(args):
                     f"{path}: the log is truncated or incomplete: its runs are whole, but LAMMPS "
                     f"never printed 'Total wall time' (cut short, killed, or still going)")
             rows = sum(len(b.data) for b in log.blocks)
-            print(f"{path}: log, LAMMPS {log.version or 'version unknown'}, {len(log.blocks)} runs, "
-                  f"{rows} thermo rows" + (f", last error: {log.errors[-1]}" if log.errors else ""))
+            print(f"{path}: log, LAMMPS {log.version or 'version unknown'}, "
+                  f"{_plural(len(log.blocks), 'run')}, {_plural(rows, 'thermo row')}" + (f", last error: {log.errors[-1]}" if log.errors else ""))
     return 0
 
 
@@ -295,8 +339,14 @@ def _sweep_options(p):
                    help=f"stop a run still going after this long and record it as failed "
                         f"(default {DEFAULT_RUN_TIMEOUT} s; 0: no limit)")
     p.add_argument("--deck", help=f"input deck (default {scenario.DECK})")
-    p.add_argument("--no-progress", action="store_true", help="one line per run, no progress bar")
-    p.add_argument("--retry-failed", action="store_true", help="redo runs recorded as failed")
+    p.add_argument("--no-progress", action="store_true",
+                   help="one line per run, no progress bar (away from a terminal: plain lines)")
+    p.add_argument("--max-runs", type=_positive, metavar="N",
+                   help=f"allow a sweep of up to N runs (default {MAX_RUNS:,}: a larger one is "
+                        f"refused before any work)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="redo runs recorded as failed by themselves (those failed by their "
+                        "environment, a full disk or a kill, are redone anyway)")
     p.add_argument("--no-report", action="store_true", help="no figures and report")
     _report_options(p)
     _scheduler_options(p)

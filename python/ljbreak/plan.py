@@ -14,10 +14,15 @@ small TOML/YAML file::
     [[runs]]                           # and/or explicit runs (a name is optional)
     name = "weak"
     preset = "weak"
+
+A variable is either fixed (``set``) or varied (``grid``), never both. An explicit
+run's own value of a ``set`` variable is its own: ``set`` is the default of the
+listed runs (and the value of every grid run).
 """
 
 import hashlib
 import json
+import math
 import re
 from dataclasses import dataclass, field
 from itertools import product
@@ -25,10 +30,18 @@ from pathlib import Path
 
 from .errors import LJBreakInputError
 
-_SPEC_KEYS = {"deck", "set", "grid", "runs", "jobs", "np", "run_timeout"}
+_SPEC_KEYS = {"deck", "set", "grid", "runs", "jobs", "np", "run_timeout", "max_runs"}
+
+#: Runs a sweep may have without ``--max-runs`` (``max_runs`` in a sweep file).
+MAX_RUNS = 10_000
 
 
-@dataclass
+def plural(n, word, many=None):
+    """``"1 run"``, ``"2 runs"``, ``"10,000 runs"``: a count and its noun."""
+    return f"{n:,} {word if n == 1 else many or word + 's'}"
+
+
+@dataclass(slots=True)
 class Run:
     """One run of a sweep.
 
@@ -78,11 +91,16 @@ def _count(value, what, zero_ok=False):
     return n
 
 
+#: (made once: json.dumps(..., sort_keys=True) makes an encoder per call)
+_SORTED_JSON = json.JSONEncoder(sort_keys=True)
+_NOT_IN_ID = re.compile(r"[^A-Za-z0-9.+-]+")
+
+
 def make_run_id(variables, name=""):
     """Stable folder name of a run: ``name`` or the values, then a hash of all values."""
-    digest = hashlib.sha256(json.dumps(variables, sort_keys=True).encode()).hexdigest()[:8]
+    digest = hashlib.sha256(_SORTED_JSON.encode(variables).encode()).hexdigest()[:8]
     readable = name or "_".join(f"{k}{v}" for k, v in variables.items()) or "default"
-    readable = re.sub(r"[^A-Za-z0-9.+-]+", "-", readable).strip("-")[:48] or "run"
+    readable = _NOT_IN_ID.sub("-", readable).strip("-")[:48] or "run"
     return f"{readable}-{digest}"
 
 
@@ -141,6 +159,44 @@ def load_spec_file(path):
     if spec is None or spec == {}:
         raise LJBreakInputError(f"{path}: the sweep file is empty: it defines no runs "
                                 f"(give set, grid or runs)")
+    _check_structure(path, spec)
+    for key in ("jobs", "np", "run_timeout", "max_runs"):
+        if key in spec:
+            spec[key] = _count(spec[key], f"{path}: {key}", zero_ok=key == "run_timeout")
+    if "deck" in spec:
+        deck = Path(spec["deck"])
+        spec["deck"] = str(deck if deck.is_absolute() else (path.parent / deck).resolve()
+                           if (path.parent / deck).exists() else deck.resolve())
+    return spec
+
+
+def count_runs(grid=None, runs=None):
+    """How many runs :func:`build_runs` makes of these, without making them."""
+    n = len(runs or []) + (math.prod(len(v) for v in grid.values()) if grid else 0)
+    return n or 1
+
+
+def check_size(grid=None, runs=None, limit=MAX_RUNS):
+    """The number of runs; raise beyond ``limit`` (None: no limit), before any is made.
+
+    Raises
+    ------
+    LJBreakInputError
+        Naming the count, its grid and the option that allows it.
+    """
+    n = count_runs(grid, runs)
+    if limit is not None and n > limit:
+        shape = " x ".join(f"{len(v):,} {k}" for k, v in (grid or {}).items())
+        extra = f" and {plural(len(runs), 'listed run')}" if runs and grid else ""
+        raise LJBreakInputError(
+            f"the sweep has {plural(n, 'run')}" + (f" (grid {shape}{extra})" if grid else "")
+            + f", more than --max-runs {limit:,}: give --max-runs {n} (or max_runs = {n} in "
+            f"the sweep file) to run them all, or a smaller grid (nothing was written)")
+    return n
+
+
+def _check_structure(path, spec):
+    """Raise unless ``spec`` (a parsed sweep file) has the keys and types of one."""
     if not isinstance(spec, dict):
         raise LJBreakInputError(f"{path}: malformed sweep file: the top level must be a table "
                                 f"with keys {', '.join(sorted(_SPEC_KEYS))}")
@@ -162,14 +218,6 @@ def load_spec_file(path):
     if not (spec.get("set") or spec.get("grid") or spec.get("runs")):
         raise LJBreakInputError(f"{path}: the sweep file defines no runs (its set, grid and "
                                 f"runs are empty or missing)")
-    for key in ("jobs", "np", "run_timeout"):
-        if key in spec:
-            spec[key] = _count(spec[key], f"{path}: {key}", zero_ok=key == "run_timeout")
-    if "deck" in spec:
-        deck = Path(spec["deck"])
-        spec["deck"] = str(deck if deck.is_absolute() else (path.parent / deck).resolve()
-                           if (path.parent / deck).exists() else deck.resolve())
-    return spec
 
 
 def build_runs(grid=None, runs=None, fixed=None):
@@ -190,8 +238,14 @@ def build_runs(grid=None, runs=None, fixed=None):
     Raises
     ------
     LJBreakInputError
-        On non-scalar values or two runs with the same variables.
+        On non-scalar values, a variable both fixed and varied, or two runs with the
+        same variables.
     """
+    both = [k for k in (grid or {}) if k in (fixed or {})]
+    if both:
+        raise LJBreakInputError(
+            f"{', '.join(both)}: both fixed (set, --set) and varied (grid, --grid); a variable "
+            f"is one or the other: drop {'them' if len(both) > 1 else 'it'} from one")
     fixed = {k: _value(v) for k, v in (fixed or {}).items()}
     out = []
     for r in runs or []:

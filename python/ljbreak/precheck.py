@@ -4,22 +4,30 @@ A deck that accepts ``-var stage check`` (``inputs/soil_layer.in``) runs
 all its input checks and stops with ``quit 0``, or with its own
 ``ERROR: soil_layer.in: NAME = VALUE: ...`` line, writing nothing. The
 sweep runs it once for the first run's values and once for every other
-value of each variable on top of them, so each bad value is reported
-by name before the sweep folder exists. A combination of values that are
+value of each variable on top of them (at most :data:`PER_VARIABLE` values
+of a variable), so each bad value is reported by name before the sweep folder
+exists. The checks write nothing, not even a log (``-log none``). A combination of values that are
 each fine but not together still fails at run time, with the same message
 in ``results.csv``.
 """
 
 import os
+import signal
 import subprocess
 import sys
-import tempfile
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from concurrent.futures import ThreadPoolExecutor, wait
 from pathlib import Path
 
 from . import layout
 from .errors import LJBreakInputError
-from .logio import last_error
+from .plan import plural
+from .processes import check_stop
+
+#: Values of one variable checked at most: a variable with more (a seed over 10^6 values)
+#: has its smallest and largest numbers, numbers spread between them and its first words
+#: checked; its other values are checked by their own runs.
+PER_VARIABLE = 10
 
 
 def supports_check(deck):
@@ -30,45 +38,112 @@ def supports_check(deck):
         return False
 
 
-def check_cases(runs):
-    """The variable sets to check: the first run's, then each other value of each variable on it."""
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def _spread(values, n=PER_VARIABLE):
+    """At most ``n`` of ``values``: all if no more; else words first (half at most), then
+    the smallest and the largest number and numbers evenly between them, in sorted order."""
+    if len(values) <= n:
+        return values
+    numbers = sorted((v for v in values if _number(v) is not None), key=_number)
+    words = [v for v in values if _number(v) is None][: n // 2 if numbers else n]
+    k = n - len(words)
+    if len(numbers) > k:
+        numbers = [numbers[round(i * (len(numbers) - 1) / (k - 1))] for i in range(k)] \
+            if k > 1 else numbers[:k]
+    return words + list(dict.fromkeys(numbers))
+
+
+def check_cases(runs, per_variable=PER_VARIABLE):
+    """The variable sets to check, and ``{name: values not checked}``.
+
+    The first run's set, then each other value of each variable on top of it (at most
+    ``per_variable`` values of a variable: :func:`_spread`). One pass over the runs.
+    """
     if not runs:
-        return []
+        return [], {}
     base = dict(runs[0].vars)
-    cases = [base]
+    values = {}
     for r in runs[1:]:
         for name, value in r.vars.items():
-            case = {**base, name: value}
-            if case not in cases:
-                cases.append(case)
-    return cases
+            if base.get(name) != value:
+                values.setdefault(name, {})[value] = None
+    cases, unchecked = [base], {}
+    for name, found in values.items():
+        chosen = _spread(list(found), per_variable)
+        if len(chosen) < len(found):
+            unchecked[name] = len(found) - len(chosen)
+        cases += [{**base, name: v} for v in chosen]
+    return cases, unchecked
 
 
-def _check_one(deck, variables, timeout, paths=None):
+class _Checks:
+    """The check processes running (to be killed when the sweep is interrupted)."""
+
+    def __init__(self):
+        self.procs, self.lock, self.stopped = set(), threading.Lock(), False
+
+    def run(self, cmd, timeout):
+        """``(exit status, output)`` of ``cmd``; None for the status after ``timeout`` s."""
+        with self.lock:
+            if self.stopped:
+                return -signal.SIGTERM, ""
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, text=True, start_new_session=True)
+            self.procs.add(proc)
+        try:
+            out, _ = proc.communicate(timeout=timeout)
+            return proc.returncode, out
+        except subprocess.TimeoutExpired:
+            self._kill(proc)
+            return None, proc.communicate()[0]
+        finally:
+            with self.lock:
+                self.procs.discard(proc)
+
+    @staticmethod
+    def _kill(proc):
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except OSError:
+            pass
+
+    def stop(self):
+        with self.lock:
+            self.stopped = True
+            for proc in self.procs:
+                self._kill(proc)
+
+
+def _check_one(checks, deck, variables, timeout, paths=None):
     """None if the deck accepts ``variables``, else its error line.
 
     ``paths``: the ``outdir`` and ``cache`` the runs will get (the deck checks their
-    characters; ``stage check`` writes into neither), else folders in a scratch folder.
+    characters; ``stage check`` writes into neither), else names that are never made.
+    The deck runs through ``python -m ljbreak.runner --check``: ``-log none``, no run
+    folder, nothing written anywhere.
     """
-    with tempfile.TemporaryDirectory(prefix="ljbreak-check-") as tmp:
-        cmd = [sys.executable, "-m", "ljbreak.runner", "--deck", str(deck), "--run-dir", tmp,
-               "--no-analyse"]
-        paths = paths or {"outdir": f"{tmp}/out", "cache": f"{tmp}/cache"}
-        for name, value in {**variables, "stage": "check", **paths}.items():
-            cmd += ["--var", name, str(value)]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
-                                  stdin=subprocess.DEVNULL)
-        except subprocess.TimeoutExpired:
-            return f"the deck's checks did not finish within {timeout:g} s"
-        if proc.returncode == 0:
-            return None
-        lines = (proc.stdout + proc.stderr).strip().splitlines()
-        return (last_error(Path(tmp) / layout.STARTUP)
-                or (lines[-1] if lines else f"exit status {proc.returncode}"))
+    paths = paths or {"outdir": "/nonexistent/ljbreak-check/out",
+                      "cache": "/nonexistent/ljbreak-check/cache"}
+    cmd = [sys.executable, "-m", "ljbreak.runner", "--check", "--deck", str(deck)]
+    for name, value in {**variables, "stage": "check", **paths}.items():
+        cmd += ["--var", name, str(value)]
+    rc, out = checks.run(cmd, timeout)
+    if rc is None:
+        return f"the deck's checks did not finish within {timeout:g} s"
+    if rc == 0:
+        return None
+    lines = out.strip().splitlines()
+    errors = [line for line in lines if line.startswith("ERROR")]
+    return (errors or lines or [f"exit status {rc}"])[-1]
 
 
-def check_values(deck, runs, jobs=None, timeout=120.0, folder=None):
+def check_values(deck, runs, jobs=None, timeout=120.0, folder=None, log=None):
     """Raise with every value that the deck refuses.
 
     Parameters
@@ -83,22 +158,40 @@ def check_values(deck, runs, jobs=None, timeout=120.0, folder=None):
         The sweep folder: the first check gets the first run's ``outdir`` and the
         sweep's ``cache`` in it, so that a path the deck cannot take (a space, a
         quote) is refused by name before the folder exists.
+    log : callable, optional
+        Told, in one line, which values are left to their runs (:data:`PER_VARIABLE`).
 
     Raises
     ------
     LJBreakInputError
         One line per refused value set, with the deck's message.
+    KeyboardInterrupt
+        After killing the checks still running.
     """
     if not supports_check(deck):
         return
-    cases = check_cases(runs)
+    cases, unchecked = check_cases(runs)
+    if unchecked and log:
+        log("[ljbreak] pre-check: " + "; ".join(
+            f"{name}: {plural(n, 'value')} left to their runs" for name, n in unchecked.items())
+            + f" (at most {PER_VARIABLE} values of a variable are checked before the sweep)")
     base = cases[0] if cases else {}
     paths = [None] * len(cases)
     if folder is not None and cases:
         paths[0] = {"outdir": str(layout.run_dir(folder, runs[0].run_id) / layout.OUT),
                     "cache": str(Path(folder) / layout.CACHE)}
-    with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
-        errors = list(pool.map(lambda c, p: _check_one(deck, c, timeout, p), cases, paths))
+    checks = _Checks()
+    pool = ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
+    try:
+        futures = [pool.submit(_check_one, checks, deck, c, timeout, p) for c, p in zip(cases, paths)]
+        while wait(futures, timeout=0.2).not_done:
+            check_stop()        # (a stop whose KeyboardInterrupt was lost)
+        errors = [f.result() for f in futures]
+    except BaseException:
+        checks.stop()
+        raise
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
     if errors and errors[0]:  # the values every run shares: one message, not one per case
         cases, errors = cases[:1], errors[:1]
     bad = []

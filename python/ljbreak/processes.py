@@ -7,14 +7,27 @@ a crash stops what an earlier sweep left running in that folder by that
 group, before it clears the folder.
 """
 
+import errno
 import os
 import re
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
 from . import layout
+
+#: Set by the ``ljbreak sweep`` command's SIGTERM and SIGINT handler, which also raises
+#: KeyboardInterrupt: an exception raised by a signal handler while Python runs a
+#: destructor is printed and lost, so the sweep's loops ask :func:`check_stop` too.
+STOP = threading.Event()
+
+
+def check_stop():
+    """Raise KeyboardInterrupt if a stop was asked for (:data:`STOP`)."""
+    if STOP.is_set():
+        raise KeyboardInterrupt
 
 
 def _die_with_parent():
@@ -112,3 +125,61 @@ def reason_from_output(path):
         if hits:
             return hits[-1]
     return lines[-1] if lines else None
+
+
+#: Errors of the machine a run ran on, not of the run: a full disk or quota, a read-only
+#: file system (errno name: its number and the C library's message).
+ENVIRONMENT_ERRNOS = {name: (getattr(errno, name), os.strerror(getattr(errno, name)))
+                      for name in ("ENOSPC", "EDQUOT", "EROFS")}
+
+#: Signals sent from outside a run: a kill by hand, the OOM killer, a batch system, a
+#: shutdown. A crash (SIGSEGV, SIGABRT, SIGFPE, SIGBUS) is the run's own failure.
+OUTSIDE_SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGQUIT)
+
+
+def tail(path, size=65536):
+    """The last ``size`` bytes of a file as text ('' if there is none)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, os.path.getsize(path) - size))
+            return f.read().decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def environment_cause(rc, run_dir, texts, vanished=False):
+    """Why a failed run failed because of its environment, in words; None: it failed itself.
+
+    Parameters
+    ----------
+    rc : int
+        Its exit status (negative: the signal that killed it; 128 + N from a shell or mpirun).
+    run_dir : pathlib.Path
+        Its folder (on a full file system: no space, or no inodes, left).
+    texts : list of str
+        What it left: its reason, the tails of its output and logs. An error of
+        :data:`ENVIRONMENT_ERRNOS` there (by message, name or ``[Errno N]``), or a file of
+        ``run_dir`` not found (the folder went while it ran), is the environment's.
+    vanished : bool
+        The run folder was gone when the run ended.
+    """
+    if vanished:
+        return "its run folder vanished while it ran"
+    sig = -rc if rc < 0 else rc - 128 if 128 < rc < 128 + 65 else None
+    if sig in OUTSIDE_SIGNALS:
+        return f"killed by signal {sig} ({signal.Signals(sig).name}) from outside the run"
+    text = "\n".join(texts)
+    for name, (number, message) in ENVIRONMENT_ERRNOS.items():
+        if re.search(rf"{re.escape(message)}|\b{name}\b|\[Errno {number}\]|errno {number}\b", text):
+            return f"{message} ({name})"
+    gone = re.escape(str(run_dir))
+    if re.search(rf"{gone}\S*[^\n]*No such file or directory|No such file or directory[^\n]*{gone}",
+                 text):
+        return "a folder of the run vanished while it ran (No such file or directory)"
+    try:
+        st = os.statvfs(run_dir)
+    except OSError:
+        return None
+    if st.f_bavail == 0 or (st.f_files and st.f_favail == 0):
+        return f"{ENVIRONMENT_ERRNOS['ENOSPC'][1]} (ENOSPC): its file system is full"
+    return None

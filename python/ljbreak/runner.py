@@ -123,11 +123,16 @@ def lammps_problem(gpu=False):
 
 
 def lammps_cmdargs(run_dir, variables, gpus=0):
-    """``cmdargs`` for ``lammps.lammps``: the log in the run folder, quiet screen, ``-var``s."""
+    """``cmdargs`` for ``lammps.lammps``: the log in the run folder, quiet screen, ``-var``s.
+
+    ``run_dir`` None (``--check``): no log file at all (``-log none``, nor ``log.cite``),
+    the screen on stdout, where the checks' messages go.
+    """
     # The deck opens its own log in its outdir at once; what LAMMPS prints before
     # that (errors in the parameters) lands in startup.log.
-    args = ["-log", str(Path(run_dir) / layout.STARTUP), "-screen", "none", "-nocite",
-            *gpu_args(gpus)]
+    where = (["-log", "none"] if run_dir is None
+             else ["-log", str(Path(run_dir) / layout.STARTUP), "-screen", "none"])
+    args = [*where, "-nocite", *gpu_args(gpus)]
     for name, value in variables.items():
         args += ["-var", str(name), str(value)]
     return args
@@ -150,6 +155,31 @@ def _meet():
                  "variable meet equal $(count(all))"):
         lmp.command(line)
     lmp.close()
+
+
+def check(deck, variables):
+    """Run ``deck`` with ``variables`` (``-var stage check``) writing no file: the exit status.
+
+    For :mod:`ljbreak.precheck`: the deck's messages on stdout (a refused value: its
+    ``ERROR`` line, exit status 1), no log, no run folder.
+    """
+    from lammps import lammps
+
+    import ljbreak
+    deck = Path(deck).resolve()
+    os.chdir(deck.parent)
+    lmp = lammps(cmdargs=lammps_cmdargs(None, variables))
+    try:
+        ljbreak.load(lmp)
+        lmp.file(str(deck))     # quit 0 once every check passed
+    except Exception as err:  # current LAMMPS raises on ERROR; Debian's never returns
+        text = str(err).strip()
+        print(text if text.startswith("ERROR") else f"ERROR: {type(err).__name__}: {text}",
+              flush=True)
+        return 1
+    finally:
+        lmp.close()
+    return 0
 
 
 def run(deck, run_dir, variables, analyse=True, gpus=0):
@@ -222,12 +252,18 @@ def main(argv=None):
     """Command line of ``python -m ljbreak.runner``."""
     p = argparse.ArgumentParser(prog="python -m ljbreak.runner", description=__doc__.split("\n\n")[0])
     p.add_argument("--deck", required=True)
-    p.add_argument("--run-dir", required=True)
+    p.add_argument("--run-dir")
     p.add_argument("--var", nargs=2, action="append", default=[], metavar=("NAME", "VALUE"))
     p.add_argument("--no-analyse", action="store_true")
+    p.add_argument("--check", action="store_true",
+                   help="only the deck's checks (give -var stage check): no log, no run folder")
     p.add_argument("--gpu", type=int, default=0, metavar="G",
                    help="run on G devices of the GPU package (-sf gpu -pk gpu G neigh no)")
     a = p.parse_args(argv)
+    if a.check:
+        return check(a.deck, dict(a.var))
+    if a.run_dir is None:
+        p.error("--run-dir is required (but with --check)")
     return run(a.deck, a.run_dir, dict(a.var), analyse=not a.no_analyse, gpus=a.gpu)
 
 

@@ -60,6 +60,7 @@ from dataclasses import asdict, dataclass, field
 from . import layout, parts
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
+from .plan import plural
 
 #: Scheduler states of a job that will still run, or is running.
 ACTIVE = {"PENDING": "queued", "REQUEUED": "queued", "REQUEUE_HOLD": "queued",
@@ -145,8 +146,11 @@ def _query(cmd, what):
     return p.stdout
 
 
-def check(opts):
-    """Named errors for what ``sbatch`` would refuse later, before anything is written."""
+def check(opts, runs=None):
+    """Named errors for what ``sbatch`` would refuse later, before anything is written.
+
+    ``runs``: the sweep's number of runs, which the scheduler's ``MaxArraySize`` bounds.
+    """
     _tool("sbatch")
     if opts.time is not None:
         parse_time(opts.time)
@@ -159,12 +163,24 @@ def check(opts):
             f"time limit, which must be longer (--time {opts.time}: {parse_time(opts.time)} s)")
     if opts.launcher not in LAUNCHERS:
         raise LJBreakInputError(f"--launcher {opts.launcher!r}: must be auto, srun or mpirun")
-    if opts.partition is not None:
-        out = _query([_tool("sinfo"), "-h", "-o", "%P"], "--partition")
-        known = [p.rstrip("*") for p in out.split()]
-        if opts.partition not in known:
-            raise LJBreakInputError(f"--partition {opts.partition!r}: no such partition "
-                                    f"(sinfo lists: {', '.join(known) or 'none'})")
+    _check_partition(opts.partition)
+    limit = _max_array_size() if runs is not None else None
+    if limit is not None and runs > limit:
+        raise LJBreakInputError(f"the sweep has {plural(runs, 'run')}; the scheduler's "
+                                f"MaxArraySize ({limit}) allows array indices below "
+                                f"it only: split the sweep (nothing was written)")
+
+
+def _check_partition(partition):
+    """The partition must be one ``sinfo`` lists; none given: the cluster needs a default."""
+    out = _query([_tool("sinfo"), "-h", "-o", "%P"], "--partition")
+    known = [p.rstrip("*") for p in out.split()]
+    if partition is None and not any(p.endswith("*") for p in out.split()):
+        raise LJBreakInputError(f"--scheduler slurm: this cluster has no default partition "
+                                f"(sinfo lists: {', '.join(known) or 'none'}): give --partition")
+    if partition is not None and partition not in known:
+        raise LJBreakInputError(f"--partition {partition!r}: no such partition "
+                                f"(sinfo lists: {', '.join(known) or 'none'})")
 
 
 #: How a task starts its ranks: ``auto`` is ``mpirun`` for MPICH, else ``srun``.
@@ -372,11 +388,50 @@ def submit(sweep, opts, retry_failed=False, log=print):
         ``{"stage1": job or None, "runs": job or None, "submitted": [...run IDs],
         "active": [...run IDs already queued or running], "finished": n}``.
     """
+    new = not sweep.folder.exists() or not any(sweep.folder.iterdir())
     sweep.lock()
-    sweep.write_manifest()
-    (sweep.folder / layout.CACHE).mkdir(exist_ok=True)
-    with _jobs_lock(sweep.folder):
-        return _submit_locked(sweep, opts, retry_failed, log)
+    try:
+        sweep.write_manifest()
+        (sweep.folder / layout.CACHE).mkdir(exist_ok=True)
+        with _jobs_lock(sweep.folder):
+            return _submit_locked(sweep, opts, retry_failed, log)
+    except BaseException as err:
+        # a refusal of the first submission (sbatch, the scheduler's limits): nothing is
+        # queued, so nothing of this new sweep stays (status would list its runs unfinished)
+        if not new or read_jobs(sweep.folder):
+            raise
+        shutil.rmtree(sweep.folder, ignore_errors=True)
+        if isinstance(err, LJBreakInputError):
+            raise LJBreakInputError(f"{err} (nothing was submitted; {sweep.folder} removed)") from None
+        raise
+
+
+def _arrays(sweep, todo, jobs, active):
+    """``(seeds, rest, waits)``: the runs of the first array, of the second, and the jobs the
+    second waits for. A group's first unfinished run computes its packing, unless one of its
+    runs is ok (the packing is cached) or one is queued or running already (the others wait
+    for it). One pass over the runs, whatever the number of groups."""
+    summaries = sweep.summaries()
+    ok = {sweep.stage1_key(r) for r in sweep.runs
+          if (summaries[r.run_id] or {}).get("status") == "ok"}
+    queued = {}
+    for r in sweep.runs:
+        if r.run_id in active:
+            queued.setdefault(sweep.stage1_key(r), []).append(jobs[r.run_id]["job"])
+    seeds, rest, waits = [], [], set()
+    groups = {}
+    for i in todo:
+        groups.setdefault(sweep.stage1_key(sweep.runs[i]), []).append(i)
+    for key, members in groups.items():
+        if key in ok:
+            rest += members
+        elif key in queued:
+            waits.update(queued[key])
+            rest += members
+        else:
+            seeds.append(members[0])
+            rest += members[1:]
+    return seeds, rest, waits
 
 
 def _submit_locked(sweep, opts, retry_failed, log):
@@ -393,24 +448,7 @@ def _submit_locked(sweep, opts, retry_failed, log):
         raise LJBreakInputError(f"the sweep has {len(sweep.runs)} runs; the scheduler's "
                                 f"MaxArraySize ({limit}) allows array indices below it only: "
                                 f"split the sweep")
-    # a group's first unfinished run computes its packing, unless one of its runs is ok
-    # (the packing is cached) or one is queued or running already (the others wait for it)
-    seeds, rest, waits = [], [], set()
-    groups = {}
-    for i in todo:
-        groups.setdefault(sweep.stage1_key(sweep.runs[i]), []).append(i)
-    for key, members in groups.items():
-        run0 = sweep.runs[members[0]]
-        pending_seed = [jobs[r.run_id]["job"] for r in sweep.runs
-                        if r.run_id in active and sweep.stage1_key(r) == key]
-        if _seeded(sweep, run0):
-            rest += members
-        elif pending_seed:
-            waits.update(pending_seed)
-            rest += members
-        else:
-            seeds.append(members[0])
-            rest += members[1:]
+    seeds, rest, waits = _arrays(sweep, todo, jobs, active)
     task_args = opts.task_args(retry_failed)
     if opts.time is not None:
         for line in sorted({restart_choice(sweep, r, parse_time(opts.time))[1] or ""
@@ -424,15 +462,15 @@ def _submit_locked(sweep, opts, retry_failed, log):
                      for i in seeds})
         waits.add(result["stage1"])
         _write_jobs(sweep.folder, jobs)
-        log(f"[slurm] job {result['stage1']}: {len(seeds)} run(s) that compute a stage-1 "
-            f"packing first")
+        log(f"[slurm] job {result['stage1']}: {plural(len(seeds), 'run')} that compute"
+            f"{'s' if len(seeds) == 1 else ''} a stage-1 packing first")
     if rest:
         result["runs"] = _sbatch(sweep, opts, sorted(rest), task_args,
                                  dependency=sorted(waits) or None, label="runs")
         jobs.update({sweep.runs[i].run_id: {"job": f"{result['runs']}_{i}", **record}
                      for i in rest})
         _write_jobs(sweep.folder, jobs)
-        log(f"[slurm] job {result['runs']}: {len(rest)} run(s)"
+        log(f"[slurm] job {result['runs']}: {plural(len(rest), 'run')}"
             + (f", after {', '.join(sorted(waits))}" if waits else ""))
     return result
 
@@ -453,7 +491,8 @@ def refuse_if_active(folder):
         return
     active = active_runs(folder)
     if active:
-        raise LJBreakInputError(f"{folder}: {len(active)} run(s) of this sweep are queued or "
+        raise LJBreakInputError(f"{folder}: {plural(len(active), 'run')} of this sweep "
+                                f"{'is' if len(active) == 1 else 'are'} queued or "
                                 f"running on SLURM; wait for them (ljbreak status {folder}) or "
                                 f"scancel them before running it here")
 

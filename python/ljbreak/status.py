@@ -1,7 +1,9 @@
 """``ljbreak status DIR``: where each run of a sweep stands, local or on SLURM.
 
 From the folder: ``done`` (``summary.json`` ok) and ``failed`` (failed, with its
-reason). For the others, from the scheduler (``squeue``/``sacct``) for a sweep
+reason: ``run: ...`` for a failure of the run itself, which stays failed until
+``--retry-failed``; ``environment: ...`` for one of its environment, a full disk or a
+kill from outside, which the next sweep of the folder runs again). For the others, from the scheduler (``squeue``/``sacct``) for a sweep
 submitted with ``--scheduler slurm``: ``queued`` (with SLURM's reason, e.g.
 waiting for the stage-1 runs) or ``running``; else ``running`` when a local
 sweep process holds the folder and has started the run; else ``unfinished``
@@ -15,7 +17,8 @@ import shutil
 
 from . import layout, parts, slurm
 from .errors import LJBreakInputError
-from .sweep import Sweep
+from .plan import plural
+from .sweep import ENVIRONMENT, Sweep
 
 STATES = ("done", "failed", "running", "queued", "unfinished")
 
@@ -42,7 +45,16 @@ def _progress(run_dir):
         return ""
     n = len(kept) + (step is not None)
     return (f"continues from restart.{step if step is not None else kept[-1]['restart']} "
-            f"({n} part(s) so far)")
+            f"({plural(n, 'part')} so far)")
+
+
+def failure_detail(summary):
+    """A failed run's reason, saying whose failure it is and what happens to it."""
+    reason = summary.get("reason", "")
+    if summary.get("failure") == ENVIRONMENT:
+        return (f"environment: {summary.get('environment') or reason} (retried on the next run "
+                f"of the sweep)" + (f"; {reason}" if summary.get("environment") else ""))
+    return f"run: {reason}"
 
 
 def sweep_status(folder):
@@ -63,7 +75,7 @@ def sweep_status(folder):
         queue = states.get(job, "")
         if s is not None:
             state = "done" if s.get("status") == "ok" else "failed"
-            detail = s.get("reason", "") if state == "failed" else ""
+            detail = failure_detail(s) if state == "failed" else ""
         elif queue in slurm.ACTIVE:
             state, detail = slurm.ACTIVE[queue], f"job {job} {queue}"
         elif local and (sweep.run_dir(r) / layout.PARAMS).is_file():
@@ -86,5 +98,5 @@ def cmd_status(args):
         print(f"{r['run_id']:{width}s}  {r['state']:10s}  {r['label']}"
               + (f"  ({r['detail']})" if r["detail"] else ""))
     counts = {s: sum(1 for r in rows if r["state"] == s) for s in STATES}
-    print(", ".join(f"{n} {s}" for s, n in counts.items() if n) + f" of {len(rows)} runs")
+    print(", ".join(f"{n:,} {s}" for s, n in counts.items() if n) + f" of {plural(len(rows), 'run')}")
     return 0

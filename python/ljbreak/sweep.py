@@ -9,7 +9,10 @@ from :mod:`ljbreak.table`. Every run is its own process
 last ``ERROR`` line). A restarted sweep skips finished runs, clears and
 redoes unfinished ones. Runs that share every stage-1 variable share one
 stage-1 restart: the first of them runs alone and computes it, the others
-start once it is there.
+start once it is there. A run that failed because of its environment (a full
+disk, a kill from outside: :meth:`Sweep.record`) is not finished: the next sweep
+of the folder runs it again; one that failed by itself stays failed until
+``retry_failed``.
 
 What a sweep is (deck and its hash, ranks, runs) is its folder's ``sweep.json``, written
 once by :meth:`Sweep.write_manifest` and read only by :func:`read_manifest`: on a resume,
@@ -19,11 +22,13 @@ sweep process running in the folder holds its ``sweep.lock`` (:meth:`Sweep.lock`
 
 import fcntl
 import hashlib
+import heapq
 import json
 import os
 import shutil
 import sys
 import time
+from collections import Counter, deque
 from pathlib import Path
 
 from . import processes
@@ -33,7 +38,7 @@ from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .logio import last_error
 from .mpirun import mpirun_prefix
-from .plan import Run, build_runs, load_spec_file, make_run_id, parse_assignment  # noqa: F401
+from .plan import Run, build_runs, load_spec_file, make_run_id, parse_assignment, plural  # noqa: F401
 from .table import METRICS, read_table  # noqa: F401  (the sweep's public names)
 
 
@@ -69,6 +74,27 @@ def read_manifest(folder):
         raise LJBreakInputError(f"{path}: damaged sweep manifest (no deck, nprocs or list of runs "
                                 f"with run_id, name, vars); restore it, or give a new folder")
     return data
+
+
+def _write_lines(path, pieces):
+    """:func:`ljbreak.fileio.write_atomic` for text given in pieces (strings, or iterables of
+    them), written as they come: a manifest of 10^6 runs is never one string in memory."""
+    tmp = Path(str(path) + ".tmp")
+    try:
+        with open(tmp, "w") as f:
+            for piece in pieces:
+                f.writelines([piece] if isinstance(piece, str) else piece)
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise OSError(err.errno, err.strerror, str(path)) from None
+
+
+def _same_runs(runs, recorded):
+    """Are ``runs`` the manifest's ``recorded`` runs (IDs, names, variables, in order)?"""
+    return len(runs) == len(recorded) and all(
+        r.run_id == o["run_id"] and r.name == o["name"] and r.vars == o["vars"]
+        for r, o in zip(runs, recorded))
 
 
 def _clear_attempt(run_dir):
@@ -116,10 +142,9 @@ class Sweep:
         names = sorted({k for r in self.runs for k in r.vars})
         check_names(names, self.deck, reserved=scenario.RESERVED)
         self.stage1_vars = tuple(stage1_vars or scenario.stage1_variables(self.deck))
-        self.identity = {
-            "deck": str(self.deck), "deck_sha256": deck_hash(self.deck), "nprocs": self.nprocs,
-            "runs": [{"run_id": r.run_id, "name": r.name, "vars": r.vars} for r in self.runs],
-        }
+        # (the runs are compared and written from self.runs: no second copy of a large sweep)
+        self.identity = {"deck": str(self.deck), "deck_sha256": deck_hash(self.deck),
+                         "nprocs": self.nprocs}
         if self.gpus:  # (absent for CPU sweeps: their manifests stay as they were)
             self.identity["gpus"] = self.gpus
         self._check_folder()
@@ -141,7 +166,8 @@ class Sweep:
         """
         folder = Path(folder).resolve()
         data = read_manifest(folder)
-        runs = build_runs(runs=[{"name": r["name"], **r["vars"]} for r in data["runs"]])
+        # (each run's ID from its variables, as build_runs makes it: checked just below)
+        runs = [Run(dict(r["vars"]), str(r["name"])) for r in data["runs"]]
         manifest = folder / layout.MANIFEST
         if [r.run_id for r in runs] != [r["run_id"] for r in data["runs"]]:
             raise LJBreakInputError(f"{manifest}: its run IDs do not match its runs' variables")
@@ -156,7 +182,7 @@ class Sweep:
         self.nprocs, self.gpus = data["nprocs"], int(data.get("gpus", 0))
         self.stage1_vars = tuple(data.get("stage1_vars")
                                  or scenario.stage1_variables(self.deck))
-        self.identity = {k: data.get(k) for k in ("deck", "deck_sha256", "nprocs", "runs")}
+        self.identity = {k: data.get(k) for k in ("deck", "deck_sha256", "nprocs")}
         if self.gpus:
             self.identity["gpus"] = self.gpus
         self.recorded = data
@@ -185,9 +211,10 @@ class Sweep:
                 f"give a new or empty folder")
         old = read_manifest(f)
         mine = self.identity
-        theirs = {k: old.get(k) for k in mine}
-        if mine != theirs:
-            what = [k for k in mine if mine[k] != theirs[k]]
+        what = [k for k in mine if mine[k] != old.get(k)]
+        if not _same_runs(self.runs, old["runs"]):
+            what.append("runs")
+        if what:
             raise LJBreakInputError(
                 f"{f} holds another sweep (its {', '.join(what).replace('deck_sha256', 'deck contents')} "
                 f"differ from this one's); give a new folder, or rerun that sweep's own command "
@@ -209,14 +236,18 @@ class Sweep:
         self._lock_file.flush()
 
     def write_manifest(self):
-        """Write ``sweep.json`` once (kept on resume)."""
+        """Write ``sweep.json`` once (kept on resume): its header indented, one line per run."""
         if self.manifest.is_file():
             return
         from . import __version__
         self.folder.mkdir(parents=True, exist_ok=True)
-        data = {**self.identity, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
+        head = {**self.identity, "created": time.strftime("%Y-%m-%d %H:%M:%S"),
                 "ljbreak_version": __version__, "stage1_vars": list(self.stage1_vars)}
-        write_atomic(self.manifest, json.dumps(data, indent=2) + "\n")
+        lines = (("    " if i == 0 else ",\n    ")
+                 + json.dumps({"run_id": r.run_id, "name": r.name, "vars": r.vars})
+                 for i, r in enumerate(self.runs))
+        _write_lines(self.manifest, [json.dumps(head, indent=2)[:-2] + ',\n  "runs": [\n',
+                                     lines, "\n  ]\n}\n"])
 
     # -- state of runs ----------------------------------------------------------
     def summary(self, run):
@@ -224,9 +255,16 @@ class Sweep:
         s = read_json(self.run_dir(run) / layout.SUMMARY, default=None, corrupt=None)
         return s if isinstance(s, dict) and s.get("status") in ("ok", "failed") else None
 
+    def summaries(self):
+        """``{run_id: summary or None}`` of every run (only the run folders there are read)."""
+        try:
+            present = set(os.listdir(self.folder / layout.RUNS))
+        except OSError:
+            present = set()
+        return {r.run_id: self.summary(r) if r.run_id in present else None for r in self.runs}
+
     def finished(self, run, retry_failed=False):
-        s = self.summary(run)
-        return s is not None and (s.get("status") == "ok" or not retry_failed)
+        return is_finished(self.summary(run), retry_failed)
 
     def stage1_key(self, run):
         """Runs with equal keys share a stage-1 restart (a deck that names no
@@ -280,33 +318,55 @@ class Sweep:
         return processes.start(self.prepare_run(run), self.run_dir(run))
 
     def record(self, run, rc, wall, timed_out=None):
-        """Record a run whose process ended (or was stopped after ``timed_out`` s); its summary."""
+        """Record a run whose process ended (or was stopped after ``timed_out`` s); its summary.
+
+        A failure is the run's own (``"failure": "run"``: a LAMMPS ERROR, a bad value, a
+        crash, a timeout) or its environment's (``"environment"``: a full disk or quota, a
+        read-only file system, a kill from outside, its folder gone; redone by the next
+        sweep of the folder, :func:`is_finished`).
+        """
         rd = self.run_dir(run)
-        s = self.summary(run)
+        vanished = not rd.is_dir()
+        s = None if vanished else self.summary(run)
         wall += parts.earlier_wall(rd)  # a run continued from earlier parts: all of them
         if rc == 0 and s is not None and s.get("status") == "ok" and not timed_out:
             s["wall_time"] = wall
         else:
-            reason = None
-            if timed_out:
-                reason = (f"timed out: still running after {timed_out:g} s, stopped "
-                          f"(the sweep's --run-timeout)")
-            elif s is not None and s.get("reason"):
-                reason = s["reason"]
-            runner = read_json(rd / layout.RUNNER, corrupt={})
-            reason = (reason or last_error(rd / layout.OUT / scenario.LOG)
-                      or last_error(rd / layout.STARTUP) or runner.get("reason")
-                      or processes.reason_from_output(rd / layout.STDOUT))
-            if not reason and rc == 0:
-                reason = "the runner exited without writing summary.json"
-            code = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
-            s = {"status": "failed", "reason": f"{reason} ({code})" if reason else code,
-                 "exit_code": rc, "wall_time": wall, "run_id": run.run_id, "name": run.name,
-                 "params": run.vars, "lammps_version": runner.get("lammps_version", ""),
-                 "plugin_version": runner.get("plugin_version", "")}
+            s = self._failure(run, rc, wall, s, timed_out, vanished)
+        rd.mkdir(parents=True, exist_ok=True)
         (rd / layout.PGID).unlink(missing_ok=True)
         write_atomic(rd / layout.SUMMARY, json.dumps(s, indent=2, sort_keys=True) + "\n")
         return s
+
+    def _failure(self, run, rc, wall, s, timed_out, vanished):
+        """The summary of a failed run: its reason, and whose failure it is."""
+        rd = self.run_dir(run)
+        reason = None
+        if timed_out:
+            reason = (f"timed out: still running after {timed_out:g} s, stopped "
+                      f"(the sweep's --run-timeout)")
+        elif s is not None and s.get("reason"):
+            reason = s["reason"]
+        runner = read_json(rd / layout.RUNNER, corrupt={})
+        reason = (reason or last_error(rd / layout.OUT / scenario.LOG)
+                  or last_error(rd / layout.STARTUP) or runner.get("reason")
+                  or processes.reason_from_output(rd / layout.STDOUT))
+        cause = None if timed_out else processes.environment_cause(
+            rc, rd, [reason or ""] + [processes.tail(rd / name) for name in (
+                layout.STDOUT, layout.STARTUP, f"{layout.OUT}/{scenario.LOG}")],
+            vanished=vanished)
+        if not reason and rc == 0:
+            reason = "the runner exited without writing summary.json"
+        reason = reason or cause
+        code = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
+        out = {"status": "failed", "reason": f"{reason} ({code})" if reason else code,
+               "failure": ENVIRONMENT if cause else "run",
+               "exit_code": rc, "wall_time": wall, "run_id": run.run_id, "name": run.name,
+               "params": run.vars, "lammps_version": runner.get("lammps_version", ""),
+               "plugin_version": runner.get("plugin_version", "")}
+        if cause:
+            out["environment"] = cause
+        return out
 
     def run(self, jobs=1, progress=True, retry_failed=False, stream=None, run_timeout=None):
         """Run every unfinished run; return the list of summaries (None: not run).
@@ -319,9 +379,12 @@ class Sweep:
             Seconds a run may take; a run still going then is stopped and
             recorded as failed (timed out). None or 0: no limit.
         progress : bool
-            A tqdm bar (done, running, failed, ETA); else one line per run.
+            A tqdm bar (done, running, failed, ETA) on a terminal, plain lines
+            elsewhere (one per finished run, one a minute while none finishes);
+            False: one line per finished run.
         retry_failed : bool
-            Run again the runs recorded as failed.
+            Run again the runs recorded as failed (those failed by their
+            environment are run again anyway).
         stream : file, optional
             Where progress goes (default stderr).
 
@@ -330,82 +393,224 @@ class Sweep:
         KeyboardInterrupt
             After stopping the running runs (they are redone on resume).
         """
-        from tqdm import tqdm
-
         stream = stream or sys.stderr
         self.lock()
         self.write_manifest()
         (self.folder / layout.CACHE).mkdir(exist_ok=True)
-        pending = [r for r in self.runs if not self.finished(r, retry_failed)]
-        for r in self.runs:  # a runner that finished while no sweep was there to record it
-            if r not in pending:
-                (self.run_dir(r) / layout.PGID).unlink(missing_ok=True)
-        done_before = len(self.runs) - len(pending)
-        failed = sum(1 for r in self.runs if (self.summary(r) or {}).get("status") == "failed"
-                     and r not in pending)
+        summaries = self.summaries()
+        pending = [r for r in self.runs if not is_finished(summaries[r.run_id], retry_failed)]
+        todo = {r.run_id for r in pending}
+        for rid, s in summaries.items():  # a runner that finished while no sweep was there to record it
+            if s is not None and rid not in todo:
+                (layout.run_dir(self.folder, rid) / layout.PGID).unlink(missing_ok=True)
+        failed = sum(1 for rid, s in summaries.items()
+                     if s is not None and s["status"] == "failed" and rid not in todo)
         # A stage-1 group is seeded once one of its runs has finished ok: its restart exists.
         # (After a failed first run, the next run of the group computes it, again alone.)
         seeded = {self.stage1_key(r) for r in self.runs
-                  if (self.summary(r) or {}).get("status") == "ok"}
-        running = {}
-        bar = tqdm(total=len(self.runs), initial=done_before, unit="run", file=stream,
-                   disable=not progress, dynamic_ncols=True, desc="sweep")
-
-        def status():
-            bar.set_postfix_str(f"running {len(running)}, failed {failed}", refresh=True)
-
-        status()
+                  if (summaries[r.run_id] or {}).get("status") == "ok"}
+        self.finished_count = len(self.runs) - len(pending)
+        state = _State(_Queue(pending, self.stage1_key), seeded, failed)
+        shown = _Progress(len(self.runs), self.finished_count, failed, stream, progress)
+        table = _TableWrites()
         try:
-            while pending or running:
-                for r in list(pending):
-                    if len(running) >= max(1, jobs):
-                        break
-                    key = self.stage1_key(r)
-                    if key not in seeded and any(self.stage1_key(o) == key for o, _, _ in running.values()):
-                        continue  # the group's first run is computing stage 1
-                    running[r.run_id] = (r, self._start(r), time.time())
-                    pending.remove(r)
-                    status()
-                for rid, (r, proc, t0) in list(running.items()):
-                    rc = proc.poll()
-                    late = run_timeout and rc is None and time.time() - t0 > run_timeout
-                    if rc is None and not late:
-                        continue
-                    if late:
-                        processes.stop(proc)
-                        rc = proc.returncode
-                    del running[rid]
-                    s = self.record(r, rc, time.time() - t0, timed_out=run_timeout if late else None)
-                    if s["status"] == "ok":
-                        seeded.add(self.stage1_key(r))
-                    else:
-                        failed += 1
-                    bar.update(1)
-                    status()
-                    if not progress:
-                        print(f"[sweep] {r.label}: {s['status']}"
-                              + (f" ({s.get('reason')})" if s["status"] != "ok" else ""),
-                              file=stream, flush=True)
-                    self.write_table()
+            while state.queue.left or state.running:
+                processes.check_stop()
+                self._start_more(state, jobs, shown)
+                for r, rc, wall, late in self._ended(state, run_timeout):
+                    s = self.record(r, rc, wall, timed_out=run_timeout if late else None)
+                    summaries[r.run_id] = s
+                    self.finished_count += 1
+                    state.ended(self.stage1_key(r), s)
+                    shown.finished(r, s, state)
+                    table.due(lambda: self.write_table(summaries))
+                shown.tick(state)
                 time.sleep(0.1)
         except BaseException:
-            for r, proc, _ in running.values():
+            for r, proc, _ in state.running.values():
                 processes.stop(proc)
             try:
-                self.write_table()
+                table.flush(lambda: self.write_table(summaries))
             except OSError:
                 pass  # the error being raised (e.g. the disk is full) is the one to report
             raise
         finally:
-            bar.close()
-        self.write_table()
-        return [self.summary(r) for r in self.runs]
+            shown.close()
+        self.write_table(summaries)
+        return [summaries[r.run_id] for r in self.runs]
+
+    def _start_more(self, state, jobs, shown):
+        """Start pending runs up to ``jobs`` at a time (a group's first run alone)."""
+        def blocked(key):  # the group's first run is computing stage 1
+            return key not in state.seeded and state.groups[key] > 0
+
+        while len(state.running) < max(1, jobs):
+            r = state.queue.take(blocked)
+            if r is None:
+                return
+            state.running[r.run_id] = (r, self._start(r), time.time())
+            state.groups[self.stage1_key(r)] += 1
+            shown.update(state)
+
+    @staticmethod
+    def _ended(state, run_timeout):
+        """``(run, rc, wall, timed out)`` of the runs that ended (or were stopped, late)."""
+        ended = []
+        for rid, (r, proc, t0) in list(state.running.items()):
+            rc = proc.poll()
+            late = bool(run_timeout) and rc is None and time.time() - t0 > run_timeout
+            if rc is None and not late:
+                continue
+            if late:
+                processes.stop(proc)
+                rc = proc.returncode
+            del state.running[rid]
+            ended.append((r, rc, time.time() - t0, late))
+        return ended
 
     # -- the table ----------------------------------------------------------------
-    def table_rows(self):
-        """Rows of the results table (dicts), in sweep order."""
-        return table.rows(self.runs, [self.summary(r) for r in self.runs])
+    def table_rows(self, summaries=None):
+        """Rows of the results table (dicts), in sweep order (``summaries``: the runs'
+        summaries by run ID, as :meth:`summaries` reads them)."""
+        summaries = self.summaries() if summaries is None else summaries
+        return table.rows(self.runs, [summaries.get(r.run_id) for r in self.runs])
 
-    def write_table(self):
+    def write_table(self, summaries=None):
         """Write ``results.csv`` atomically; return its path."""
-        return table.write_table(self.folder / layout.TABLE, self.table_rows())
+        return table.write_table(self.folder / layout.TABLE, self.table_rows(summaries))
+
+
+#: ``summary["failure"]`` of a run that failed because of its environment, not itself.
+ENVIRONMENT = "environment"
+
+
+def is_finished(summary, retry_failed=False):
+    """Is a run with this summary (None: none) done for a sweep of its folder?
+
+    Done: ok, or failed by itself (unless ``retry_failed``). A run failed by its
+    environment (:meth:`Sweep.record`) is not: the next sweep of the folder redoes it.
+    """
+    if summary is None:
+        return False
+    if summary.get("status") == "ok":
+        return True
+    return not retry_failed and summary.get("failure") != ENVIRONMENT
+
+
+class _Queue:
+    """The pending runs in sweep order, by stage-1 group: the first one that may start.
+
+    A heap of each group's first pending run: taking a run costs the log of the groups,
+    not a pass over every pending run (a sweep of 10^6 runs in one group).
+    """
+
+    def __init__(self, runs, key):
+        self._groups = {}
+        for i, r in enumerate(runs):
+            self._groups.setdefault(key(r), deque()).append((i, r))
+        self._heads = [(q[0][0], k) for k, q in self._groups.items()]  # (indices are unique)
+        heapq.heapify(self._heads)
+        self.left = len(runs)
+
+    def take(self, blocked):
+        """The first pending run whose group is not ``blocked(key)``; None if none may start."""
+        aside, found = [], None
+        while self._heads and found is None:
+            i, k = heapq.heappop(self._heads)
+            if blocked(k):
+                aside.append((i, k))
+                continue
+            q = self._groups[k]
+            found = q.popleft()[1]
+            if q:
+                heapq.heappush(self._heads, (q[0][0], k))
+        for head in aside:
+            heapq.heappush(self._heads, head)
+        self.left -= found is not None
+        return found
+
+
+class _State:
+    """A running sweep: its queue, running runs, seeded stage-1 groups, failures."""
+
+    def __init__(self, queue, seeded, failed):
+        self.queue, self.seeded, self.failed = queue, seeded, failed
+        self.running = {}           # run ID -> (run, process, start time)
+        self.groups = Counter()     # stage-1 key -> runs of it running
+        self.done = 0               # runs finished by this sweep process
+
+    def ended(self, key, summary):
+        self.groups[key] -= 1
+        self.done += 1
+        if summary["status"] == "ok":
+            self.seeded.add(key)
+        else:
+            self.failed += 1
+
+
+class _TableWrites:
+    """When to rewrite ``results.csv``: after a run, unless the last write was so recent that
+    writing would take more than a sixth of the time (a table of 10^6 rows takes seconds)."""
+
+    def __init__(self):
+        self.at, self.took, self.dirty = 0.0, 0.0, False
+
+    def due(self, write):
+        self.dirty = True
+        if time.time() - self.at >= 5 * self.took:
+            self.flush(write)
+
+    def flush(self, write):
+        if self.dirty:
+            t0 = time.time()
+            self.dirty = False
+            write()
+            self.at, self.took = time.time(), time.time() - t0
+
+
+class _Progress:
+    """What a running sweep says: a tqdm bar on a terminal; elsewhere (a log file, a pipe)
+    plain lines, one per finished run and one every :attr:`EVERY` s while none finishes.
+    Without ``progress`` (``--no-progress``): one line per finished run only."""
+
+    EVERY = 60.0
+
+    def __init__(self, total, done, failed, stream, progress):
+        self.total, self.stream, self.progress = total, stream, progress
+        self.last = time.time()
+        self.bar = None
+        if progress and getattr(stream, "isatty", lambda: False)():
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, initial=done, unit="run", file=stream,
+                            dynamic_ncols=True, desc="sweep")
+            self.bar.set_postfix_str(f"running 0, failed {failed}", refresh=True)
+
+    def _counts(self, state, done):
+        return (f"{done:,} of {plural(self.total, 'run')} finished, {state.failed:,} failed, "
+                f"{len(state.running)} running")
+
+    def update(self, state):
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"running {len(state.running)}, failed {state.failed}",
+                                     refresh=True)
+
+    def finished(self, run, s, state):
+        if self.bar is not None:
+            self.bar.update(1)
+            self.update(state)
+            return
+        why = f" ({s.get('reason')})" if s["status"] != "ok" else ""
+        done = self.total - state.queue.left - len(state.running)
+        print(f"[sweep] {run.label}: {s['status']}{why}; {self._counts(state, done)}",
+              file=self.stream, flush=True)
+        self.last = time.time()
+
+    def tick(self, state):
+        if self.bar is None and self.progress and time.time() - self.last >= self.EVERY:
+            done = self.total - state.queue.left - len(state.running)
+            print(f"[sweep] {self._counts(state, done)}", file=self.stream, flush=True)
+            self.last = time.time()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
