@@ -243,7 +243,7 @@ def test_no_help_shows_rest_markup():
 
 @python_only
 def test_counts_in_messages_agree_with_their_number(tmp_path):
-    from ljbreak.table import plural
+    from ljbreak.text import plural
     assert [plural(n, "run") for n in (0, 1, 2)] == ["0 runs", "1 run", "2 runs"]
     x = np.zeros((1, 1, 2))
     write_dump(tmp_path / "one.lammpstrj", [0], x, [[-1, 1], [-1, 1], [-0.5, 0.5]])

@@ -21,7 +21,8 @@ from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
 from .sweep import Sweep
-from .table import GLOSSARY, METRICS, plural, read_table, write_table
+from .table import GLOSSARY, METRICS, read_table, write_table
+from .text import plural
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",

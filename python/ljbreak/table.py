@@ -70,12 +70,6 @@ RENAMED = {"outcome": ("any_bond_broken", lambda v: "" if v == "" else
                        ("no" if v == "intact" else "yes"))}
 
 
-def plural(n, word, words=None):
-    """``"1 run"``, ``"2 runs"``: ``n`` and the word in the number it needs (``words``:
-    an irregular plural)."""
-    return f"{n} {word if n == 1 else (words or word + 's')}"
-
-
 def upgrade_row(row):
     """A row of a run table with today's column names (:data:`RENAMED`); a new dict.
 
