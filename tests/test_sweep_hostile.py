@@ -1,4 +1,4 @@
-"""Sweeps a user should not have to get right (issue 25).
+"""Sweeps a user should not have to get right.
 
 A sweep too big to mean (10^6 runs) is refused by its size before any work, and one that
 is meant (``--max-runs``) plans in one pass over its runs; a variable both fixed and
@@ -18,6 +18,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -427,3 +428,40 @@ def _checks(parent):
             found.append(int(entry.name))
     return found
 
+
+
+# ----------------------------------------------------------------- the pre-check's folders
+@pytest.mark.python_only
+def test_every_pre_check_case_checks_the_sweeps_own_folders(tmp_path, monkeypatch):
+    """The deck tests that outdir and cache can be made and written: every case must be
+    given the folders the runs will write, not a made-up path a user cannot write."""
+    from ljbreak import precheck
+    from ljbreak.plan import build_runs
+    seen = []
+    monkeypatch.setattr(precheck, "_check_one",
+                        lambda checks, deck, case, timeout, paths=None: seen.append(paths))
+    runs = build_runs({"D": ["0.2", "0.7", "1"], "gap": ["20", "30"]}, [], {"size": "small"})
+    precheck.check_values(DECK, runs, folder=tmp_path / "s")
+    assert len(seen) == 4
+    assert all(p == {"outdir": str(tmp_path / "s" / "runs" / runs[0].run_id / "out"),
+                     "cache": str(tmp_path / "s" / "stage1-cache")} for p in seen), seen
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("setpriv"),
+                    reason="runs the pre-check as the user nobody: needs root and setpriv")
+def test_a_user_who_cannot_write_to_the_root_folder_can_sweep(tmp_path):
+    """As a user without write access to / (anyone but root), a grid's pre-check passes."""
+    home = Path(tempfile.mkdtemp(prefix="ljbreak-nobody-", dir="/tmp"))
+    try:
+        home.chmod(0o777)
+        code = ("import sys; from ljbreak import precheck; from ljbreak.plan import build_runs; "
+                "precheck.check_values(sys.argv[1], build_runs({'D': ['0.2', '0.7']}, [], "
+                "{'size': 'small'}), folder=sys.argv[2]); print('checked')")
+        p = subprocess.run(["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups",
+                            sys.executable, "-c", code, str(DECK), str(home / "sweep")],
+                           env={**child_env(), "HOME": str(home)}, cwd=home,
+                           capture_output=True, text=True, timeout=HANG)
+        assert p.returncode == 0 and "checked" in p.stdout, p.stderr[-2000:]
+        assert not (home / "sweep").exists()
+    finally:
+        shutil.rmtree(home, ignore_errors=True)

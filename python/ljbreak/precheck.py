@@ -15,6 +15,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 from concurrent.futures import ThreadPoolExecutor, wait
 from pathlib import Path
@@ -124,12 +125,12 @@ def _check_one(checks, deck, variables, timeout, paths=None):
     """None if the deck accepts ``variables``, else its error line.
 
     ``paths``: the ``outdir`` and ``cache`` the runs will get (the deck checks their
-    characters; ``stage check`` writes into neither), else names that are never made.
-    The deck runs through ``python -m ljbreak.runner --check``: ``-log none``, no run
-    folder, nothing written anywhere.
+    characters and that they can be made and written; ``stage check`` makes neither), else
+    names under the temporary folder that are never made. The deck runs through ``python -m
+    ljbreak.runner --check``: ``-log none``, no run folder, nothing written anywhere.
     """
-    paths = paths or {"outdir": "/nonexistent/ljbreak-check/out",
-                      "cache": "/nonexistent/ljbreak-check/cache"}
+    never = Path(tempfile.gettempdir()) / "ljbreak-check-never-made"
+    paths = paths or {"outdir": str(never / "out"), "cache": str(never / "cache")}
     cmd = [sys.executable, "-m", "ljbreak.runner", "--check", "--deck", str(deck)]
     for name, value in {**variables, "stage": "check", **paths}.items():
         cmd += ["--var", name, str(value)]
@@ -155,9 +156,9 @@ def check_values(deck, runs, jobs=None, timeout=120.0, folder=None, log=None):
     timeout : float
         Seconds for one check.
     folder : str or os.PathLike, optional
-        The sweep folder: the first check gets the first run's ``outdir`` and the
-        sweep's ``cache`` in it, so that a path the deck cannot take (a space, a
-        quote) is refused by name before the folder exists.
+        The sweep folder: every check gets the first run's ``outdir`` and the sweep's
+        ``cache`` in it, so that a path the deck cannot take (a space, a quote, a
+        folder it cannot make or write) is refused by name before the folder exists.
     log : callable, optional
         Told, in one line, which values are left to their runs (:data:`PER_VARIABLE`).
 
@@ -176,14 +177,14 @@ def check_values(deck, runs, jobs=None, timeout=120.0, folder=None, log=None):
             f"{name}: {plural(n, 'value')} left to their runs" for name, n in unchecked.items())
             + f" (at most {PER_VARIABLE} values of a variable are checked before the sweep)")
     base = cases[0] if cases else {}
-    paths = [None] * len(cases)
+    paths = None     # every case checks the sweep's own folders: what the runs will write
     if folder is not None and cases:
-        paths[0] = {"outdir": str(layout.run_dir(folder, runs[0].run_id) / layout.OUT),
-                    "cache": str(Path(folder) / layout.CACHE)}
+        paths = {"outdir": str(layout.run_dir(folder, runs[0].run_id) / layout.OUT),
+                 "cache": str(Path(folder) / layout.CACHE)}
     checks = _Checks()
     pool = ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1)
     try:
-        futures = [pool.submit(_check_one, checks, deck, c, timeout, p) for c, p in zip(cases, paths)]
+        futures = [pool.submit(_check_one, checks, deck, c, timeout, paths) for c in cases]
         while wait(futures, timeout=0.2).not_done:
             check_stop()        # (a stop whose KeyboardInterrupt was lost)
         errors = [f.result() for f in futures]
