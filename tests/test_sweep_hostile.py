@@ -306,6 +306,12 @@ def test_slurm_refusals_write_nothing(tmp_path, stub):
     _error(_run(*sweep, "--resubmit", "60", env=_fake_slurm(bin_)), "needs --time")
     assert not out.exists()
     assert ljbreak("status", out).returncode == 2
+    # an empty folder the user made (the current folder, say) stays, emptied of the sweep's
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    _error(_run("sweep", mine, *sweep[2:], env=_fake_slurm(bin_)), "nothing was submitted",
+           f"what it wrote in {mine} removed")
+    assert mine.is_dir() and not any(mine.iterdir())
 
 
 # ----------------------------------------------------------------- 5. and 6. what it says

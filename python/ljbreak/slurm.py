@@ -388,22 +388,28 @@ def submit(sweep, opts, retry_failed=False, log=print):
         ``{"stage1": job or None, "runs": job or None, "submitted": [...run IDs],
         "active": [...run IDs already queued or running], "finished": n}``.
     """
-    new = not sweep.folder.exists() or not any(sweep.folder.iterdir())
+    made = not sweep.folder.exists()
+    new = made or not any(sweep.folder.iterdir())
     sweep.lock()
     try:
         sweep.write_manifest()
         (sweep.folder / layout.CACHE).mkdir(exist_ok=True)
         with _jobs_lock(sweep.folder):
             return _submit_locked(sweep, opts, retry_failed, log)
-    except BaseException as err:
+    except LJBreakInputError as err:
         # a refusal of the first submission (sbatch, the scheduler's limits): nothing is
-        # queued, so nothing of this new sweep stays (status would list its runs unfinished)
+        # queued, so nothing of this new sweep stays (status would list its runs unfinished).
+        # Only what this call made goes: the folder if it made it, else what it put in the
+        # empty folder it was given. (An interrupt leaves the folder: a job may be queued.)
         if not new or read_jobs(sweep.folder):
             raise
-        shutil.rmtree(sweep.folder, ignore_errors=True)
-        if isinstance(err, LJBreakInputError):
-            raise LJBreakInputError(f"{err} (nothing was submitted; {sweep.folder} removed)") from None
-        raise
+        for entry in [sweep.folder] if made else list(sweep.folder.iterdir()):
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+        gone = f"{sweep.folder} removed" if made else f"what it wrote in {sweep.folder} removed"
+        raise LJBreakInputError(f"{err} (nothing was submitted; {gone})") from None
 
 
 def _arrays(sweep, todo, jobs, active):
