@@ -118,12 +118,11 @@ def test_a_large_sweep_is_planned_in_one_pass(tmp_path, stub, monkeypatch):
     assert len(text.splitlines()) < len(big) + 40 and len(text) < 100 * len(big)
     assert [r.run_id for r in Sweep.open(tmp_path / "big").runs] == [r.run_id for r in big]
 
-    # a sweep of one stage-1 group, 50 at a time: no comparison of runs, a few keys per
-    # run, and results.csv rewritten at most once per pass over the running runs
+    # a sweep of one stage-1 group, 50 at a time: no comparison of runs, a few keys per run
     n, jobs = 1000, 50
     runs = [plan.Run({"x": str(i), "seed": "1"}) for i in range(n)]
-    counts = {"eq": 0, "key": 0, "table": 0}
-    eq, key, write = plan.Run.__eq__, Sweep.stage1_key, Sweep.write_table
+    counts = {"eq": 0, "key": 0}
+    eq, key = plan.Run.__eq__, Sweep.stage1_key
 
     def counted(name, f):
         def g(*a, **k):
@@ -137,14 +136,32 @@ def test_a_large_sweep_is_planned_in_one_pass(tmp_path, stub, monkeypatch):
 
     monkeypatch.setattr(plan.Run, "__eq__", counted("eq", eq))
     monkeypatch.setattr(Sweep, "stage1_key", counted("key", key))
-    monkeypatch.setattr(Sweep, "write_table", counted("table", write))
     monkeypatch.setattr(processes, "start", start)
     sweep = Sweep(tmp_path / "s", runs, deck=stub, stage1_vars=("seed",))
     summaries = sweep.run(jobs=jobs, progress=False, stream=io.StringIO())
     assert [s["status"] for s in summaries] == ["ok"] * n
     assert counts["eq"] == 0 and counts["key"] <= 5 * n, counts
-    assert counts["table"] <= n // 10, counts
     assert len(table_without_timing(tmp_path / "s" / "results.csv")) == n
+
+
+@pytest.mark.python_only
+def test_a_slow_table_is_rewritten_seldom():
+    """results.csv is rewritten after a run unless writing it would take more than a sixth of
+    the time: a table that takes 1 s to write, runs ending every 0.1 s (a fake clock)."""
+    from ljbreak.sweep import _TableWrites
+    for cost, expected in ((1.0, range(2, 5)), (0.0, [100])):
+        now, writes = [0.0], []
+        table = _TableWrites(clock=lambda: now[0])
+
+        def write():
+            writes.append(now[0])
+            now[0] += cost
+        for _ in range(100):
+            now[0] += 0.1
+            table.due(write)
+        assert len(writes) in expected, writes
+        table.flush(write)
+        assert not table.dirty
 
 
 def test_sigterm_stops_a_large_sweep_at_once(tmp_path, stub):

@@ -553,20 +553,22 @@ class _TableWrites:
     """When to rewrite ``results.csv``: after a run, unless the last write was so recent that
     writing would take more than a sixth of the time (a table of 10^6 rows takes seconds)."""
 
-    def __init__(self):
+    def __init__(self, clock=time.monotonic):
+        self.clock = clock
         self.at, self.took, self.dirty = 0.0, 0.0, False
 
     def due(self, write):
         self.dirty = True
-        if time.time() - self.at >= 5 * self.took:
+        if self.clock() - self.at >= 5 * self.took:
             self.flush(write)
 
     def flush(self, write):
         if self.dirty:
-            t0 = time.time()
+            t0 = self.clock()
             self.dirty = False
             write()
-            self.at, self.took = time.time(), time.time() - t0
+            self.at = self.clock()
+            self.took = self.at - t0
 
 
 class _Progress:
