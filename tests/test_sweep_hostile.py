@@ -419,8 +419,13 @@ def test_sigterm_while_checking_kills_the_checks(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL, env=child_env())
     try:
-        assert wait_for(lambda: _checks(proc.pid) or proc.poll() is not None)
-        checks = _checks(proc.pid)
+        seen = []      # the checks the predicate saw (a second look may fall between two)
+
+        def started():
+            seen[:] = _checks(proc.pid)
+            return bool(seen) or proc.poll() is not None
+        assert wait_for(started)
+        checks = list(seen)
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=HANG)
     finally:
