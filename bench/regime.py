@@ -60,8 +60,8 @@ def run_sweep(out, study, jobs):
 
 
 def bond_outcome(row):
-    """Issue 12's label of a run, by single bonds: ``intact`` (no bond broke), ``broke-through``
-    (results.csv's crack_outcome), else ``cracked`` (results.csv before issue 25 called it
+    """The regime map's label of a run, by single bonds: ``intact`` (no bond broke), ``broke-through``
+    (results.csv's crack_outcome), else ``cracked`` (older results.csv called it
     ``outcome``)."""
     if row.get("any_bond_broken") == "no":
         return "intact"
@@ -70,7 +70,7 @@ def bond_outcome(row):
 
 def table(folder):
     """The sweep's results.csv (old or new column names), each row with its ``outcome``
-    (:func:`bond_outcome`; a table from before issue 25 has it already)."""
+    (:func:`bond_outcome`; an older table has it already)."""
     with open(folder / "results.csv", newline="") as f:
         raw = list(csv.DictReader(f))
     return [{**upgrade_row(r), "outcome": r.get("outcome") or

@@ -185,7 +185,7 @@ void LJBreakDeck::number(const char *name)
   const bool bad = errno == ERANGE || !std::isfinite(x) || (size != 0 && size < DBL_MIN);
   if (hi > 0 && (bad || (size != 0 && (size < lo || size > hi))))
     refuse(fmt::format("{} = {}: out of range: the deck reads numbers of magnitude {:g} to {:g} "
-                       "(or 0); beyond them its formulas overflow a double",
+                       "(or 0); beyond them its formulas underflow or overflow a double",
                        name, value, lo, hi));
   if (bad)
     refuse(fmt::format("{} = {}: out of the range of a double (magnitude {:g} to {:g}, or 0)",

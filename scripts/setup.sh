@@ -164,11 +164,18 @@ if [[ -f CMakeLists.txt ]]; then
         cmake --install build/debian --prefix /usr/local >/dev/null
         # the ljbreak command in any shell: this checkout's current build (README, "The
         # ljbreak command"); LJBREAK_FLAVOR=debian picks the other one
-        say "install: /usr/local/bin/ljbreak (runs scripts/with-lammps \${LJBREAK_FLAVOR:-current} ljbreak)"
-        printf '#!/bin/sh\n# written by %s/scripts/setup.sh\nexec %q "${LJBREAK_FLAVOR:-current}" ljbreak "$@"\n' \
-            "$repo" "$repo/scripts/with-lammps" > /usr/local/bin/ljbreak.new
-        chmod 755 /usr/local/bin/ljbreak.new
-        mv /usr/local/bin/ljbreak.new /usr/local/bin/ljbreak
+        # (a /usr/local/bin/ljbreak that no setup.sh wrote, e.g. a system-wide pip install's,
+        # is left as it is)
+        if [[ -e /usr/local/bin/ljbreak ]] && ! grep -q '^# written by .*/scripts/setup.sh$' /usr/local/bin/ljbreak; then
+            say "install: /usr/local/bin/ljbreak exists and is not this setup's: left as it is" \
+                "(scripts/with-lammps current ljbreak ... runs this checkout's)"
+        else
+            say "install: /usr/local/bin/ljbreak (runs scripts/with-lammps \${LJBREAK_FLAVOR:-current} ljbreak)"
+            printf '#!/bin/sh\n# written by %s/scripts/setup.sh\nexec %q "${LJBREAK_FLAVOR:-current}" ljbreak "$@"\n' \
+                "$repo" "$repo/scripts/with-lammps" > /usr/local/bin/ljbreak.new
+            chmod 755 /usr/local/bin/ljbreak.new
+            mv /usr/local/bin/ljbreak.new /usr/local/bin/ljbreak
+        fi
     else
         say "install debian: skipped (not root, or LJBREAK_NO_SYSTEM_INSTALL); see docs/install.md"
     fi

@@ -1,4 +1,4 @@
-"""Hostile inputs to the soil-layer deck (issue 25): values at the edge of a double,
+"""Hostile inputs to the soil-layer deck: values at the edge of a double,
 misspelt variables, integers past their range, folders that cannot be written, silent
 fallbacks, and what ``stage check`` leaves behind.
 
@@ -114,7 +114,7 @@ def test_every_magnitude(magnitude_runs, case):
     if out_of_window(value):
         assert found[0] == (f"{ERR}{name} = {value}: out of range: the deck reads numbers of "
                             f"magnitude {float(WITHIN[0]):g} to {float(WITHIN[1]):g} (or 0); "
-                            "beyond them its formulas overflow a double"), found
+                            "beyond them its formulas underflow or overflow a double"), found
     else:
         assert names(name, value).search(found[0]), found
 

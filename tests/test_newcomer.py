@@ -1,4 +1,4 @@
-"""The newcomer's hour (issue 25): what README.md and docs/*.md tell a newcomer is there and works.
+"""The newcomer's hour: what README.md and docs/*.md tell a newcomer is there and works.
 
 A repeatable walkthrough of what does not depend on the machine's speed: every link and every
 repository path of the documentation resolves inside the repository (none leaves it), every
@@ -328,6 +328,8 @@ def setup_wrapper(tmp_path):
     p = run(["bash", "-c", f'repo={REPO}; {m.group(1)} > {dest}'], env=bare_env())
     assert p.returncode == 0, p.stderr
     dest.chmod(0o755)
+    # the mark by which a later setup knows the file as its own (and replaces it)
+    assert re.search(r"^# written by .*/scripts/setup\.sh$", dest.read_text(), re.M)
     return dest
 
 

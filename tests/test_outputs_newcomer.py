@@ -1,4 +1,4 @@
-"""What a newcomer reads (issue 25): the results table's columns, a report of a deck run by
+"""What a newcomer reads: the results table's columns, a report of a deck run by
 hand, ``ljbreak variables``, ``--help``, the counts in messages, and the dumps' time.
 
 The hand-run tests run the deck itself (``lmp -in inputs/soil_layer.in -var outdir DIR``,
