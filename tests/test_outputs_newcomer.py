@@ -220,8 +220,16 @@ def test_variables_show_defaults_not_formulas():
     assert "(default 200 × scale: 200 at size default" in lines["W"]
     assert "(default t_remove + 100 × scale: 120" in lines["t_end"]
     assert lines["scale"].split()[1] == "1" and "0.5 at size small" in lines["scale"]
-    # computed from the deck's own variables: the formula, readable
-    assert lines["drag"].split()[1] == "computed" and "π × m × ct / Heff" in lines["drag"]
+    # computed from the deck's internal variables: the number, not their names. At the
+    # defaults the layer has round(20 / h) = 23 rows of h = sqrt(3)/2; drag = pi m c_t / H,
+    # c_t = sqrt(27 D_stack/m); rest_window = max(1, 4 H / c_t); dt_stack = min(0.02, 0.4 x
+    # the stage-1 bound, 0.0524 at the defaults as checks.in's comment says)
+    heff, ct = 23 * np.sqrt(3) / 2, np.sqrt(27.0)
+    for name, value in (("drag", f"{np.pi * ct / heff:.4g}"), ("rest_window", f"{4 * heff / ct:.10g}"),
+                        ("dt_stack", "0.02")):
+        assert lines[name].split()[1] == value, lines[name]
+        assert "computed by the deck from the values above" in lines[name], lines[name]
+        assert not {"Heff", "ct", "dt_max1"} & set(re.findall(r"\w+", lines[name])), lines[name]
     assert lines["D"].split()[1] == "1.0" and "scales" not in lines["D"]
 
 

@@ -311,12 +311,14 @@ def variable_lines(deck):
 
     A default that the deck computes shows the number it comes to at the deck's own
     defaults (size default) and its formula in plain text; one that follows the size says
-    so; one computed from the deck's internal variables shows its formula.
+    so; one computed from the deck's internal variables shows the number (its formula's
+    words would be the deck's internal names).
     """
     from .deckvars import deck_variables, evaluated_defaults
 
-    variables = deck_variables(deck)
-    defaults = evaluated_defaults(variables)
+    internal = {}
+    variables = deck_variables(deck, internal)
+    defaults = evaluated_defaults(variables, internal)
     size = variables.get("size")
     lines = []
     for v in variables.values():
@@ -325,7 +327,10 @@ def variable_lines(deck):
         shown, desc = d.value, v.description
         scales = size is not None and "size" in d.depends_on and v.name != "scale"
         where = f" at size {size.default}" if scales else ""
-        if d.evaluated and d.formula:
+        if d.evaluated and d.by_deck:   # its formula's words are the deck's internal names
+            desc += f" (default computed by the deck from the values above: {d.value}{where}"
+            desc += ", scales with size)" if scales else ")"
+        elif d.evaluated and d.formula:
             desc += f" (default {d.formula}: {d.value}{where}"
             desc += ", scales with size)" if scales else ")"
         elif d.formula:

@@ -10,6 +10,7 @@ description.
 
 import ast
 import math
+import operator
 import re
 import shlex
 from dataclasses import dataclass
@@ -29,10 +30,15 @@ _ANY_INCLUDE = re.compile(r"\binclude\s+([^\s\"']+)")
 _BRANCH_CASE = re.compile(r"[\"']x\$\{(\w+)\}\s*==\s*x(\w+)[\"']\s*(?:then\s*)?"
                           r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
 # an immediate formula $(EXPR) or $(EXPR:FORMAT)
-_FORMULA = re.compile(r"^\$\((.*?)(?::%[^)]*)?\)$")
+_FORMULA = re.compile(r"^\$\((.*?)(?::(%[^)]*))?\)$")
+# an internal (equal-style) variable of an immediate formula: what a default may be made of
+_EQUAL = re.compile(r"^\s*variable\s+(\w+)\s+equal\s+(\$\(.*\))\s*$")
 _FUNCTIONS = {"abs": abs, "sqrt": math.sqrt, "exp": math.exp, "ln": math.log, "log": math.log10,
               "sin": math.sin, "cos": math.cos, "floor": math.floor, "ceil": math.ceil,
-              "round": round}
+              # LAMMPS rounds halves away from zero
+              "round": lambda x: math.copysign(math.floor(abs(x) + 0.5), x)}
+_ARITHMETIC = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul,
+               ast.Div: operator.truediv, ast.Pow: operator.pow}
 _OPS = {ast.Add: "+", ast.Sub: "−", ast.Mult: "×", ast.Div: "/", ast.Pow: "^"}
 
 
@@ -71,12 +77,16 @@ class DefaultValue:
         The index variables it follows, directly or not (``size`` for one that scales).
     evaluated : bool
         Whether ``value`` is a number computed from the formula.
+    by_deck : bool
+        Whether the formula reads the deck's internal variables (its derived quantities):
+        its text then says little to a reader, its value does.
     """
 
     value: str
     formula: str = ""
     depends_on: frozenset = frozenset()
     evaluated: bool = False
+    by_deck: bool = False
 
 
 def _logical_lines(text):
@@ -92,13 +102,17 @@ def _logical_lines(text):
         yield buf
 
 
-def deck_variables(deck):
+def deck_variables(deck, internal=None):
     """Index variables of a deck, in order of first definition.
 
     Parameters
     ----------
     deck : str or os.PathLike
         The input deck.
+    internal : dict, optional
+        Filled with the deck's internal variables of an immediate formula
+        (``variable h equal $(v_a*sqrt(3)/2)``): name to formula, for
+        :func:`evaluated_defaults`.
 
     Returns
     -------
@@ -127,6 +141,8 @@ def deck_variables(deck):
                 branches.setdefault(name, []).append(value.strip())
             for by, case, name, value in _BRANCH_CASE.findall(code):
                 cases.setdefault(name, (by, {}))[1][case] = value.strip()
+            if internal is not None and (e := _EQUAL.match(code)):
+                internal.setdefault(e.group(1), e.group(2))
             m = _VARIABLE.match(code)
             if m and m.group(1) not in found:
                 try:
@@ -176,10 +192,15 @@ def _evaluate(node, values):
     """The value of a formula's AST; KeyError for a variable without a number."""
     if isinstance(node, ast.BinOp):
         a, b = _evaluate(node.left, values), _evaluate(node.right, values)
-        return {ast.Add: a + b, ast.Sub: a - b, ast.Mult: a * b,
-                ast.Div: a / b if b else math.inf, ast.Pow: a ** b}[type(node.op)]
+        if isinstance(node.op, ast.Div) and not b:
+            return math.inf
+        return _ARITHMETIC[type(node.op)](a, b)
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
         return -_evaluate(node.operand, values)
+    if isinstance(node, ast.Compare) and len(node.ops) == 1:   # LAMMPS: 1 or 0
+        a, b = _evaluate(node.left, values), _evaluate(node.comparators[0], values)
+        return float({ast.Lt: a < b, ast.LtE: a <= b, ast.Gt: a > b, ast.GtE: a >= b,
+                      ast.Eq: a == b, ast.NotEq: a != b}[type(node.ops[0])])
     if isinstance(node, ast.Call) and node.func.id in _FUNCTIONS:
         return _FUNCTIONS[node.func.id](*[_evaluate(a, values) for a in node.args])
     if isinstance(node, ast.Name):
@@ -196,14 +217,17 @@ def _number(text):
         return None
 
 
-def evaluated_defaults(variables):
+def evaluated_defaults(variables, internal=None):
     """Every variable's default as a reader wants it: ``$(200*v_scale:%.10g)`` comes to 200
-    at the deck's defaults (size default), a formula of internal variables stays a formula.
+    at the deck's defaults (size default); one of the deck's internal variables comes to its
+    value where ``internal`` gives their formulas, else stays a formula.
 
     Parameters
     ----------
     variables : dict of str to DeckVariable
         :func:`deck_variables`' answer.
+    internal : dict of str to str, optional
+        The deck's internal variables (:func:`deck_variables`' ``internal``).
 
     Returns
     -------
@@ -212,11 +236,22 @@ def evaluated_defaults(variables):
     """
     out = {}
 
+    internal = internal or {}
+
     def resolve(name, busy=()):
         if name not in out:
-            if name not in variables or name in busy:
+            if name in busy:
                 return None
-            out[name] = _default(variables[name], lambda n: resolve(n, (*busy, name)))
+            if name in variables:
+                v = variables[name]
+            elif name in internal:
+                v = DeckVariable(name, internal[name])
+            else:
+                return None
+            d = _default(v, lambda n: resolve(n, (*busy, name)))
+            if name not in variables and d.formula:
+                d.by_deck = True
+            out[name] = d
         return out[name]
 
     for name in variables:
@@ -241,18 +276,20 @@ def _default(v, resolve):
     names = set()
     formula = _readable(tree, names)
     used = [n.removeprefix("v_") for n in names if n != "PI"]
-    values, deps = {}, set(used)
+    values, deps, by_deck = {}, set(used), False
     for n in used:
         d = resolve(n)
         if d is not None:
             deps |= d.depends_on
+            by_deck |= d.by_deck
             if _number(d.value) is not None:
                 values[n] = _number(d.value)
     try:
         value = _evaluate(tree, values)
+        shown = m.group(2) % value if m.group(2) else f"{value:.10g}"
     except (KeyError, ValueError, OverflowError, ZeroDivisionError, TypeError):
-        return DefaultValue(formula, formula, frozenset(deps))
-    return DefaultValue(f"{value:.10g}", formula, frozenset(deps), True)
+        return DefaultValue(formula, formula, frozenset(deps), by_deck=by_deck)
+    return DefaultValue(shown, formula, frozenset(deps), True, by_deck)
 
 
 def deck_files(deck):
