@@ -33,6 +33,7 @@ QUICK = {
     "shear.py": (["--quick"], "debian"),
     "stage1.py": (["--quick"], "current"),
     "support.py": (["--quick"], "debian"),
+    "sweep_plan.py": (["--quick"], "current"),
     "tension.py": (["--quick"], "current"),
     "validate.py": (["--quick"], "current"),
 }
