@@ -8,11 +8,13 @@ I/O and small LAMMPS accessors. Expected values in the tests are derived from th
 from LAMMPS output.
 """
 
+import contextlib
 import os
 import struct
 import subprocess
 
 import numpy as np
+import pytest
 
 import ljbreak
 from ljbreak.deck import LOAD_LINE
@@ -438,3 +440,18 @@ def hex_lattice_box(nx, ny):
         "lattice hex 1.1547005383792517",  # density 2/sqrt(3): spacing 1
         f"region box block 0 {nx} 0 {ny} -0.5 0.5", "create_box 1 box", "create_atoms 1 box",
         "mass 1 1.0"])
+
+
+@contextlib.contextmanager
+def tmpfs(mnt, options):
+    """A tmpfs mounted on the new folder ``mnt`` with mount's ``options`` (e.g. ``ro,size=1m``),
+    unmounted after; the test is skipped where mounting is not allowed (root only)."""
+    mnt.mkdir()
+    p = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mnt)],
+                       capture_output=True, text=True)
+    if p.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs ({options}) here: {p.stderr.strip() or p.returncode}")
+    try:
+        yield mnt
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)

@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 from ljbreak_sweeplib import DECK, TINY, soil_deck
+from ljbreak_testlib import tmpfs
 
 ERR = "ERROR: soil_layer.in: "
 
@@ -240,14 +241,8 @@ def test_the_largest_seed_stacks(tmp_path):
 @pytest.fixture
 def read_only(tmp_path):
     """A read-only tmpfs (root only; skipped where mounting is not allowed)."""
-    mnt = tmp_path / "ro"
-    mnt.mkdir()
-    p = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", str(mnt)],
-                       capture_output=True, text=True)
-    if p.returncode != 0:
-        pytest.skip(f"cannot mount a read-only tmpfs here: {p.stderr.strip() or p.returncode}")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+    with tmpfs(tmp_path / "ro", "ro,size=1m") as mnt:
+        yield mnt
 
 
 @pytest.mark.parametrize("name", ["outdir", "cache"])

@@ -16,7 +16,7 @@ import threading
 
 import pytest
 
-from ljbreak_testlib import FLAVOR, HANG, child_env
+from ljbreak_testlib import FLAVOR, HANG, child_env, tmpfs
 from ljbreak_sweeplib import DECK, TINY, ljbreak, soil_deck, table_without_timing, tiny_run
 
 SET = [a for k, v in TINY.items() for a in ("--set", f"{k}={v}")]
@@ -338,14 +338,8 @@ def test_more_ranks_than_cores_runs_on_either_mpi():
 @pytest.fixture
 def small_disk(tmp_path):
     """A 4 MiB tmpfs (root only; skipped where mounting is not allowed)."""
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)],
-                       capture_output=True, text=True)
-    if p.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs here: {p.stderr.strip() or p.returncode}")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+    with tmpfs(tmp_path / "disk", "size=4m") as mnt:
+        yield mnt
 
 
 def _fill(disk):
