@@ -41,6 +41,7 @@ from pathlib import Path
 from . import layout, scenario
 from .errors import LJBreakInputError
 from .plan import MAX_RUNS
+from .processes import STOP, check_stop
 from .text import plural
 
 
@@ -125,8 +126,6 @@ def _stop_on_sigterm():
     Both also set :data:`ljbreak.processes.STOP`, which the sweep's loops check: a
     KeyboardInterrupt raised while Python runs a destructor is lost.
     """
-    from .processes import STOP
-
     def stop(signum, frame):
         STOP.set()
         raise KeyboardInterrupt
@@ -134,11 +133,6 @@ def _stop_on_sigterm():
     signal.signal(signal.SIGTERM, stop)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # (not if ignored)
         signal.signal(signal.SIGINT, stop)
-
-
-def _check_stop():
-    from .processes import check_stop
-    check_stop()
 
 
 def _run_sweep(folder, runs, deck, jobs, nprocs, args):
@@ -162,7 +156,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
         raise LJBreakInputError((f"--gpu {args.gpu}: " if args.gpu else "") + why
                                 + " (nothing was written)")
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
-    _check_stop()
+    check_stop()
     if not sweep.resuming:
         check_values(sweep.deck, runs, folder=sweep.folder, log=_say)
     if args.scheduler == "slurm":
@@ -186,7 +180,7 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
     if not args.no_report:
         from .report import make_figures, write_report
         figs = make_figures(sweep.folder, times=_times(args.times), movie=not args.no_movie,
-                            log=lambda line: print(line, file=sys.stderr))
+                            log=_say)
         md, html = write_report(sweep.folder, figs)
         for note in figs["notes"]:
             print(f"[ljbreak] note: {note}", file=sys.stderr)
@@ -234,7 +228,7 @@ def cmd_sweep(args):
     _stop_on_sigterm()
     try:
         runs, deck, jobs, nprocs = _runs_from_args(args)
-        _check_stop()
+        check_stop()
         return _run_sweep(args.folder, runs, deck, jobs, nprocs, args)
     except KeyboardInterrupt:  # (one while the runs run is told in _run_sweep)
         _say("\n[ljbreak] interrupted before any run started")
@@ -252,15 +246,13 @@ def cmd_presets(args):
 
 
 def cmd_report(args):
-    from .report import collect, hand_run_dirs, make_figures, write_report
+    from .report import collect, make_figures, write_report
 
     folder = Path(args.folder)
-    log = lambda line: print(line, file=sys.stderr)  # noqa: E731
-    runs = collect(folder, log)
-    title = "ljbreak sweep report" if not hand_run_dirs(folder) else "ljbreak report of runs by hand"
-    figs = make_figures(folder, times=_times(args.times), movie=not args.no_movie, log=log,
+    runs = collect(folder, _say)
+    figs = make_figures(folder, times=_times(args.times), movie=not args.no_movie, log=_say,
                         runs=runs)
-    md, html = write_report(folder, figs, title=title, runs=runs)
+    md, html = write_report(folder, figs, title=runs.title, runs=runs)
     for note in figs["notes"]:
         print(f"[ljbreak] note: {note}", file=sys.stderr)
     print(f"[ljbreak] report: {html} ({md.name})")

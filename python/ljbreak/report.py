@@ -44,12 +44,15 @@ class Runs:
         The results table.
     intro : list
         The report's first blocks after its title (see :func:`sections`).
+    title : str
+        The report's title.
     """
 
     folder: Path
     entries: list
     rows: list
     intro: list = field(default_factory=list)
+    title: str = "ljbreak sweep report"
 
 
 def is_outdir(folder):
@@ -101,7 +104,7 @@ def _hand_runs(folder, outdirs, log):
     intro = [("p", f"{plural(len(outdirs), 'run')} of the deck by hand (lmp -in soil_layer.in "
                    f"-var outdir DIR): {', '.join(str(d) for d in outdirs)}; report written "
                    f"{time.strftime('%Y-%m-%d %H:%M')}.")]
-    return Runs(folder, entries, rows, intro)
+    return Runs(folder, entries, rows, intro, "ljbreak report of runs by hand")
 
 
 def collect(folder, log=print):
