@@ -26,9 +26,11 @@ mkdir -p "$results"
 failed=0 total_passed=0 total_failed=0 total_skipped=0
 summary=()
 
-# The linter first: an undefined or redefined name fails CI here, not in a benchmark run.
-echo "[test] lint: ruff check python bench tests scripts (rules: pyproject.toml)"
-if .venv/current/bin/ruff check python bench tests scripts; then
+# The linter first: an undefined or redefined name, or a function above complexity 15,
+# fails CI here, not in a benchmark run. Every Python file of the checkout (ruff leaves out
+# build/ and .venv/), so that a new folder of scripts is linted too.
+echo "[test] lint: ruff check . (rules: pyproject.toml)"
+if .venv/current/bin/ruff check .; then
     summary+=("lint ok")
 else
     echo "[test] lint: ruff found problems (above)" >&2
