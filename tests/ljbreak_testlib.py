@@ -252,8 +252,8 @@ def read_dump(path):
     return read_frames(path, item="ATOMS")[-1].by_id()
 
 
-def write_dump(path, steps, positions, bounds, columns=None, velocities=None):
-    """Write a LAMMPS ``dump custom`` text file: ``id type x y z [vx vy vz] [columns]``.
+def write_dump(path, steps, positions, bounds, columns=None):
+    """Write a LAMMPS ``dump custom`` text file: ``id type x y z [columns]``.
 
     Parameters
     ----------
@@ -265,15 +265,12 @@ def write_dump(path, steps, positions, bounds, columns=None, velocities=None):
         ``(3, 2)`` box bounds used for every frame, or ``(n_frames, 3, 2)``.
     columns : dict of str to array_like, optional
         Extra per-atom columns, ``(n_frames, n_atoms)`` each, by header name.
-    velocities : array_like, optional
-        Same shape as ``positions``.
     """
     positions = np.asarray(positions, dtype=float)
     n_frames, n_atoms = positions.shape[:2]
     bounds = np.broadcast_to(np.asarray(bounds, dtype=float), (n_frames, 3, 2))
     columns = columns or {}
-    names = ["id", "type", "x", "y", "z"] + (["vx", "vy", "vz"] if velocities is not None else [])
-    names += list(columns)
+    names = ["id", "type", "x", "y", "z", *columns]
 
     def xyz(a):
         return np.hstack([a, np.zeros((len(a), 3 - a.shape[1]))]) if a.shape[1] < 3 else a
@@ -286,8 +283,6 @@ def write_dump(path, steps, positions, bounds, columns=None, velocities=None):
                 f.write(f"{lo:.16g} {hi:.16g}\n")
             f.write("ITEM: ATOMS " + " ".join(names) + "\n")
             table = [xyz(positions[k])]
-            if velocities is not None:
-                table.append(xyz(np.asarray(velocities, dtype=float)[k]))
             table += [np.asarray(c, dtype=float)[k][:, None] for c in columns.values()]
             table = np.hstack(table)
             for i, row in enumerate(table):

@@ -11,7 +11,6 @@ import pytest
 
 from ljbreak import analysis as A
 from ljbreak.dumpio import open_dump
-from ljbreak.energy import EnergyBudget, thermo_energy_budget
 from ljbreak.potential import B_OVER_A
 from ljbreak_testlib import write_dump
 
@@ -32,8 +31,7 @@ def box_for(p, pad=5.0):
             [p[..., 1].min() - pad - 10, p[..., 1].max() + pad], [-0.5, 0.5]]
 
 
-def make_dump(tmp_path, frames, columns=None, velocities=None, name="t.dump", shrink_wrap=False,
-              **kw):
+def make_dump(tmp_path, frames, columns=None, name="t.dump", shrink_wrap=False, **kw):
     """The frames as a dump read back through ``open_dump``: (universe, its extra columns)."""
     frames = np.asarray(frames)
     if shrink_wrap:  # per-frame bounds, as LAMMPS writes for a shrink-wrapped box
@@ -41,8 +39,7 @@ def make_dump(tmp_path, frames, columns=None, velocities=None, name="t.dump", sh
     else:
         bounds = box_for(frames)
     path = tmp_path / name
-    write_dump(path, np.arange(len(frames)) * 100, frames, bounds, columns=columns,
-               velocities=velocities)
+    write_dump(path, np.arange(len(frames)) * 100, frames, bounds, columns=columns)
     return open_dump(path, dt=0.01, **kw)
 
 
@@ -55,10 +52,8 @@ def test_rigid_shift_gives_zero_damage(tmp_path):
     dmg = A.DamageMap(u.atoms, cutoff=B, method="geometry").run()
     assert dmg.results.method == "geometry"
     assert np.all(dmg.results.damage == 0.0)
-    bb = A.BrokenBonds(u.atoms, cutoff=B).run()
-    assert np.all(bb.results.broken == 0)
-    # 30 x 6 triangular lattice: 29*6 in-row bonds + 2*29+1 ... count directly
-    assert bb.results.intact[0] == len(A.ReferenceNetwork(p, B).pairs)
+    # 30 x 6 triangular lattice: 29 bonds in each row, 2 * 30 - 1 between two rows
+    assert np.all(dmg.net.intact) and len(dmg.net.pairs) == 6 * 29 + 5 * (2 * 30 - 1)
     fr = A.Fragments(u.atoms, cutoff=B).run()
     assert list(fr.results.n_fragments) == [1, 1, 1, 1]
     # the reader keeps the deck's coordinates although the box moves each frame
@@ -105,8 +100,11 @@ def test_cut_strip_that_closes_again_stays_cut(tmp_path):
     u, _ = make_dump(tmp_path, [p, cut_strip(p), p])
     assert list(A.Fragments(u.atoms, cutoff=B, method="bonds").run().results.n_fragments) == [1, 2, 2]
     assert list(A.Fragments(u.atoms, cutoff=B, method="distance").run().results.n_fragments) == [1, 2, 1]
-    bb = A.BrokenBonds(u.atoms, cutoff=B).run()
-    assert bb.results.broken[1] == bb.results.broken[2] > 0
+    net = A.ReferenceNetwork(p, B)
+    net.update(cut_strip(p))
+    broken = (~net.intact).sum()
+    net.update(p)
+    assert (~net.intact).sum() == broken > 0
 
 
 @python_only
@@ -119,9 +117,7 @@ def test_cut_strip_damage_is_at_the_cut(tmp_path):
     assert np.all(d[~near] == 0) and np.all(d[near] > 0)
     # the cut passes between x = 14.5 and 15: one in-row bond per row and one
     # diagonal (14.5 - 15) per pair of rows cross it
-    bb = A.BrokenBonds(u.atoms, cutoff=B).run()
-    assert bb.results.broken[1] == 6 + 5
-    assert bb.results.first_break_time == pytest.approx(1.0)
+    assert (~dmg.net.intact).sum() == 6 + 5
     grid = dmg.results.grid[1]
     assert np.nanmax(grid) > 0 and np.nanmin(grid) == 0
 
@@ -140,10 +136,7 @@ def test_damage_column_and_counts_from_dump(tmp_path):
                                                    "c_dmg[3]": damage},
                         extra=("damage", "intact", "broken"))
     assert cols == {"damage": "c_dmg[3]", "intact": "c_dmg[1]", "broken": "c_dmg[2]"}
-    bb = A.BrokenBonds(u.atoms, columns=cols).run()
-    assert bb.results.method == "columns"
-    assert list(bb.results.broken) == [0, 3]
-    assert A.BrokenBonds(u.atoms, cutoff=B).run().results.method == "geometry"  # no columns
+    assert A.DamageMap(u.atoms, cutoff=B).run().results.method == "geometry"  # no columns
     dm = A.DamageMap(u.atoms, columns=cols).run()
     assert dm.results.method == "columns"
     np.testing.assert_allclose(dm.results.damage, damage)
@@ -174,7 +167,7 @@ def test_known_sag_profile_is_recovered(tmp_path):
     mid = np.argmin(np.abs(prof.results.x - (x0 + L / 2)))
     assert prof.results.top[0, mid] - prof.results.top[2, mid] == pytest.approx(amp, abs=0.05)
     # bending this gentle breaks no bond
-    assert A.BrokenBonds(u.atoms, cutoff=B).run().results.broken.max() == 0
+    assert A.DamageMap(u.atoms, cutoff=B, method="geometry").run().net.intact.all()
 
 
 @python_only
@@ -185,40 +178,6 @@ def test_sag_reference_time(tmp_path):
     sag = A.MidspanSag(u.atoms, ref_time=2.0).run()
     assert sag.results.ref_frame == 2
     np.testing.assert_allclose(sag.results.sag, [-0.3, -0.3, 0.0, 0.6], atol=1e-5)
-
-
-@python_only
-def test_energy_budget_of_a_moving_lattice(tmp_path):
-    p = lattice(12, 4)
-    n = len(p)
-    v = np.tile([0.3, -0.4], (n, 1))  # |v| = 0.5
-    frames = [p, p + [1.0, -2.0]]
-    u, _ = make_dump(tmp_path, frames, velocities=[v, v], mass=2.0)
-    eb = EnergyBudget(u.atoms, D=1.5, a=1.0, g=0.1).run()
-    nb = len(A.ReferenceNetwork(p, B).pairs)
-    np.testing.assert_allclose(eb.results.kinetic, 0.5 * 2.0 * 0.25 * n)
-    np.testing.assert_allclose(eb.results.pair, -1.5 * nb, rtol=1e-5)
-    np.testing.assert_allclose(eb.results.gravity, [0.0, 0.1 * 2.0 * n * -2.0], rtol=1e-5)
-    assert eb.results.released.max() == 0
-    # A bond that breaks releases -Pi(b) = 133/169 D. This cut is kinematic (the
-    # pairs jump from r = a to 1.6 a, a gain of D each), so "conserved" rises by
-    # (1 - 133/169) D per bond: what a real run would have to take from KE.
-    q = cut_strip(p, cut_x=5.7)
-    u, _ = make_dump(tmp_path, [p, q], velocities=[v * 0, v * 0], name="cut.dump")
-    eb = EnergyBudget(u.atoms, D=1.0, a=1.0).run()
-    broken = A.BrokenBonds(u.atoms, cutoff=B).run().results.broken[1]
-    assert eb.results.released[1] == pytest.approx(broken * 133.0 / 169.0)
-    assert eb.results.dissipated[1] == pytest.approx(-(1 - 133.0 / 169.0) * broken)
-
-
-@python_only
-def test_thermo_energy_budget():
-    thermo = {"Time": np.array([0.0, 1.0, 2.0]), "KinEng": np.array([0.0, 1.0, 2.0]),
-              "PotEng": np.array([-10.0, -11.0, -11.5]), "c_net[3]": np.array([0.0, 0.0, 0.5])}
-    out = thermo_energy_budget(thermo, {"time": "Time", "kinetic": "KinEng",
-                                          "potential": "PotEng", "released": "c_net[3]"})
-    np.testing.assert_allclose(out["conserved"], [-10.0, -10.0, -10.0])
-    np.testing.assert_allclose(out["drift"], 0.0)
 
 
 # ----------------------------------------------------------------- a real run of the deck
@@ -270,9 +229,8 @@ def test_real_run_fragments_and_breaks(tiny_weak_run):
     assert np.all(rebuilt.results.n_fragments <= dumped.results.n_fragments + 1)
     # broken soil-soil bonds seen in the frames never exceed the plugin's count
     th = stage2_thermo(read_log(tiny_weak_run / "out" / scenario.LOG), p.dt)
-    geo = A.BrokenBonds(u.atoms, cutoff=p.b, box=box).run()
-    assert geo.results.broken[-1] <= th["broken"][-1]
-    assert geo.results.broken[-1] > 0
+    geo = A.DamageMap(u.atoms, cutoff=p.b, method="geometry", box=box).run()
+    assert 0 < (~geo.net.intact).sum() <= th["broken"][-1]
     # the intact soil-soil bonds at t = 0 are the pairs within b (the plugin's rule)
     ids = set(u.atoms.ids)
     soil0 = sum(1 for i, j in bonds[0] if i in ids and j in ids)

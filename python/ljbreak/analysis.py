@@ -102,11 +102,24 @@ class ReferenceNetwork:
         return np.where(self.per_atom > 0, d, 0.0)
 
 
-class _LayerAnalysis(AnalysisBase):
-    """Shared set-up: the atom group, the reference frame and its positions.
+class LayerAnalysis(AnalysisBase):
+    """The base of the layer's analyses (here and :class:`ljbreak.cracks.Cracks`): the atom
+    group, the reference frame and its positions.
 
-    ``columns``: meaning (``"damage"``, ``"intact"``, ``"broken"``) to the
-    ``ts.data`` key of that per-atom column, for the analyses that can use it.
+    A subclass calls ``_load_reference`` (``ref_positions``, ``ref_frame``) and
+    ``_start_times`` in its ``_prepare``, ``_record_time`` first in its ``_single_frame``,
+    and reads a per-atom dump column with ``_column(meaning)``.
+
+    Parameters
+    ----------
+    atomgroup : MDAnalysis.AtomGroup
+        The layer.
+    ref_frame, ref_time : int, float, optional
+        Reference frame, or the last frame at or before ``ref_time``.
+    columns : dict, optional
+        Meaning (``"damage"``, ``"intact"``, ``"broken"``) to the ``ts.data`` key of that
+        per-atom column, for the analyses that can use it.
+    verbose : bool
     """
 
     def __init__(self, atomgroup, ref_frame=0, ref_time=None, columns=None, verbose=False):
@@ -137,7 +150,7 @@ class _LayerAnalysis(AnalysisBase):
         self.results.step[self._frame_index] = self._ts.data.get("step", self._ts.frame)
 
 
-class MidspanSag(_LayerAnalysis):
+class MidspanSag(LayerAnalysis):
     """Sag of the layer's midspan: the mean downward displacement of the
     particles that were within ``width / 2`` of ``x_mid`` in the reference frame.
 
@@ -195,75 +208,7 @@ class MidspanSag(_LayerAnalysis):
         self.results.final_sag = float(s[-1]) if len(s) else np.nan
 
 
-class BrokenBonds(_LayerAnalysis):
-    """Broken and intact bonds per frame.
-
-    ``method="columns"`` sums the per-atom broken and intact counts of
-    ``compute lj/break/atom`` (each bond counted on both atoms, so halved):
-    exact when the group holds both ends of every bond. ``method="geometry"``
-    uses :class:`ReferenceNetwork`. ``"auto"`` picks columns when the dump has
-    both, geometry otherwise.
-
-    Parameters
-    ----------
-    atomgroup : MDAnalysis.AtomGroup
-    cutoff : float
-        Critical distance ``b`` (geometry only).
-    method : {"auto", "columns", "geometry"}
-    ref_frame, ref_time, box
-        Reference frame and periodic box for the geometry method.
-    columns : dict, optional
-        ``intact`` and ``broken`` column keys, for the columns method.
-
-    Attributes
-    ----------
-    results.time, results.broken, results.intact, results.fraction : numpy.ndarray
-    results.first_break_time : float
-        Time of the first frame with a broken bond (NaN if none).
-    results.method : str
-    """
-
-    def __init__(self, atomgroup, cutoff=None, method="auto", ref_frame=0,
-                 ref_time=None, box=None, **kw):
-        super().__init__(atomgroup, ref_frame, ref_time, **kw)
-        self.cutoff, self.method, self.box = cutoff, method, box
-
-    def _prepare(self):
-        has = {"broken", "intact"} <= set(self.columns)
-        method = self.method
-        if method == "auto":
-            method = "columns" if has else "geometry"
-        if method == "columns" and not has:
-            raise ValueError("method='columns' needs the intact and broken columns "
-                             "of compute lj/break/atom in the dump")
-        self.results.method = method
-        self._load_reference()
-        if method == "geometry":
-            self.net = ReferenceNetwork(self.ref_positions, self.cutoff, self.box)
-        self._start_times()
-        for k in ("broken", "intact", "fraction"):
-            self.results[k] = np.zeros(self.n_frames)
-
-    def _single_frame(self):
-        self._record_time()
-        i = self._frame_index
-        if self.results.method == "columns":
-            broken = self._column("broken").sum() / 2.0
-            intact = self._column("intact").sum() / 2.0
-        else:
-            self.net.update(_xy(self.ag))
-            intact = float(self.net.intact.sum())
-            broken = float(len(self.net.intact) - intact)
-        self.results.broken[i], self.results.intact[i] = broken, intact
-        total = broken + intact
-        self.results.fraction[i] = broken / total if total else 0.0
-
-    def _conclude(self):
-        hit = np.nonzero(self.results.broken > 0)[0]
-        self.results.first_break_time = float(self.results.time[hit[0]]) if len(hit) else np.nan
-
-
-class LayerProfile(_LayerAnalysis):
+class LayerProfile(LayerAnalysis):
     """Profile of the deformed layer along x.
 
     The reference layer is cut into ``n_bins`` vertical strips. Per frame and
@@ -326,7 +271,7 @@ class LayerProfile(_LayerAnalysis):
         self.results.mean[i], self.results.deflection[i] = mean, dy
 
 
-class DamageMap(_LayerAnalysis):
+class DamageMap(LayerAnalysis):
     """Per-atom damage per frame, and damage binned on a grid over the reference layer.
 
     ``method="columns"`` takes the damage column of ``compute lj/break/atom``;
@@ -405,7 +350,7 @@ class DamageMap(_LayerAnalysis):
         self.results.grid[i] = cells.reshape(ny, nx)
 
 
-class Fragments(_LayerAnalysis):
+class Fragments(LayerAnalysis):
     """Cracks and fragments: connected clusters of particles.
 
     ``method="bonds"`` (default) joins particles through the intact bonds of a
@@ -521,7 +466,7 @@ class Fragments(_LayerAnalysis):
         return self._id_order[pos[ok]]
 
 
-class Snapshots(_LayerAnalysis):
+class Snapshots(LayerAnalysis):
     """The layer of every frame, for pictures: positions, damage and displacement.
 
     Parameters

@@ -13,7 +13,7 @@ apart and are never part of a crack.
 
 import numpy as np
 
-from .analysis import _LayerAnalysis
+from .analysis import LayerAnalysis
 
 
 def _keys(pairs, n_max):
@@ -58,7 +58,7 @@ def crack_lengths(midpoints, a, width, link):
     return np.sort(lengths)[::-1]
 
 
-class Cracks(_LayerAnalysis):
+class Cracks(LayerAnalysis):
     """Broken bonds and cracks per frame, from the dumped bond network.
 
     Parameters

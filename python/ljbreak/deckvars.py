@@ -21,11 +21,10 @@ from .errors import LJBreakInputError
 _VARIABLE = re.compile(r"^\s*variable\s+(\S+)\s+index\s+(.*)$")
 # one defined only inside an if command's quoted branch (e.g. scale, from size)
 _BRANCH_VARIABLE = re.compile(r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
-_INCLUDE = re.compile(r"^\s*include\s+(\S+)")
+# an include anywhere on a line, also in an if command's branch
+_INCLUDE = re.compile(r"\binclude\s+([^\s\"']+)")
 # a file the deck finds beside itself (soil_layer.in: "ljbreak/deck ... here deck")
 _BESIDE = re.compile(r"^\$\{\w+\}/")
-# an include anywhere on a line, also in an if command's branch
-_ANY_INCLUDE = re.compile(r"\binclude\s+([^\s\"']+)")
 # an if branch that sets a variable by another's value: "x${size} == xsmall" ... "variable ..."
 _BRANCH_CASE = re.compile(r"[\"']x\$\{(\w+)\}\s*==\s*x(\w+)[\"']\s*(?:then\s*)?"
                           r"[\"']variable\s+(\w+)\s+index\s+([^\"']*)[\"']")
@@ -102,6 +101,64 @@ def _logical_lines(text):
         yield buf
 
 
+def _deck_lines(deck, files=None):
+    """Logical lines of a deck, each file it includes read in place of its include line.
+
+    An include is followed wherever it stands (also in an if command's branch) when its
+    file exists: a plain name, or ``${deck}/NAME`` (beside the including file); one whose
+    name is built from other variables is left out. A file is read once.
+
+    Parameters
+    ----------
+    deck : pathlib.Path
+    files : list, optional
+        Filled with the files read, in the order they are first included.
+
+    Yields
+    ------
+    (str, str)
+        The line's code and its trailing comment (without the ``#``).
+    """
+    files = [] if files is None else files
+
+    def read(path):
+        if path in files or not path.is_file():
+            return
+        files.append(path)
+        for line in _logical_lines(path.read_text(errors="replace")):
+            code, _, comment = line.partition("#")
+            yield code, comment
+            for name in _INCLUDE.findall(code):
+                name = _BESIDE.sub("", name)
+                if "$" not in name:
+                    yield from read((path.parent / name).resolve())
+
+    yield from read(Path(deck).resolve())
+
+
+def _index_variable(code, comment):
+    """The :class:`DeckVariable` that a ``variable NAME index ...`` line defines, or None."""
+    m = _VARIABLE.match(code)
+    if not m:
+        return None
+    try:
+        words = shlex.split(m.group(2))
+    except ValueError:
+        words = m.group(2).split()
+    return DeckVariable(m.group(1), words[0] if words else "", comment.strip())
+
+
+def _branch_variable(name, values, by, table):
+    """A variable defined only in if branches: ``values`` its definitions there, ``table``
+    (when an if on the variable ``by`` picks them) ``by``'s value to the definition."""
+    if not table:
+        return DeckVariable(name, "|".join(dict.fromkeys(values)),
+                            "default: one of these, chosen by an if of the deck")
+    return DeckVariable(name, "|".join(dict.fromkeys(values)),
+                        f"set by {by}: " + ", ".join(f"{v} at {by} {k}" for k, v in table.items()),
+                        cases={by: table})
+
+
 def deck_variables(deck, internal=None):
     """Index variables of a deck, in order of first definition.
 
@@ -129,41 +186,18 @@ def deck_variables(deck, internal=None):
     found = {}
     branches = {}
     cases = {}
-    seen = set()
-
-    def scan(path):
-        if path in seen or not path.is_file():
-            return
-        seen.add(path)
-        for line in _logical_lines(path.read_text(errors="replace")):
-            code, _, comment = line.partition("#")
-            for name, value in _BRANCH_VARIABLE.findall(code):
-                branches.setdefault(name, []).append(value.strip())
-            for by, case, name, value in _BRANCH_CASE.findall(code):
-                cases.setdefault(name, (by, {}))[1][case] = value.strip()
-            if internal is not None and (e := _EQUAL.match(code)):
-                internal.setdefault(e.group(1), e.group(2))
-            m = _VARIABLE.match(code)
-            if m and m.group(1) not in found:
-                try:
-                    words = shlex.split(m.group(2))
-                except ValueError:
-                    words = m.group(2).split()
-                found[m.group(1)] = DeckVariable(m.group(1), words[0] if words else "",
-                                                 comment.strip())
-            for name in [m.group(1)] if (m := _INCLUDE.match(code)) else []:
-                name = _BESIDE.sub("", name)
-                if "$" not in name:
-                    scan((path.parent / name).resolve())
-
-    scan(deck.resolve())
+    for code, comment in _deck_lines(deck):
+        for name, value in _BRANCH_VARIABLE.findall(code):
+            branches.setdefault(name, []).append(value.strip())
+        for by, case, name, value in _BRANCH_CASE.findall(code):
+            cases.setdefault(name, (by, {}))[1][case] = value.strip()
+        if internal is not None and (e := _EQUAL.match(code)):
+            internal.setdefault(e.group(1), e.group(2))
+        v = _index_variable(code, comment)
+        if v is not None:
+            found.setdefault(v.name, v)
     for name, values in branches.items():
-        by, table = cases.get(name, (None, {}))
-        found.setdefault(name, DeckVariable(
-            name, "|".join(dict.fromkeys(values)),
-            f"set by {by}: " + ", ".join(f"{v} at {by} {k}" for k, v in table.items())
-            if table else "default: one of these, chosen by an if of the deck",
-            cases={by: table} if table else None))
+        found.setdefault(name, _branch_variable(name, values, *cases.get(name, (None, {}))))
     return found
 
 
@@ -304,18 +338,8 @@ def deck_files(deck):
     list of pathlib.Path
     """
     files = []
-
-    def scan(path):
-        if path in files or not path.is_file():
-            return
-        files.append(path)
-        for line in _logical_lines(path.read_text(errors="replace")):
-            for name in _ANY_INCLUDE.findall(line.partition("#")[0]):
-                name = _BESIDE.sub("", name)
-                if "$" not in name:
-                    scan((path.parent / name).resolve())
-
-    scan(Path(deck).resolve())
+    for _ in _deck_lines(deck, files):
+        pass
     return files
 
 

@@ -128,23 +128,7 @@ def frames(path, read=True, item=None):
                 break
             if not line.strip():
                 continue
-            where = f"frame {count} (byte {offset})"
-            if not line.startswith(b"ITEM: TIMESTEP"):
-                raise _bad(path, f"{where}: expected 'ITEM: TIMESTEP', found {line[:40]!r}; "
-                                 f"not a LAMMPS text dump, or a damaged one")
-            head = [f.readline() for _ in range(8)]
-            kind = head[-1].split()[1:2]
-            if not head[-1].startswith(b"ITEM:") or kind not in ([b"ATOMS"], [b"ENTRIES"]):
-                raise _bad(path, f"{where}: truncated frame header")
-            if item is not None and kind != [item.encode()]:
-                raise _bad(path, f"not a {'per-atom' if item == 'ATOMS' else 'local'} dump "
-                                 f"(ITEM: {kind[0].decode()})")
-            try:
-                step, n = int(head[0]), int(head[2])
-                box = np.array([[float(v) for v in head[4 + k].split()[:2]] for k in range(3)])
-            except (ValueError, IndexError):
-                raise _bad(path, f"{where}: unreadable frame header") from None
-            cols = head[7].decode().split()[2:]
+            step, n, box, cols = _frame_header(f, path, line, f"frame {count} (byte {offset})", item)
             if columns is None:
                 columns = cols
             elif cols != columns:
@@ -154,6 +138,26 @@ def frames(path, read=True, item=None):
             count += 1
     if not count:
         raise _bad(path, "the dump file holds no frame")
+
+
+def _frame_header(f, path, line, where, item):
+    """A frame's header, ``line`` its first: (step, atom or entry count, box, columns)."""
+    if not line.startswith(b"ITEM: TIMESTEP"):
+        raise _bad(path, f"{where}: expected 'ITEM: TIMESTEP', found {line[:40]!r}; "
+                         f"not a LAMMPS text dump, or a damaged one")
+    head = [f.readline() for _ in range(8)]
+    kind = head[-1].split()[1:2]
+    if not head[-1].startswith(b"ITEM:") or kind not in ([b"ATOMS"], [b"ENTRIES"]):
+        raise _bad(path, f"{where}: truncated frame header")
+    if item is not None and kind != [item.encode()]:
+        raise _bad(path, f"not a {'per-atom' if item == 'ATOMS' else 'local'} dump "
+                         f"(ITEM: {kind[0].decode()})")
+    try:
+        step, n = int(head[0]), int(head[2])
+        box = np.array([[float(v) for v in head[4 + k].split()[:2]] for k in range(3)])
+    except (ValueError, IndexError):
+        raise _bad(path, f"{where}: unreadable frame header") from None
+    return step, n, box, head[7].decode().split()[2:]
 
 
 def _frame_rows(f, path, step, n, n_columns, read):

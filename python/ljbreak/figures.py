@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
-from . import layout  # noqa: E402
+from . import layout, plan  # noqa: E402
 from .fileio import read_json  # noqa: E402
 from .series import RunResults  # noqa: E402
 
@@ -49,7 +49,10 @@ class Run:
     def __init__(self, run_dir):
         self.run_dir = Path(run_dir)
         self.results = RunResults.load(self.run_dir / layout.SERIES)
-        self.label = _label(self.run_dir)
+        # what the sweep wrote of the run (plan.Run's label: its name, else its variables,
+        # else its folder name, the run's id)
+        params = read_json(self.run_dir / layout.PARAMS)
+        self.label = plan.Run(params.get("vars", {}), params.get("name", ""), self.run_dir.name).label
 
 
 def _run(run):
@@ -196,13 +199,6 @@ def short_labels(labels):
     common = set.intersection(*(set(w) for w in words)) if words else set()
     return [" ".join(w for w in ws if w not in common or "=" not in w) or label
             for ws, label in zip(words, labels)]
-
-
-def _label(run_dir):
-    """The run's name, else its variables, else its folder name."""
-    params = read_json(Path(run_dir) / layout.PARAMS)
-    return (params.get("name") or " ".join(f"{k}={v}" for k, v in params.get("vars", {}).items())
-            or Path(run_dir).name)
 
 
 def curves(run_dirs, path, t_remove=None):
