@@ -8,11 +8,10 @@ import os
 import subprocess
 from pathlib import Path
 
-from ljbreak_testlib import child_env
+from ljbreak_testlib import HANG, child_env
 
 REPO = Path(__file__).resolve().parent.parent
 BENCH = REPO / "bench"
-HANG = 1800          # seconds: a guard against a hang, not a speed requirement
 
 
 def run(cmd, **kwargs):

@@ -14,9 +14,9 @@ import sys
 import pytest
 
 from ljbreak_benchlib import BENCH, assert_check, run, sandbox
+from ljbreak_testlib import DEVICE_CARRY_BYTES
 
 pytestmark = pytest.mark.flavor("gpu", reason="scripts/setup.sh gpu builds it")
-PACK_LIMIT = 64 * 2**20     # what the device tool carries
 
 
 def test_gpu_bench_quick(tmp_path):
@@ -37,7 +37,7 @@ def test_gpu_device_run_quick_from_a_copy_of_the_pack(tmp_path):
     proc = run(["bash", "bench/gpu_device.sh", "pack"], env=env)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     size = sum(p.stat().st_size for p in pack.rglob("*") if p.is_file() and not p.is_symlink())
-    assert size < PACK_LIMIT, f"the pack is {size / 2**20:.1f} MiB"
+    assert size < DEVICE_CARRY_BYTES, f"the pack is {size / 2**20:.1f} MiB"
     shutil.copytree(pack, copy, symlinks=True)
     shutil.rmtree(pack)
     env.update(LJBREAK_GPU_PACK=str(copy), OUT=str(out))
@@ -45,4 +45,4 @@ def test_gpu_device_run_quick_from_a_copy_of_the_pack(tmp_path):
     assert_check(out / "bench-gpu", "gpu_bench.py", proc)
     assert "SMOKE PASS" in proc.stdout and "ljbreak-cpu np2" in (out / "bench-gpu" / "results.md").read_text()
     assert sorted(p.name for p in (out / "bench-gpu").iterdir()) == [
-        "check.json", "results.json", "results.md", "run.log"]     # the device tool returns 8 files
+        "check.json", "results.json", "results.md", "run.log"]     # what gpu_device.sh documents

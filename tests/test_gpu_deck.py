@@ -26,7 +26,7 @@ def run_soil_layer(folder, preset, device, nprocs=1):
     proc = soil_deck({"size": "small", "preset": preset,
                       "outdir": folder / f"{device}-{preset}-np{nprocs}",
                       "cache": folder / f"cache-{device}"}, nprocs=nprocs, cwd=folder,
-                     args=GPU_ARGS if device == "gpu" else (), timeout=900)
+                     args=GPU_ARGS if device == "gpu" else ())
     output = proc.stdout + proc.stderr
     assert proc.returncode == 0, output[-3000:]
     match = OUTCOME.search(output)

@@ -21,7 +21,7 @@ def test_gpu_sweep_gives_the_cpu_table(tmp_path):
     tables = {}
     for device, extra in (("cpu", []), ("gpu", ["--gpu", "1"])):
         out = tmp_path / device
-        p = ljbreak("sweep", out, *ARGS, *extra, timeout=900)
+        p = ljbreak("sweep", out, *ARGS, *extra)
         assert p.returncode == 0, p.stderr[-3000:]
         tables[device] = table_without_timing(out / "results.csv")
         for r in tables[device]:

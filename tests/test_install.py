@@ -28,7 +28,7 @@ def bare_env(home, **extra):
 
 def run(cmd, home, cwd, **extra):
     return subprocess.run([str(c) for c in cmd], cwd=cwd, env=bare_env(home, **extra),
-                          capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+                          capture_output=True, text=True, timeout=HANG, stdin=subprocess.DEVNULL)
 
 
 def _finished(proc, outdir):
@@ -109,7 +109,7 @@ def wheel_venv(tmp_path_factory):
             cmd[0] = "/usr/bin/python3"
         else:
             cmd[1:2] = ["-q", "--disable-pip-version-check", cmd[1]]
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=HANG)
         assert p.returncode == 0, (p.stdout + p.stderr)[-4000:]
     wheel = subprocess.run([sys.executable, "-c", "import importlib.metadata as m; "
                             "print(m.version('lammps'), m.version('mpich'))"],
