@@ -252,6 +252,31 @@ def test_the_number_check_names_deck_variables():
 
 
 @pytest.mark.python_only
+def test_deck_variables_and_deck_files_follow_the_same_includes(tmp_path):
+    """One include rule for both readers: a plain name, ``${deck}/NAME`` beside the including
+    file, and an include in an if branch are followed (each file once, in include order); a
+    name made of another variable, or a file that does not exist, is not."""
+    from ljbreak.deckvars import deck_files, deck_variables
+    (tmp_path / "sub").mkdir()
+    files = {
+        "main.in": "variable a index 1   # the first\ninclude sub/one.in\n"
+                   'if "${a} == 1" then "include ${deck}/two.in"\n'
+                   "include ${outdir}/none.in\ninclude ${name}.in\ninclude sub/one.in\n",
+        "sub/one.in": "variable b index 2\ninclude ${deck}/three.in\n",
+        "sub/three.in": "variable c index 3\n",
+        "two.in": "variable d index 4\nvariable a index 9\n",
+        "x.in": "variable e index 5\n",       # only as ${name}.in: never read
+    }
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    variables = deck_variables(tmp_path / "main.in")
+    assert {n: v.default for n, v in variables.items()} == {"a": "1", "b": "2", "c": "3", "d": "4"}
+    assert variables["a"].description == "the first"
+    assert deck_files(tmp_path / "main.in") == [
+        (tmp_path / name).resolve() for name in ("main.in", "sub/one.in", "sub/three.in", "two.in")]
+
+
+@pytest.mark.python_only
 def test_the_docs_table_names_the_decks_variables():
     """docs/soil_layer.md's parameter table and the deck's params.in list the same names."""
     import re

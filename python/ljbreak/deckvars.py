@@ -4,7 +4,8 @@
 ignores the deck's own ``variable NAME index ...`` line, so exactly the
 index variables are overridable. They are read from the deck text (and
 from files it pulls in with ``include``, also ``include ${deck}/FILE``: a file
-beside the deck), with their defaults and any trailing ``# comment`` as the
+beside the deck, and an include in an if command's branch; :func:`deck_files` lists
+the same files), with their defaults and any trailing ``# comment`` as the
 description.
 """
 
@@ -110,7 +111,7 @@ def _deck_lines(deck, files=None):
 
     Parameters
     ----------
-    deck : pathlib.Path
+    deck : str or os.PathLike
     files : list, optional
         Filled with the files read, in the order they are first included.
 
@@ -151,10 +152,10 @@ def _index_variable(code, comment):
 def _branch_variable(name, values, by, table):
     """A variable defined only in if branches: ``values`` its definitions there, ``table``
     (when an if on the variable ``by`` picks them) ``by``'s value to the definition."""
+    default = "|".join(dict.fromkeys(values))
     if not table:
-        return DeckVariable(name, "|".join(dict.fromkeys(values)),
-                            "default: one of these, chosen by an if of the deck")
-    return DeckVariable(name, "|".join(dict.fromkeys(values)),
+        return DeckVariable(name, default, "default: one of these, chosen by an if of the deck")
+    return DeckVariable(name, default,
                         f"set by {by}: " + ", ".join(f"{v} at {by} {k}" for k, v in table.items()),
                         cases={by: table})
 
