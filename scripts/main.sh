@@ -7,9 +7,9 @@
 #   bash scripts/main.sh [OUTPUT_FOLDER]
 #
 # Default folder: output/soil-layer-presets-<flavor>-<size>-<deck hash> (git-ignored),
-# the hash the sweep's own (ljbreak.sweep.deck_hash: soil_layer.in and every file it
-# includes, first 8 hex digits). Run again, it resumes: finished runs are kept, only the
-# report is redrawn; another size, build or deck (an edited include too) gets its own
+# the hash the sweep's own (ljbreak deck-hash --short: soil_layer.in and every file it
+# includes, first 8 hex digits). Run again, it continues the sweep: the runs that ended are
+# kept, only the report is redrawn; another size, build or deck (an edited include too) gets its own
 # folder. Environment (README, "The main job's settings"):
 #   LJBREAK_MAIN_FLAVOR=current|debian   which LAMMPS build runs it (default current)
 #   LJBREAK_MAIN_SIZE=small|default|large   the deck's size (default "default")
@@ -34,8 +34,7 @@ fi
 
 deck=inputs/soil_layer.in
 # the sweep's identity of the deck (a folder made for another deck is refused by the sweep)
-hash=$(scripts/with-lammps "$flavor" python -c \
-       'import sys; from ljbreak.sweep import deck_hash; print(deck_hash(sys.argv[1])[:8])' "$deck")
+hash=$(scripts/with-lammps "$flavor" python -m ljbreak deck-hash --deck "$deck" --short)
 out=${1:-$repo/output/soil-layer-presets-$flavor-$size-$hash}
 jobs=()
 [[ -n ${LJBREAK_MAIN_JOBS:-} ]] && jobs=(-j "$LJBREAK_MAIN_JOBS")

@@ -6,7 +6,6 @@ units of stage 2. Its values are deck variables (``-var``), so these tests
 also check that the deck keeps them.
 """
 
-import json
 import shutil
 import subprocess
 import sys
@@ -68,22 +67,21 @@ def soil_deck(variables, nprocs=1, cwd=None, env=None, args=(), deck=DECK, timeo
 
 
 def tiny_run(folder, preset="weak", nprocs=1, **extra):
-    """One finished, post-processed run folder of the TINY problem (via ljbreak.runner)."""
-    from ljbreak.mpirun import mpirun_prefix
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    variables = {**TINY, "preset": preset, **{k: str(v) for k, v in extra.items()}}
-    (folder / "params.json").write_text(json.dumps({"run_id": folder.name, "name": preset,
-                                                    "vars": variables}))
-    cmd = [*mpirun_prefix(nprocs), sys.executable, "-m", "ljbreak.runner", "--deck", str(DECK),
-           "--run-dir", str(folder)]
-    for k, v in {**variables, "outdir": str(folder / "out"),
-                 "cache": str(folder.parent / "stage1-cache")}.items():
-        cmd += ["--var", k, v]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=HANG,
+    """One completed, post-processed run of the TINY problem: a sweep of that one run in
+    ``folder``, prepared by :meth:`ljbreak.sweep.Sweep.prepare_run` and recorded by
+    :meth:`~ljbreak.sweep.Sweep.record` as a sweep does; the run's folder."""
+    import time
+
+    from ljbreak.sweep import Run, Sweep
+    run = Run({**TINY, "preset": preset, **{k: str(v) for k, v in extra.items()}}, preset)
+    sweep = Sweep(folder, [run], deck=DECK, nprocs=nprocs)
+    sweep.write_manifest()
+    t0 = time.time()
+    proc = subprocess.run(sweep.prepare_run(run), capture_output=True, text=True, timeout=HANG,
                           stdin=subprocess.DEVNULL, env=child_env())
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
-    return folder
+    assert sweep.record(run, proc.returncode, time.time() - t0)["status"] == "ok"
+    return sweep.run_dir(run)
 
 
 def table_without_timing(path):
@@ -99,7 +97,7 @@ def table_without_timing(path):
 def assert_same_run_table(continued, whole, rel=1e-4):
     """A table of runs continued from restarts against the same runs in one piece.
 
-    A continued part rebuilds its neighbour lists at the restart's step, where the run in
+    A continued part rebuilds its neighbor lists at the restart's step, where the run in
     one piece did not, so its forces are summed in another order: the trajectories agree to
     rounding, and a printed 6-digit number can differ in its last digit. Text and integer
     columns (outcomes, broken bonds, fragments) must be equal; the others agree within

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from ljbreak_sweeplib import ljbreak
 from ljbreak_testlib import HANG
 
 REPO = Path(__file__).resolve().parents[1]
@@ -271,6 +272,24 @@ def test_main_gets_a_new_folder_when_an_include_changes(tmp_path):
     assert before != after
     from ljbreak.sweep import deck_hash
     assert after.name.endswith("-" + deck_hash(copy / "inputs" / "soil_layer.in")[:8])
+
+
+@pytest.mark.python_only
+def test_deck_hash_is_the_sweeps_identity_of_the_deck(tmp_path):
+    """``ljbreak deck-hash`` (what main.sh names its folder by) prints sweep.json's
+    deck_sha256: the SHA-256 of the deck and its includes, which an edited include changes."""
+    deck = tmp_path / "deck.in"
+    deck.write_text("include part.in\n")
+    (tmp_path / "part.in").write_text("variable x equal 1\n")
+    whole = ljbreak("deck-hash", "--deck", deck)
+    short = ljbreak("deck-hash", "--deck", deck, "--short")
+    assert whole.returncode == 0 and short.returncode == 0, whole.stderr + short.stderr
+    expected = hashlib.sha256(deck.read_bytes() + (tmp_path / "part.in").read_bytes()).hexdigest()
+    assert whole.stdout.strip() == expected and short.stdout.strip() == expected[:8]
+    (tmp_path / "part.in").write_text("variable x equal 2\n")
+    assert ljbreak("deck-hash", "--deck", deck).stdout.strip() != expected
+    gone = ljbreak("deck-hash", "--deck", tmp_path / "none.in")
+    assert gone.returncode == 2 and "no such file" in gone.stderr and "Traceback" not in gone.stderr
 
 
 @pytest.mark.python_only

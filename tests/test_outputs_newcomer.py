@@ -7,6 +7,7 @@ others need no LAMMPS (``python_only``).
 """
 
 import csv
+import math
 import re
 import shutil
 import warnings
@@ -59,10 +60,13 @@ def test_outcome_by_cracks_and_any_bond_broken_apart():
 
 @python_only
 def test_committed_run_tables_read_with_todays_names():
-    """The committed regime tables (old column ``outcome``) read through the one loader:
-    ``any_bond_broken`` from ``outcome`` (intact: no; cracked, broke-through: yes), agreeing
-    with broken_bonds, and every other column as it was."""
+    """The committed regime tables (old column ``outcome``; derived values written over W, H
+    and t_end) read through the one loader: ``any_bond_broken`` from ``outcome`` (intact: no;
+    cracked, broke-through: yes), agreeing with broken_bonds; W, H, t_end under the names of
+    what they held (box_width, layer_thickness: whole rows, t_last), every other column as
+    it was."""
     from ljbreak.table import read_rows, upgrade_row
+    derived = {"W": "box_width", "H": "layer_thickness", "t_end": "t_last"}
     tables = sorted((REPO / "docs" / "data").glob("regime_*.csv"))
     tables = [t for t in tables if "predictions" not in t.name]
     assert len(tables) >= 5
@@ -72,13 +76,17 @@ def test_committed_run_tables_read_with_todays_names():
         rows = read_rows(path)
         assert len(rows) == len(raw) > 0
         for old, new in zip(raw, rows):
-            assert "outcome" not in new
+            assert "outcome" not in new and not set(derived) & set(new)
             assert {k: v for k, v in new.items() if k != "any_bond_broken"} == \
-                {k: v for k, v in old.items() if k != "outcome"}
+                {derived.get(k, k): v for k, v in old.items() if k != "outcome"}
             if old["status"] == "ok":
                 assert new["any_bond_broken"] == ("yes" if int(old["broken_bonds"]) else "no"), path
-    # a table with today's names is left as it is
-    today = {"run_id": "x", "crack_outcome": "intact", "any_bond_broken": "yes"}
+    long = read_rows(REPO / "docs" / "data" / "regime_long.csv")[0]
+    assert float(long["layer_thickness"]) == pytest.approx(12 * math.sqrt(3) / 2, rel=1e-5)
+    # a table with today's names is left as it is: its W, H, t_end are the values given
+    today = {"run_id": "x", "W": "100", "H": "10", "t_end": "70", "crack_outcome": "intact",
+             "any_bond_broken": "yes", "box_width": "100", "layer_thickness": "10.3923",
+             "t_last": "70"}
     assert upgrade_row(today) == today
 
 

@@ -87,12 +87,12 @@ def test_sweep_task_continues_its_last_whole_restart(tmp_path):
     cut_back(full / "runs" / rid / "out", rd / "out", 1600)
     p = ljbreak("status", stopped)
     assert p.returncode == 0 and p.stdout.splitlines()[0].endswith(
-        "  unfinished  w  (continues from restart.1400 (1 part so far))"), p.stdout
+        "  unfinished  w  (resumes from restart.1400 (1 part so far))"), p.stdout
     p = subprocess.run([sys.executable, "-m", "ljbreak.slurm", "task", stopped, "0"],
                        capture_output=True, text=True, timeout=HANG, env=child_env(),
                        stdin=subprocess.DEVNULL)
     assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
-    assert f"[slurm] {rid}: continuing part-1 from its restart.1400 (part 2)" in p.stdout, p.stdout
+    assert f"[slurm] {rid}: resuming part-1 from its restart.1400 (part 2)" in p.stdout, p.stdout
     assert f"\nsoil_layer: stage 2: continuing {rd}/part-1 from " in (rd / "out" / "log.lammps").read_text()
     summary = json.loads((rd / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["parts"] == 2, summary

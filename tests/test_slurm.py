@@ -2,8 +2,8 @@
 
 One small sweep of the TINY problem, 4 runs in 2 stage-1 groups: a group's first
 run fails at run time (stack_tmax = 20 passes the deck's checks, stage 1 does not
-settle in time), one run is cancelled with scancel while it runs; a resume runs
-only the cancelled run, one with --retry-failed only the failed one; the table
+settle in time), one run is cancelled with scancel while it runs; the sweep submitted again
+(continued) runs only the cancelled run, one with --retry-failed only the failed one; the table
 then equals a local sweep's of the same runs. Then docs/cluster.md's chain of
 jobs across a time limit. These run on the current build only (CI time); a 2-rank
 task under SLURM and the bad-input tests run on both.
@@ -111,7 +111,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     local_here = ljbreak("sweep", out, *SWEEP, "--no-report", env=env)
     assert local_here.returncode == 2 and "queued or running on SLURM" in local_here.stderr
     states, text = _status(out, env)
-    assert all(re.search(rf"  (queued|running)  .*\(job {jobs[rid]['job']} [A-Z]+\)$|  done  ",
+    assert all(re.search(rf"  (queued|running)  .*\(job {jobs[rid]['job']} [A-Z]+\)$|  ok  ",
                          states[rid]) for rid in ids.values() if rid != ids["badB"]), text
     assert re.search(rf"  (queued|running)  .*\(job {jobs[ids['badB']]['job']} [A-Z]+\)$"
                      r"|  failed  .*stack_tmax = 20", states[ids["badB"]]), text
@@ -132,8 +132,8 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     assert _summary(out, ids["longA"]) is None
     assert "unfinished" in states[ids["longA"]] and "CANCELLED" in states[ids["longA"]], text
     assert "failed" in states[ids["badB"]] and "stack_tmax = 20" in states[ids["badB"]], text
-    assert all("done" in states[ids[n]] for n in ("weakA", "weakB")), text
-    assert text.splitlines()[-1] == "2 done, 1 failed, 1 unfinished of 4 runs"
+    assert all(" ok " in states[ids[n]] for n in ("weakA", "weakB")), text
+    assert text.splitlines()[-1] == "2 ok, 1 failed, 1 unfinished of 4 runs"
     # stage 1 computed once per group: by weakA, and (badB failing) by weakB alone
     logs = {n: (out / "runs" / rid / "out" / "log.lammps").read_text() for n, rid in ids.items()
             if n != "longA"}
@@ -142,7 +142,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     assert "\nsoil_layer: stage 1: reusing" in (long_dir / "out" / "log.lammps").read_text()
     assert len(list((out / "stage1-cache").glob("*.restart"))) == 2
 
-    # resume: only the cancelled run; then --retry-failed: only the failed one
+    # continue the sweep: only the cancelled run; then --retry-failed: only the failed one
     kept = {n: (out / "runs" / rid / "summary.json").stat().st_mtime_ns for n, rid in ids.items()
             if n != "longA"}
     p = ljbreak("sweep", out, *SWEEP, "--scheduler", "slurm", "--time", "10", env=env)
@@ -171,7 +171,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     p = ljbreak("sweep", local, *SWEEP, "-j", "2", "--no-report")
     assert p.returncode == 1, p.stderr[-2000:]
     _, text = _status(local, env)
-    assert text.splitlines()[-1] == "3 done, 1 failed of 4 runs"
+    assert text.splitlines()[-1] == "3 ok, 1 failed of 4 runs"
     p = ljbreak("sweep", local, *SWEEP, "--no-report", "--retry-failed")
     assert p.returncode == 0, p.stderr[-2000:]
     assert table_without_timing(out / "results.csv") == table_without_timing(local / "results.csv")
@@ -256,7 +256,7 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     (tmp_path / "HOLD").unlink()                     # (the held shim exits: no cache entry)
     _wait_idle(cluster)
     states, text = _status(out, env)
-    assert re.search(r"unfinished .*TIMEOUT; continues from restart\.\d+ \(1 part so far\)\)$",
+    assert re.search(r"unfinished .*TIMEOUT; resumes from restart\.\d+ \(1 part so far\)\)$",
                      states[ids["cont"]]), text
     assert " unfinished " in states[ids["hold"]], text
     assert states[ids["hold"]].endswith(f"(job {jobs[ids['hold']]['job']} TIMEOUT)"), text
@@ -272,9 +272,9 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     assert "\nsoil_layer: stage 1: computing" in (hold / "out" / "log.lammps").read_text()
     lines = _task_lines(out, ids["cont"], notes=True)
     # (the stopped task's own last line, if SLURM's SIGKILL let it write it, then the next's)
-    assert re.fullmatch(rf"\[slurm\] {ids['cont']}: continuing part-1 from its restart\.\d+ \(part 2\)",
+    assert re.fullmatch(rf"\[slurm\] {ids['cont']}: resuming part-1 from its restart\.\d+ \(part 2\)",
                         lines[-2]) and lines[-1].endswith(": ok") and len(lines) <= 3, lines
-    assert _status(out, env)[1].splitlines()[-1] == "2 done of 2 runs"
+    assert _status(out, env)[1].splitlines()[-1] == "2 ok of 2 runs"
     assert_same_run_table(table_without_timing(out / "results.csv"), _local_table(tmp_path, CONTINUED_SWEEP))
     p = ljbreak("report", out, "--no-movie", env=env)
     assert p.returncode == 0 and (out / "report.html").is_file(), p.stderr[-2000:]
@@ -304,7 +304,7 @@ def test_resubmit_continues_a_run_before_its_time_limit(cluster, tmp_path):
     successor = json.loads((out / "slurm" / "jobs.json").read_text())[ids["cont"]]["job"]
     assert successor != jobs[ids["cont"]]["job"]
     lines = _task_lines(out, ids["cont"])
-    assert lines[0] == f"[slurm] {ids['cont']}: stopped before the time limit; job {successor} continues it", lines
+    assert lines[0] == f"[slurm] {ids['cont']}: stopped before the time limit; job {successor} resumes it", lines
     assert lines[-1].endswith(": ok") and _summary(out, ids["cont"])["parts"] == 2, lines
     assert "not resubmitted, left unfinished" in _task_lines(out, ids["hold"])[0]
     assert _summary(out, ids["hold"]) is None
@@ -442,18 +442,23 @@ def _fake_sbatch(folder):
 
 
 class _Timed:
-    """A sweep for :func:`ljbreak.slurm.restart_choice`: one run finished in ``wall`` s to
-    t_end = 50 with dt = 0.005 (None: none finished)."""
+    """A sweep for :func:`ljbreak.slurm.restart_choice`: one run completed in ``wall`` s to
+    t_last = 50 with dt = 0.005 (None: none completed)."""
 
     def __init__(self, folder, wall):
         from ljbreak.plan import Run
-        self.runs = [Run(name="done", vars={}, run_id="done-1")]
+        self.runs = [Run(name="ok", vars={}, run_id="ok-1")]
         self.folder, self.wall = folder, wall
-        (folder / "done-1").mkdir(parents=True, exist_ok=True)
-        (folder / "done-1" / "runner.json").write_text(json.dumps({"variables": {"dt": "0.005"}}))
+        (folder / "ok-1").mkdir(parents=True, exist_ok=True)
+        # the deck's variables as runner.json records them (ljbreak.runparams reads them)
+        variables = {"dt": "0.005", "a": "1", "D": "1", "m": "1", "b": "1.2", "Wb": "30",
+                     "Heff": "3.46", "N": "150", "gap": "12", "xmid": "15", "t_remove": "2",
+                     "t_end": "50", "dump_dt": "1", "g": "0.01"}
+        (folder / "ok-1" / "runner.json").write_text(json.dumps({"variables": variables}))
 
     def summary(self, run):
-        return None if self.wall is None else {"status": "ok", "wall_time": self.wall, "t_end": 50.0}
+        return None if self.wall is None else {"status": "ok", "wall_time": self.wall,
+                                               "t_last": 50.0, "layer_thickness": 3.46}
 
     def run_dir(self, run):
         return self.folder / run.run_id
@@ -467,7 +472,7 @@ def test_restart_dt_from_the_time_limit(tmp_path):
     def choice(wall, limit, **given):
         return restart_choice(_Timed(tmp_path / f"{wall}-{limit}-{len(given)}", wall),
                               Run(name="r", vars=given, run_id="r-1"), limit)
-    assert choice(None, 600) == (None, "no run of this sweep has finished yet to time: the deck's "
+    assert choice(None, 600) == (None, "no run of this sweep has completed yet to time: the deck's "
                                        "t_end/4 until one has")
     # 2 s per time unit: a quarter of 600 s is 75 time units
     value, note = choice(100.0, 600)

@@ -1,4 +1,4 @@
-"""The ljbreak command: sweeps end to end, resume after an interruption, bad input.
+"""The ljbreak command: sweeps end to end, continued after an interruption, bad input.
 
 Real runs use the TINY soil-layer problem (ljbreak_sweeplib): a few
 seconds each. Bad-input tests run no LAMMPS at all, or reuse one run folder.
@@ -33,6 +33,14 @@ def test_two_run_sweep_end_to_end(tmp_path):
                 "lammps_version", "plugin_version"):
         assert col in rows[0]
     weak, strong = rows
+    for r in rows:
+        # the -var columns as given, what the deck derived from them beside (its own values)
+        assert (r["W"], r["H"], r["t_end"]) == (TINY["W"], TINY["H"], TINY["t_end"])
+        held = json.loads((out / "runs" / r["run_id"] / "runner.json").read_text())["variables"]
+        assert float(r["box_width"]) == pytest.approx(float(held["Wb"]), rel=1e-5)
+        assert float(r["layer_thickness"]) == pytest.approx(float(held["Heff"]), rel=1e-5)
+        assert float(r["layer_thickness"]) != float(TINY["H"])     # whole rows: not H itself
+        assert float(r["t_last"]) == pytest.approx(float(TINY["t_end"]))
     assert float(weak["broken_fraction"]) > float(strong["broken_fraction"])
     assert float(weak["final_sag"]) > float(strong["final_sag"])
     # one stage-1 restart, computed by the first run and reused by the second
@@ -54,17 +62,17 @@ def test_two_run_sweep_end_to_end(tmp_path):
     html = (out / "report.html").read_text()
     assert "<table>" in html and "figures/sweep-damage.png" in html
     assert (out / "figures" / "sweep-damage.png").stat().st_size > 10000
-    # a second call finds everything finished and redoes nothing
+    # a second call continues the sweep: every run ended, nothing is redone
     before = {p: p.stat().st_mtime_ns for p in out.glob("runs/*/summary.json")}
     p = ljbreak("sweep", out, *SET, "--grid", "preset=weak,strong", "--no-report")
     assert p.returncode == 0, p.stderr[-2000:]
-    assert "resuming" in p.stderr
+    assert "continuing sweep" in p.stderr
     assert before == {p: p.stat().st_mtime_ns for p in out.glob("runs/*/summary.json")}
 
 
 # The second run is longer (10x: stage 1 is cheap since dt_stack, a 50-unit run could end
 # before the signal came), so that the interruption finds it running.
-RESUME_ARGS = [*(a for k, v in TINY.items() if k != "t_end" for a in ("--set", f"{k}={v}")),
+CONTINUE_ARGS = [*(a for k, v in TINY.items() if k != "t_end" for a in ("--set", f"{k}={v}")),
                "--grid", "t_end=30,300", "--set", "preset=weak", "-j", "1", "--no-report",
                "--no-progress"]
 
@@ -72,14 +80,14 @@ RESUME_ARGS = [*(a for k, v in TINY.items() if k != "t_end" for a in ("--set", f
 @pytest.fixture(scope="module")
 def uninterrupted_table(tmp_path_factory):
     full = tmp_path_factory.mktemp("full") / "sweep"
-    p = ljbreak("sweep", full, *RESUME_ARGS)
+    p = ljbreak("sweep", full, *CONTINUE_ARGS)
     assert p.returncode == 0, p.stderr[-3000:]
     return table_without_timing(full / "results.csv")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
-def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupted_table):
-    args = RESUME_ARGS
+def test_interrupted_sweep_continues_to_the_same_table(tmp_path, sig, uninterrupted_table):
+    args = CONTINUE_ARGS
     expected = uninterrupted_table
 
     cut = tmp_path / "cut"
@@ -97,7 +105,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, sig, uninterrupte
     assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), err
     assert not (second / "summary.json").exists()
     if sig == signal.SIGINT:
-        assert "interrupted" in err and "resume" in err
+        assert "interrupted" in err and "again to continue the sweep" in err
         rows = table_without_timing(cut / "results.csv")
         assert [r["status"] for r in rows] == ["ok", "pending"]
     # the killed sweep's LAMMPS process is gone too (PR_SET_PDEATHSIG / killpg)

@@ -151,16 +151,15 @@ def test_a_slow_table_is_rewritten_seldom():
     from ljbreak.sweep import _TableWrites
     for cost, expected in ((1.0, range(2, 5)), (0.0, [100])):
         now, writes = [0.0], []
-        table = _TableWrites(clock=lambda: now[0])
-
         def write():
             writes.append(now[0])
             now[0] += cost
+        table = _TableWrites(write, clock=lambda: now[0])
         for _ in range(100):
             now[0] += 0.1
-            table.due(write)
+            table.due()
         assert len(writes) in expected, writes
-        table.flush(write)
+        table.flush()
         assert not table.dirty
 
 
@@ -181,7 +180,7 @@ def test_sigterm_stops_a_large_sweep_at_once(tmp_path, stub):
         proc.kill()
     assert proc.returncode == 130, err[-3000:]
     assert "planning a sweep of 12,000 runs" in err
-    assert "interrupted: 0 of 12,000 runs finished" in err, err[-3000:]
+    assert "interrupted: 0 of 12,000 runs ended" in err, err[-3000:]
     assert not (out / "results.csv").exists()
     assert len((out / "sweep.json").read_text().splitlines()) < 12000 + 40
 
@@ -237,7 +236,7 @@ def test_environment_failures_are_told_from_the_runs_own(tmp_path):
 @pytest.mark.python_only
 def test_status_says_whose_failure_and_a_rerun_redoes_the_environments(tmp_path, stub):
     from ljbreak.status import sweep_status
-    from ljbreak.sweep import Sweep, build_runs, is_finished
+    from ljbreak.sweep import Sweep, build_runs, needs_running
 
     runs = build_runs({"x": ["1", "2", "3"]})
     sweep = Sweep(tmp_path / "s", runs, deck=stub)
@@ -252,8 +251,8 @@ def test_status_says_whose_failure_and_a_rerun_redoes_the_environments(tmp_path,
     s_gone = sweep.record(gone, 1, 1.0)         # its folder went while it ran
     assert (s_full["failure"], s_own["failure"], s_gone["failure"]) == \
         ("environment", "run", "environment")
-    assert not is_finished(s_full) and not is_finished(s_gone) and is_finished(s_own)
-    assert not is_finished(s_own, retry_failed=True)
+    assert needs_running(s_full) and needs_running(s_gone) and not needs_running(s_own)
+    assert needs_running(s_own, retry_failed=True)
     rows = {r["run_id"]: r for r in sweep_status(sweep.folder)}
     assert rows[full.run_id]["state"] == rows[own.run_id]["state"] == "failed"
     assert rows[full.run_id]["detail"].startswith(
@@ -290,7 +289,7 @@ def test_a_full_disk_is_retried_by_a_plain_rerun_and_a_bad_run_is_not(tmp_path):
     rows = {r["name"]: r for r in table_without_timing(out / "results.csv")}
     assert [rows[n]["status"] for n in ("bad", "full")] == ["failed", "ok"], rows
     assert bad.stat().st_mtime_ns == kept                # not redone
-    assert ljbreak("status", out).stdout.splitlines()[-1] == "1 done, 1 failed of 2 runs"
+    assert ljbreak("status", out).stdout.splitlines()[-1] == "1 ok, 1 failed of 2 runs"
 
 
 # ----------------------------------------------------------------- 4. SLURM refusals
@@ -339,7 +338,7 @@ def test_a_one_run_sweep_counts_right(tmp_path, stub):
     assert "planning a sweep of 1 run\n" in p.stderr
     assert f"starting sweep of 1 run in {out} (1 at a time, 1 rank each)" in p.stderr
     assert "(s)" not in p.stderr, p.stderr
-    assert ljbreak("status", out).stdout.splitlines()[-1] == "1 done of 1 run"
+    assert ljbreak("status", out).stdout.splitlines()[-1] == "1 ok of 1 run"
 
 
 @pytest.mark.python_only
@@ -353,14 +352,14 @@ def test_check_counts_frames_right(tmp_path):
 
 def test_progress_away_from_a_terminal_is_plain_lines(tmp_path, stub):
     """A progress bar redirected to a file is one long line of carriage returns: away from a
-    terminal the sweep prints one line per finished run instead."""
+    terminal the sweep prints one line per run that ended instead."""
     out = tmp_path / "s"
     p = ljbreak("sweep", out, "--deck", stub, "--grid", "x=1,2", "-j", "1", "--no-report")
     assert p.returncode == 0, p.stderr[-3000:]
     assert "\r" not in p.stderr, repr(p.stderr[-2000:])
     lines = [line for line in p.stderr.splitlines() if line.startswith("[sweep] ")]
     assert [line.split("; ")[1] for line in lines] == [
-        "1 of 2 runs finished, 0 failed, 0 running", "2 of 2 runs finished, 0 failed, 0 running"]
+        "1 of 2 runs ended, 0 failed, 0 running", "2 of 2 runs ended, 0 failed, 0 running"]
     assert all(": ok; " in line for line in lines), lines
 
 
@@ -375,7 +374,7 @@ def test_quiet_progress_says_where_a_sweep_stands_now_and_then():
     assert stream.getvalue() == ""                 # not yet a minute
     shown.last -= _Progress.EVERY
     shown.tick(state)
-    assert stream.getvalue() == "[sweep] 3 of 3 runs finished, 0 failed, 0 running\n"
+    assert stream.getvalue() == "[sweep] 3 of 3 runs ended, 0 failed, 0 running\n"
 
 
 # ----------------------------------------------------------------- 7. the pre-check

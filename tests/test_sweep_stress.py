@@ -1,4 +1,5 @@
-"""A sweep of 20 runs killed at random (kill -9 of runners and of the sweep), resumed until done.
+"""A sweep of 20 runs killed at random (kill -9 of runners and of the sweep), continued until
+every run ended.
 
 Its table must end equal to an undisturbed sweep's, with nothing lost or
 duplicated on the way. A runner killed while its sweep lives is recorded as
@@ -24,7 +25,7 @@ from ljbreak_testlib import HANG, child_env
 from ljbreak_sweeplib import (REPO, TINY, ljbreak, runner_processes, table_without_timing,
                               wait_for)
 
-pytestmark = pytest.mark.flavor("current", reason="the sweep's kill-and-resume stress runs "
+pytestmark = pytest.mark.flavor("current", reason="the sweep's kill-and-continue stress runs "
                                                    "once")
 
 
@@ -98,7 +99,7 @@ def _check_table(folder, expected, killed, finished, why):
     """What the table says so far: every run once, in order; finished ones as undisturbed.
 
     ``finished``: ``{run folder: summary.json's mtime}`` of the runs seen finished
-    and ok so far, which no resumed sweep may redo; updated.
+    and ok so far, which no continued sweep may redo; updated.
     """
     for run_dir, mtime in finished.items():
         assert (run_dir / "summary.json").stat().st_mtime_ns == mtime, \
@@ -120,7 +121,7 @@ def _check_table(folder, expected, killed, finished, why):
     assert {p.name for p in (folder / "runs").iterdir()} <= {r["run_id"] for r in expected}, why()
 
 
-def test_sweep_killed_at_random_resumes_to_the_undisturbed_table(tmp_path, undisturbed):
+def test_sweep_killed_at_random_continues_to_the_undisturbed_table(tmp_path, undisturbed):
     undisturbed, undisturbed_files = undisturbed
     seed = int(os.environ.get("LJBREAK_STRESS_SEED") or random.SystemRandom().randrange(2**32))
     rng = random.Random(seed)

@@ -14,7 +14,8 @@ Commands:
     ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
     ljbreak check FILE...                   check LAMMPS dumps and logs
     ljbreak variables [--deck DECK]         the deck's overridable variables
-    ljbreak status OUT                      each run: queued, running, done, failed
+    ljbreak status OUT                      each run: queued, running, ok, failed
+    ljbreak deck-hash [--deck DECK]         the deck's identity (with its includes)
     ljbreak sweep|presets OUT ... --scheduler slurm [--partition P] [--time T] [--nodes N]
                       [--account A] [--sbatch 'OPTS'] [--launcher auto|srun|mpirun]
                       [--resubmit [S]]      submit as a SLURM job array
@@ -24,10 +25,10 @@ are explained under the report's table and in docs/python.md.
 
 Exit status: 0 all runs ok (check: every file whole); 1 some runs
 failed (recorded in results.csv); 2 bad input (check: a damaged,
-truncated or incomplete file; message on stderr, nothing finished
+truncated or incomplete file; message on stderr, no run that ended
 touched); 4 a file could not be
 written (a full disk, no permission: one line names it; no half-written file
-is left); 130 interrupted (rerun the same command to resume).
+is left); 130 interrupted (rerun the same command to continue the sweep).
 """
 
 import argparse
@@ -157,23 +158,23 @@ def _run_sweep(folder, runs, deck, jobs, nprocs, args):
                                 + " (nothing was written)")
     sweep = Sweep(folder, runs, deck=deck, nprocs=nprocs, gpus=args.gpu)
     check_stop()
-    if not sweep.resuming:
+    if not sweep.continuing:
         check_values(sweep.deck, runs, folder=sweep.folder, log=_say)
     if args.scheduler == "slurm":
         return _submit(sweep, opts, args)
     jobs = int(jobs or _default_jobs(nprocs))
     timeout = DEFAULT_RUN_TIMEOUT if args.run_timeout is None else args.run_timeout
-    state = "resuming" if sweep.resuming else "starting"
+    state = "continuing" if sweep.continuing else "starting"
     _say(f"[ljbreak] {state} sweep of {plural(len(runs), 'run')} in {sweep.folder} "
          f"({min(jobs, len(runs))} at a time, {plural(nprocs, 'rank')} each)")
     try:
         summaries = sweep.run(jobs=jobs, progress=not args.no_progress,
                               retry_failed=args.retry_failed, run_timeout=timeout or None)
     except KeyboardInterrupt:
-        done = getattr(sweep, "finished_count", None)
-        _say("\n[ljbreak] interrupted: " + (f"{done:,} of " if done is not None else "")
-             + f"{plural(len(sweep.runs), 'run')}" + (" finished" if done is not None else "")
-             + "; run the same command again to resume")
+        ended = getattr(sweep, "ended_count", None)
+        _say("\n[ljbreak] interrupted: " + (f"{ended:,} of " if ended is not None else "")
+             + f"{plural(len(sweep.runs), 'run')}" + (" ended" if ended is not None else "")
+             + "; run the same command again to continue the sweep")
         return 130
     failed = [s for s in summaries if s and s.get("status") != "ok"]
     table = sweep.folder / layout.TABLE
@@ -217,7 +218,7 @@ def _submit(sweep, opts, args):
     res = submit(sweep, opts, retry_failed=args.retry_failed,
                  log=lambda line: print(line, file=sys.stderr))
     _say(f"[ljbreak] {plural(len(res['submitted']), 'run')} submitted, {len(res['active']):,} "
-         f"still queued or running, {res['finished']:,} finished, in {sweep.folder}")
+         f"still queued or running, {res['ended']:,} ended, in {sweep.folder}")
     print(f"[ljbreak] follow: ljbreak status {sweep.folder}; when done: ljbreak report "
           f"{sweep.folder}")
     print(f"[ljbreak] output folder: {sweep.folder}")
@@ -343,6 +344,17 @@ def cmd_status(args):
     return status(args)
 
 
+def cmd_deck_hash(args):
+    from .sweep import deck_hash
+
+    deck = Path(args.deck or scenario.DECK)
+    if not deck.is_file():
+        raise LJBreakInputError(f"--deck {deck}: no such file")
+    digest = deck_hash(deck)
+    print(digest[:8] if args.short else digest)
+    return 0
+
+
 def _scheduler_options(p):
     g = p.add_argument_group("scheduler", "run the sweep as a SLURM job array (docs/cluster.md)")
     g.add_argument("--scheduler", choices=("local", "slurm"), default="local",
@@ -398,7 +410,7 @@ def parser():
     p.add_argument("--version", action="version", version=f"ljbreak {full_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("sweep", help="run a sweep over deck variables")
-    s.add_argument("folder", help="sweep folder (new, empty, or this sweep's own to resume)")
+    s.add_argument("folder", help="sweep folder (new, empty, or this sweep's own to continue it)")
     s.add_argument("--file", help="sweep file (.toml, .yaml)")
     s.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="vary NAME over the values (all combinations with other --grid)")
@@ -429,9 +441,14 @@ def parser():
     s = sub.add_parser("variables", help="list the deck's overridable variables")
     s.add_argument("--deck")
     s.set_defaults(func=cmd_variables)
-    s = sub.add_parser("status", help="each run of a sweep: queued, running, done, failed")
+    s = sub.add_parser("status", help="each run of a sweep: queued, running, ok, failed")
     s.add_argument("folder")
     s.set_defaults(func=cmd_status)
+    s = sub.add_parser("deck-hash", help="the deck's SHA-256 with the files it includes "
+                                         "(sweep.json's deck_sha256)")
+    s.add_argument("--deck", help=f"input deck (default {scenario.DECK})")
+    s.add_argument("--short", action="store_true", help="its first 8 hex digits")
+    s.set_defaults(func=cmd_deck_hash)
     return p
 
 

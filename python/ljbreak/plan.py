@@ -127,7 +127,8 @@ def load_spec_file(path):
     Returns
     -------
     dict
-        With keys among ``deck``, ``set``, ``grid``, ``runs``, ``jobs``, ``np``.
+        With keys among ``deck``, ``set``, ``grid``, ``runs``, ``jobs``, ``np``,
+        ``run_timeout``, ``max_runs``; the counts whole numbers, the deck an absolute path.
 
     Raises
     ------
@@ -135,35 +136,57 @@ def load_spec_file(path):
         Unknown format, a syntax error (with its position) or a wrong structure.
     """
     path = Path(path)
-    if not path.is_file():
-        raise LJBreakInputError(f"{path}: no such sweep file")
-    text = path.read_text(errors="replace")
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".toml":
-            import tomllib
-            spec = tomllib.loads(text)
-        elif suffix in (".yaml", ".yml"):
-            import yaml
-            spec = yaml.safe_load(text)
-        else:
-            raise LJBreakInputError(f"{path}: a sweep file must end in .toml, .yaml or .yml")
-    except LJBreakInputError:
-        raise
-    except Exception as err:  # tomllib.TOMLDecodeError, yaml.YAMLError
-        raise LJBreakInputError(f"{path}: malformed sweep file: {err}") from None
-    if spec is None or spec == {}:
-        raise LJBreakInputError(f"{path}: the sweep file is empty: it defines no runs "
-                                f"(give set, grid or runs)")
+    spec = _parse_spec_file(path)
     _check_structure(path, spec)
     for key in ("jobs", "np", "run_timeout", "max_runs"):
         if key in spec:
             spec[key] = _count(spec[key], f"{path}: {key}", zero_ok=key == "run_timeout")
     if "deck" in spec:
-        deck = Path(spec["deck"])
-        spec["deck"] = str(deck if deck.is_absolute() else (path.parent / deck).resolve()
-                           if (path.parent / deck).exists() else deck.resolve())
+        spec["deck"] = str(_spec_deck(path, Path(spec["deck"])))
     return spec
+
+
+def _parse_spec_file(path):
+    """The sweep file's contents as its format (its suffix) reads them, not yet checked.
+
+    Raises
+    ------
+    LJBreakInputError
+        No such file, an unknown suffix, a syntax error, or an empty file.
+    """
+    if not path.is_file():
+        raise LJBreakInputError(f"{path}: no such sweep file")
+    parse = {".toml": _parse_toml, ".yaml": _parse_yaml, ".yml": _parse_yaml}.get(
+        path.suffix.lower())
+    if parse is None:
+        raise LJBreakInputError(f"{path}: a sweep file must end in .toml, .yaml or .yml")
+    try:
+        spec = parse(path.read_text(errors="replace"))
+    except Exception as err:  # tomllib.TOMLDecodeError, yaml.YAMLError
+        raise LJBreakInputError(f"{path}: malformed sweep file: {err}") from None
+    if spec is None or spec == {}:
+        raise LJBreakInputError(f"{path}: the sweep file is empty: it defines no runs "
+                                f"(give set, grid or runs)")
+    return spec
+
+
+def _parse_toml(text):
+    import tomllib
+    return tomllib.loads(text)
+
+
+def _parse_yaml(text):
+    import yaml
+    return yaml.safe_load(text)
+
+
+def _spec_deck(path, deck):
+    """A sweep file's ``deck``: a relative one from the file's folder if it is there, else
+    from the working folder."""
+    if deck.is_absolute():
+        return deck
+    beside = path.parent / deck
+    return beside.resolve() if beside.exists() else deck.resolve()
 
 
 def count_runs(grid=None, runs=None):

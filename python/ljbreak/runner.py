@@ -92,7 +92,7 @@ def read_info_variables(path):
 def gpu_args(gpus):
     """The GPU package's switches for ``gpus`` devices (none for 0).
 
-    Host-built neighbour lists (``neigh no``): lj/break/gpu needs them, and
+    Host-built neighbor lists (``neigh no``): lj/break/gpu needs them, and
     PoCL's device-built lists are wrong even for LAMMPS's own lj/cut/gpu
     (docs/gpu.md).
     """

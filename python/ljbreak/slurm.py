@@ -3,14 +3,15 @@
 ``ljbreak sweep OUT ... --scheduler slurm [--partition P] [--time T] [--np R]
 [--nodes N] [--account A] [--sbatch "OPTIONS"] [--resubmit [S]]`` plans the sweep as a local
 sweep does (same ``sweep.json``, ``runs/ID/``, ``stage1-cache/``), then submits
-the runs that are not finished and not already queued or running as at most
+the runs that need running (:func:`ljbreak.sweep.needs_running`) and are not already
+queued or running as at most
 two arrays of ``OUT/slurm/task.sh``, whose task ``I`` runs
 ``python -m ljbreak.slurm task OUT I``: run ``I`` of the sweep, under ``srun``
 (or ``mpirun``) with R ranks, recorded exactly as the local sweep records it
 (``summary.json``, ``results.csv``).
 
-Stage 1 once per group: the first unfinished run of each stage-1 group whose
-packing is not yet computed goes into a first array; every other run goes into
+Stage 1 once per group (:meth:`ljbreak.sweep.Sweep.seeded_groups`): the first run that
+needs running of each stage-1 group whose packing is not yet computed goes into a first array; every other run goes into
 a second array with ``--dependency=afterany:FIRST``. ``afterany``, not
 ``afterok``: a first run can fail for reasons of its own (a stage-2 value, a
 too small ``stack_tmax``) and ``afterok`` would then leave the whole second
@@ -22,18 +23,18 @@ the others wait for it and reuse it.
 Never twice: a run is submitted only when it has no ``summary.json`` (or a
 failed one, with ``--retry-failed``) and the scheduler (``squeue``, then
 ``sacct`` where accounting is on) does not hold its last job as pending or
-running; a task also locks its run and does nothing when the run is finished.
+running; a task also locks its run and does nothing when the run needs no running.
 
 Time limits: a task that the scheduler stops (``scancel``, its time limit, a
 preemption) leaves its run unfinished, without a summary. The next task of that
-run (the next submission, a requeue) continues it from its last whole stage-2
+run (the next submission, a requeue) resumes it from its last whole stage-2
 restart (:mod:`ljbreak.parts`: the stopped ``out/`` becomes ``part-K``), or, stopped
 in stage 1 or before its first restart, runs it again (stage 1 from the cache
 when another run computed it). With ``--time``, a task chooses ``restart_dt`` from
 its limit (:func:`restart_choice`). With ``--resubmit S`` (``--signal=B:USR1@S``),
 a task warned S seconds before its limit stops its run and, if it wrote a new
 restart, submits its successor (``--dependency=afterany`` on itself: it starts
-once this one has ended, and ``jobs.json`` names it at once, so that a submission
+once this one has ended and resumes the run, and ``jobs.json`` names it at once, so that a submission
 meanwhile does not submit the run again).
 
 ``OUT/slurm/``: ``task.sh``, ``jobs.json`` (run ID to its last job ``A_I``, with the
@@ -60,6 +61,8 @@ from dataclasses import asdict, dataclass, field
 from . import layout, parts
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
+from .runparams import RunParams
+from .table import summary_value
 from .text import plural
 
 #: Scheduler states of a job that will still run, or is running.
@@ -286,13 +289,6 @@ def _group_name(sweep, run):
     return hashlib.sha256(json.dumps(sweep.stage1_key(run)).encode()).hexdigest()[:16]
 
 
-def _seeded(sweep, run):
-    """Has a run of ``run``'s stage-1 group finished ok (so its packing is cached)?"""
-    key = sweep.stage1_key(run)
-    return any(sweep.stage1_key(r) == key and (sweep.summary(r) or {}).get("status") == "ok"
-               for r in sweep.runs)
-
-
 # -------------------------------------------------------------------- restarts and time limits
 #: A task's time limit over the wall time between two restarts: at most a quarter of a job's
 #: work is redone after it is stopped.
@@ -300,25 +296,34 @@ RESTARTS_PER_LIMIT = 4
 
 
 def _timed(sweep):
-    """``(wall seconds per time unit, dt)`` of the slowest finished run of the sweep, or None.
+    """``(wall seconds per time unit, dt)`` of the slowest run of the sweep that completed,
+    or None.
 
-    Its whole wall time (stage 1 and the analysis too) over its t_end: more than stage 2
-    alone takes, so restarts chosen from it come early rather than late.
+    Its whole wall time (stage 1 and the analysis too) over its simulated time (``t_last``):
+    more than stage 2 alone takes, so restarts chosen from it come early rather than late.
     """
     timed = []
     for r in sweep.runs:
         s = sweep.summary(r) or {}
-        if s.get("status") == "ok" and s.get("wall_time") and (s.get("t_end") or 0) > 0:
-            variables = read_json(sweep.run_dir(r) / layout.RUNNER, corrupt={}).get("variables", {})
-            timed.append((s["wall_time"] / s["t_end"], float(variables.get("dt", 0) or 0)))
+        simulated = summary_value(s, "t_last") or 0
+        if s.get("status") == "ok" and s.get("wall_time") and simulated > 0:
+            timed.append((s["wall_time"] / simulated, _time_step(sweep.run_dir(r))))
     return max(timed) if timed else None
+
+
+def _time_step(run_dir):
+    """The stage-2 time step of a run that completed (0 if its parameters cannot be read)."""
+    try:
+        return RunParams.from_run_dir(run_dir).dt
+    except LJBreakInputError:
+        return 0.0
 
 
 def restart_choice(sweep, run, limit):
     """``(restart_dt, note)`` for a task of ``run`` whose time limit is ``limit`` seconds.
 
     ``restart_dt``: a restart every ``limit / RESTARTS_PER_LIMIT`` of wall time at the speed
-    of the sweep's slowest finished run (two significant digits, at least dt), or None: the
+    of the sweep's slowest run that completed (two significant digits, at least dt), or None: the
     run's own (its ``restart_dt``, else the deck's t_end/4). ``note``: what was chosen, or a
     warning that a restart does not fit in the time limit; None when there is nothing to say.
     """
@@ -329,19 +334,19 @@ def restart_choice(sweep, run, limit):
     speed = _timed(sweep)
     if speed is None:
         return None, None if given is not None else (
-            "no run of this sweep has finished yet to time: the deck's t_end/4 until one has")
+            "no run of this sweep has completed yet to time: the deck's t_end/4 until one has")
     rate, dt = speed
     value = float(given) if given is not None else max(
         float(f"{limit / RESTARTS_PER_LIMIT / rate:.2g}"), float(run.vars.get("dt", dt)))
     if value * rate >= limit:
         return None if given is not None else value, (
             f"{run.label}: restart_dt = {value:g} takes about {value * rate:.0f} s here (the "
-            f"slowest finished run: {rate:.3g} s per time unit), not less than the time limit "
+            f"slowest run that completed: {rate:.3g} s per time unit), not less than the time limit "
             f"({limit} s): a task stopped by it has no new restart to continue from; give a "
             f"smaller restart_dt or a longer --time")
     if given is not None:
         return None, None
-    return value, (f"{value:g} (a restart every ~{value * rate:.0f} s at the slowest finished "
+    return value, (f"{value:g} (a restart every ~{value * rate:.0f} s at the slowest completed "
                    f"run's {rate:.3g} s per time unit, {RESTARTS_PER_LIMIT} per time limit)")
 
 
@@ -380,13 +385,14 @@ def _sbatch(sweep, opts, indices, task_args, dependency=None, label="runs"):
 
 
 def submit(sweep, opts, retry_failed=False, log=print):
-    """Submit every run of ``sweep`` that is neither finished nor queued nor running.
+    """Submit every run of ``sweep`` that needs running and is neither queued nor running.
 
     Returns
     -------
     dict
         ``{"stage1": job or None, "runs": job or None, "submitted": [...run IDs],
-        "active": [...run IDs already queued or running], "finished": n}``.
+        "active": [...run IDs already queued or running], "ended": n}`` (``ended``: the
+        runs that need no running, :func:`ljbreak.sweep.needs_running`).
     """
     made = not sweep.folder.exists()
     new = made or not any(sweep.folder.iterdir())
@@ -414,12 +420,10 @@ def submit(sweep, opts, retry_failed=False, log=print):
 
 def _arrays(sweep, todo, jobs, active):
     """``(seeds, rest, waits)``: the runs of the first array, of the second, and the jobs the
-    second waits for. A group's first unfinished run computes its packing, unless one of its
-    runs is ok (the packing is cached) or one is queued or running already (the others wait
-    for it). One pass over the runs, whatever the number of groups."""
-    summaries = sweep.summaries()
-    ok = {sweep.stage1_key(r) for r in sweep.runs
-          if (summaries[r.run_id] or {}).get("status") == "ok"}
+    second waits for. A group's first run to do computes its packing, unless the group is
+    seeded (:meth:`ljbreak.sweep.Sweep.seeded_groups`) or one of its runs is queued or running
+    already (the others wait for it). One pass over the runs, whatever the number of groups."""
+    seeded = sweep.seeded_groups()
     queued = {}
     for r in sweep.runs:
         if r.run_id in active:
@@ -429,7 +433,7 @@ def _arrays(sweep, todo, jobs, active):
     for i in todo:
         groups.setdefault(sweep.stage1_key(sweep.runs[i]), []).append(i)
     for key, members in groups.items():
-        if key in ok:
+        if key in seeded:
             rest += members
         elif key in queued:
             waits.update(queued[key])
@@ -444,9 +448,10 @@ def _submit_locked(sweep, opts, retry_failed, log):
     jobs = read_jobs(sweep.folder)
     active = active_runs(sweep.folder)
     todo = [i for i, r in enumerate(sweep.runs)
-            if not sweep.finished(r, retry_failed) and r.run_id not in active]
+            if sweep.needs_running(r, retry_failed) and r.run_id not in active]
     result = {"stage1": None, "runs": None, "submitted": [sweep.runs[i].run_id for i in todo],
-              "active": sorted(active), "finished": sum(1 for r in sweep.runs if sweep.finished(r))}
+              "active": sorted(active),
+              "ended": sum(1 for r in sweep.runs if not sweep.needs_running(r))}
     if not todo:
         return result
     limit = _max_array_size()
@@ -507,14 +512,14 @@ def refuse_if_active(folder):
 def run_task(folder, index, launcher="auto", retry_failed=False, limit=None, resubmit=False):
     """Run run ``index`` of the sweep in ``folder`` and record it; the exit status.
 
-    An earlier attempt's whole stage-2 restart is continued (:meth:`Sweep.prepare_run`).
+    An earlier attempt's whole stage-2 restart is resumed (:meth:`Sweep.prepare_run`).
     ``limit``: the task's time limit in seconds, which sets ``restart_dt``
     (:func:`restart_choice`). ``resubmit``: on SIGUSR1 (``--signal=B:USR1@S``) the task
     stops its run and, if the run wrote a new restart, submits its own successor.
 
-    0: done ok, nothing to do (finished, or run by another task right now), or continued by
-    a successor; 1: the run failed (recorded); 128 + signal: stopped by the scheduler, left
-    unfinished (no summary), so that the next submission continues it.
+    0: completed ok, nothing to do (the run needs no running, or another task runs it right
+    now), or resumed by a successor; 1: the run failed (recorded); 128 + signal: stopped by
+    the scheduler, left unfinished (no summary), so that the next submission resumes it.
     """
     from .sweep import Sweep
 
@@ -527,11 +532,11 @@ def run_task(folder, index, launcher="auto", retry_failed=False, limit=None, res
         if not mine:
             print(f"[slurm] {run.run_id}: another task is running it; nothing to do", flush=True)
             return 0
-        if sweep.finished(run, retry_failed):
-            print(f"[slurm] {run.run_id}: finished already; nothing to do", flush=True)
+        if not sweep.needs_running(run, retry_failed):
+            print(f"[slurm] {run.run_id}: ended already; nothing to do", flush=True)
             return 0
         task = (launcher, limit, index if resubmit else None)
-        if _seeded(sweep, run):
+        if sweep.stage1_key(run) in sweep.seeded_groups():
             return _run_and_record(sweep, run, *task)
         # no packing yet: compute it alone, or wait for the task of this group that does
         with _flock(locks / f"stage1-{_group_name(sweep, run)}.lock"):
@@ -539,7 +544,7 @@ def run_task(folder, index, launcher="auto", retry_failed=False, limit=None, res
 
 
 def _attempt(sweep, run, launcher, limit):
-    """Prepare this task's attempt at ``run`` (continuing its last whole restart); the argv."""
+    """Prepare this task's attempt at ``run`` (resuming its last whole restart); the argv."""
     extra = {}
     if limit:
         value, note = restart_choice(sweep, run, limit)
@@ -551,13 +556,13 @@ def _attempt(sweep, run, launcher, limit):
                             extra=extra)
     kept = parts.earlier_parts(sweep.run_dir(run))
     if kept:
-        print(f"[slurm] {run.run_id}: continuing {kept[-1]['folder']} from its "
+        print(f"[slurm] {run.run_id}: resuming {kept[-1]['folder']} from its "
               f"restart.{kept[-1]['restart']} (part {len(kept) + 1})", flush=True)
     return cmd
 
 
 def _successor(sweep, run, index):
-    """Submit the task that continues ``run`` once this one has ended; its job ``A_I``.
+    """Submit the task that resumes ``run`` once this one has ended; its job ``A_I``.
 
     With the options of this run's last submission, recorded in ``jobs.json``.
     """
@@ -565,7 +570,7 @@ def _successor(sweep, run, index):
         jobs = read_jobs(sweep.folder)
         mine = jobs[run.run_id]
         job = _sbatch(sweep, Options(**mine["options"]), [index], mine["task_args"],
-                      dependency=[os.environ["SLURM_JOB_ID"]], label="continue")
+                      dependency=[os.environ["SLURM_JOB_ID"]], label="resume")
         jobs[run.run_id] = {**mine, "job": f"{job}_{index}",
                             "submitted": time.strftime("%Y-%m-%d %H:%M:%S")}
         _write_jobs(sweep.folder, jobs)
@@ -578,14 +583,14 @@ def _stopped(sweep, run, sig, resubmit):
         if parts.whole_restart(sweep.run_dir(run) / layout.OUT) is None:
             print(f"[slurm] {run.run_id}: stopped before the time limit without a new restart "
                   f"(in stage 1, or restart_dt too long for --time): not resubmitted, left "
-                  f"unfinished; the next submission continues it", flush=True)
+                  f"unfinished; the next submission resumes it", flush=True)
             return 128 + sig
         job = _successor(sweep, run, resubmit)
-        print(f"[slurm] {run.run_id}: stopped before the time limit; job {job} continues it",
+        print(f"[slurm] {run.run_id}: stopped before the time limit; job {job} resumes it",
               flush=True)
         return 0
     print(f"[slurm] {run.run_id}: stopped by signal {sig} (scancel or the time limit); "
-          f"left unfinished, the next submission continues it from its last whole restart",
+          f"left unfinished, the next submission resumes it from its last whole restart",
           flush=True)
     return 128 + sig
 
@@ -633,7 +638,7 @@ def main(argv=None):
     t.add_argument("--retry-failed", action="store_true")
     t.add_argument("--time-limit", type=int, metavar="S", help="the job's time limit, seconds")
     t.add_argument("--resubmit", action="store_true",
-                   help="on SIGUSR1, stop the run and submit a task that continues it")
+                   help="on SIGUSR1, stop the run and submit a task that resumes it")
     a = p.parse_args(argv)
     try:
         return run_task(a.folder, a.index, a.launcher, a.retry_failed, a.time_limit, a.resubmit)

@@ -1,15 +1,16 @@
 """``ljbreak status DIR``: where each run of a sweep stands, local or on SLURM.
 
-From the folder: ``done`` (``summary.json`` ok) and ``failed`` (failed, with its
-reason: ``run: ...`` for a failure of the run itself, which stays failed until
-``--retry-failed``; ``environment: ...`` for one of its environment, a full disk or a
-kill from outside, which the next sweep of the folder runs again). For the others, from the scheduler (``squeue``/``sacct``) for a sweep
-submitted with ``--scheduler slurm``: ``queued`` (with SLURM's reason, e.g.
-waiting for the stage-1 runs) or ``running``; else ``running`` when a local
-sweep process holds the folder and has started the run; else ``unfinished``
-(never started, or stopped: cancelled, killed, its time limit; what a resume
-runs again), with the scheduler's last word on it where it has one. An unfinished run
-that a SLURM task can continue says from which restart (``continues from restart.STEP``).
+From the folder, the runs that ended: ``ok`` (``summary.json`` ok: it completed) and
+``failed`` (failed, with its reason: ``run: ...`` for a failure of the run itself, which
+stays failed until ``--retry-failed``; ``environment: ...`` for one of its environment, a
+full disk or a kill from outside, which the next sweep of the folder runs again). For the
+others, from the scheduler (``squeue``/``sacct``) for a sweep submitted with
+``--scheduler slurm``: ``queued`` (with SLURM's reason, e.g. waiting for the stage-1 runs)
+or ``running``; else ``running`` when a local sweep process holds the folder and has started
+the run; else ``unfinished`` (never started, or stopped: cancelled, killed, its time limit;
+what continuing the sweep runs again), with the scheduler's last word on it where it has
+one. An unfinished run that a SLURM task can resume says from which restart (``resumes
+from restart.STEP``).
 """
 
 import fcntl
@@ -20,7 +21,7 @@ from .errors import LJBreakInputError
 from .text import plural
 from .sweep import ENVIRONMENT, Sweep
 
-STATES = ("done", "failed", "running", "queued", "unfinished")
+STATES = ("ok", "failed", "running", "queued", "unfinished")
 
 
 def _local_sweep_running(folder):
@@ -38,13 +39,13 @@ def _local_sweep_running(folder):
 
 
 def _progress(run_dir):
-    """Where an unfinished run would continue from (its parts so far), or ""."""
+    """The restart an unfinished run would be resumed from (its parts so far), or ""."""
     kept = parts.earlier_parts(run_dir)
     step = parts.whole_restart(run_dir / layout.OUT) if (run_dir / layout.OUT).is_dir() else None
     if step is None and not kept:
         return ""
     n = len(kept) + (step is not None)
-    return (f"continues from restart.{step if step is not None else kept[-1]['restart']} "
+    return (f"resumes from restart.{step if step is not None else kept[-1]['restart']} "
             f"({plural(n, 'part')} so far)")
 
 
@@ -66,7 +67,7 @@ def sweep_status(folder):
         try:
             states = slurm.job_states([j["job"] for j in jobs.values()])
         except LJBreakInputError:
-            states = {}  # scheduler unreachable: the folders still tell done and failed
+            states = {}  # scheduler unreachable: the folders still tell ok and failed
     local = _local_sweep_running(sweep.folder)
     rows = []
     for r in sweep.runs:
@@ -74,7 +75,7 @@ def sweep_status(folder):
         job = jobs.get(r.run_id, {}).get("job")
         queue = states.get(job, "")
         if s is not None:
-            state = "done" if s.get("status") == "ok" else "failed"
+            state = "ok" if s.get("status") == "ok" else "failed"
             detail = failure_detail(s) if state == "failed" else ""
         elif queue in slurm.ACTIVE:
             state, detail = slurm.ACTIVE[queue], f"job {job} {queue}"

@@ -1,23 +1,27 @@
-"""A sweep in its folder: create or resume it, run its runs side by side, keep its table.
+"""A sweep in its folder: create or continue it, run its runs side by side, keep its table.
 
 The runs come from :mod:`ljbreak.plan`, the folder layout from
 :mod:`ljbreak.layout`, the processes from :mod:`ljbreak.processes`, the table
 from :mod:`ljbreak.table`. Every run is its own process
 (:mod:`ljbreak.runner`), at most ``jobs`` at a time, or each under
-``mpirun -np N``. A run is finished once its ``summary.json`` exists:
-``status`` ``ok``, or ``failed`` with the reason (exit status, the log's
-last ``ERROR`` line). A restarted sweep skips finished runs, clears and
-redoes unfinished ones. Runs that share every stage-1 variable share one
-stage-1 restart: the first of them runs alone and computes it, the others
-start once it is there. A run that failed because of its environment (a full
-disk, a kill from outside: :meth:`Sweep.record`) is not finished: the next sweep
-of the folder runs it again; one that failed by itself stays failed until
-``retry_failed``.
+``mpirun -np N``.
+
+The words: a run has *ended* once its ``summary.json`` exists: ``status`` ``ok`` (it
+completed), or ``failed`` with the reason (exit status, the log's last ``ERROR`` line). A
+sweep is *continued* when its command is given its existing folder again: it skips the
+runs that ended, clears and redoes the others (:func:`needs_running`). A run is *resumed*
+only from its own stage-2 restart (``-var resume``: a SLURM task continuing a run its time
+limit stopped, :meth:`Sweep.prepare_run`). A run that failed because of its environment (a
+full disk, a kill from outside: :meth:`Sweep.record`) still needs running: the next sweep of
+the folder runs it again; one that failed by itself stays failed until ``retry_failed``.
+
+Runs that share every stage-1 variable share one stage-1 restart: the first of them runs
+alone and computes it, the others start once it is there (:meth:`Sweep.seeded_groups`).
 
 What a sweep is (deck and its hash, ranks, runs) is its folder's ``sweep.json``, written
-once by :meth:`Sweep.write_manifest` and read only by :func:`read_manifest`: on a resume,
-and by :meth:`Sweep.open`, which ``status``, ``report`` and the SLURM tasks use; the
-sweep process running in the folder holds its ``sweep.lock`` (:meth:`Sweep.lock`).
+once by :meth:`Sweep.write_manifest` and read only by :func:`read_manifest`: when a sweep is
+continued, and by :meth:`Sweep.open`, which ``status``, ``report`` and the SLURM tasks use;
+the sweep process running in the folder holds its ``sweep.lock`` (:meth:`Sweep.lock`).
 """
 
 import fcntl
@@ -44,7 +48,11 @@ from .table import METRICS, read_table  # noqa: F401  (the sweep's public names)
 
 
 def deck_hash(deck):
-    """SHA-256 of the deck with the files it includes (a changed include is another deck)."""
+    """SHA-256 of the deck with the files it includes (a changed include is another deck).
+
+    The one identity of a deck: ``sweep.json``'s ``deck_sha256``, and the name of
+    scripts/main.sh's folder (``ljbreak deck-hash``).
+    """
     from .deckvars import deck_files
     h = hashlib.sha256()
     for path in deck_files(deck) or [Path(deck)]:
@@ -53,7 +61,8 @@ def deck_hash(deck):
 
 
 def read_manifest(folder):
-    """``folder/sweep.json``, checked: the one reader of it (:meth:`Sweep.open` and a resume).
+    """``folder/sweep.json``, checked: the one reader of it (:meth:`Sweep.open`, and a
+    sweep continued in its folder).
 
     Raises
     ------
@@ -111,7 +120,7 @@ def _clear_attempt(run_dir):
 
 
 class Sweep:
-    """A sweep in a folder: create or resume it, run it, write its table.
+    """A sweep in a folder: create or continue it, run it, write its table.
 
     Parameters
     ----------
@@ -135,20 +144,24 @@ class Sweep:
     """
 
     def __init__(self, folder, runs, deck=scenario.DECK, nprocs=1, stage1_vars=None, gpus=0):
-        self.folder = Path(folder).resolve()
-        self.deck = Path(deck).resolve()
-        self.runs = list(runs)
-        self.nprocs = int(nprocs)
-        self.gpus = int(gpus)
-        names = sorted({k for r in self.runs for k in r.vars})
-        check_names(names, self.deck, reserved=scenario.RESERVED)
-        self.stage1_vars = tuple(stage1_vars or scenario.stage1_variables(self.deck))
+        deck = Path(deck).resolve()
+        runs = list(runs)
+        check_names(sorted({k for r in runs for k in r.vars}), deck, reserved=scenario.RESERVED)
+        self._describe(folder, runs, deck, nprocs, gpus,
+                       stage1_vars or scenario.stage1_variables(deck), deck_hash(deck))
+        self._check_folder()
+
+    def _describe(self, folder, runs, deck, nprocs, gpus, stage1_vars, deck_sha256):
+        """Set what the sweep is; its identity (what ``sweep.json`` records and a sweep
+        continued in the folder must match) is made here alone."""
+        self.folder, self.deck, self.runs = Path(folder).resolve(), Path(deck), runs
+        self.nprocs, self.gpus = int(nprocs), int(gpus)
+        self.stage1_vars = tuple(stage1_vars)
         # (the runs are compared and written from self.runs: no second copy of a large sweep)
-        self.identity = {"deck": str(self.deck), "deck_sha256": deck_hash(self.deck),
+        self.identity = {"deck": str(self.deck), "deck_sha256": deck_sha256,
                          "nprocs": self.nprocs}
         if self.gpus:  # (absent for CPU sweeps: their manifests stay as they were)
             self.identity["gpus"] = self.gpus
-        self._check_folder()
 
     @classmethod
     def open(cls, folder, check_deck=False):
@@ -178,16 +191,12 @@ class Sweep:
             if deck_hash(data["deck"]) != data.get("deck_sha256"):
                 raise LJBreakInputError(f"{data['deck']} changed since this sweep was made "
                                         f"({manifest}: deck_sha256); restore it")
-        self = cls.__new__(cls)
-        self.folder, self.deck, self.runs = folder, Path(data["deck"]), runs
-        self.nprocs, self.gpus = data["nprocs"], int(data.get("gpus", 0))
-        self.stage1_vars = tuple(data.get("stage1_vars")
-                                 or scenario.stage1_variables(self.deck))
-        self.identity = {k: data.get(k) for k in ("deck", "deck_sha256", "nprocs")}
-        if self.gpus:
-            self.identity["gpus"] = self.gpus
+        self = cls.__new__(cls)   # (not __init__: it would read the deck, which may be gone)
+        self._describe(folder, runs, data["deck"], data["nprocs"], data.get("gpus", 0),
+                       data.get("stage1_vars") or scenario.stage1_variables(data["deck"]),
+                       data.get("deck_sha256"))
         self.recorded = data
-        self.resuming = True
+        self.continuing = True
         return self
 
     # -- the folder -------------------------------------------------------------
@@ -204,7 +213,7 @@ class Sweep:
             raise LJBreakInputError(f"{f} is a file, not a sweep folder")
         # (a lone sweep.lock: a sweep that died before writing its manifest)
         if not f.exists() or not [p for p in f.iterdir() if p.name != layout.LOCK]:
-            self.resuming = False
+            self.continuing = False
             return
         if not self.manifest.is_file():
             raise LJBreakInputError(
@@ -219,8 +228,8 @@ class Sweep:
             raise LJBreakInputError(
                 f"{f} holds another sweep (its {', '.join(what).replace('deck_sha256', 'deck contents')} "
                 f"differ from this one's); give a new folder, or rerun that sweep's own command "
-                f"to resume it")
-        self.resuming = True
+                f"to continue it")
+        self.continuing = True
 
     def lock(self):
         """Take the folder's lock (refuse a second sweep process in it)."""
@@ -237,7 +246,8 @@ class Sweep:
         self._lock_file.flush()
 
     def write_manifest(self):
-        """Write ``sweep.json`` once (kept on resume): its header indented, one line per run."""
+        """Write ``sweep.json`` once (kept when the sweep is continued): its header indented,
+        one line per run."""
         if self.manifest.is_file():
             return
         from . import __version__
@@ -252,7 +262,7 @@ class Sweep:
 
     # -- state of runs ----------------------------------------------------------
     def summary(self, run):
-        """A run's ``summary.json`` (None while unfinished, or when damaged: it is redone)."""
+        """A run's ``summary.json`` (None until it ended, or when damaged: it is redone)."""
         s = read_json(self.run_dir(run) / layout.SUMMARY, default=None, corrupt=None)
         return s if isinstance(s, dict) and s.get("status") in ("ok", "failed") else None
 
@@ -264,8 +274,21 @@ class Sweep:
             present = set()
         return {r.run_id: self.summary(r) if r.run_id in present else None for r in self.runs}
 
-    def finished(self, run, retry_failed=False):
-        return is_finished(self.summary(run), retry_failed)
+    def needs_running(self, run, retry_failed=False):
+        """Does a sweep of the folder (re)run ``run``? (:func:`needs_running`)"""
+        return needs_running(self.summary(run), retry_failed)
+
+    def seeded_groups(self, summaries=None):
+        """The stage-1 keys whose restart is computed: a run of the group completed ok.
+
+        The one rule of both schedulers (here and :mod:`ljbreak.slurm`): a seeded group's
+        runs all start at once; an unseeded group's first run computes stage 1 alone (after
+        a failed first run, the group's next run, again alone). ``summaries``: as
+        :meth:`summaries` reads them (default: read now).
+        """
+        summaries = self.summaries() if summaries is None else summaries
+        return {self.stage1_key(r) for r in self.runs
+                if (summaries.get(r.run_id) or {}).get("status") == "ok"}
 
     def stage1_key(self, run):
         """Runs with equal keys share a stage-1 restart (a deck that names no
@@ -291,15 +314,15 @@ class Sweep:
         return cmd
 
     def prepare_run(self, run, launcher=None, resume=False, extra=None):
-        """Clear an unfinished attempt, write ``params.json`` and ``command.txt``; the argv.
+        """Clear an attempt that did not end, write ``params.json`` and ``command.txt``; the argv.
 
-        With ``resume`` (a SLURM task), an unfinished attempt that wrote a whole stage-2
-        restart is kept as the run's next part and continued (``-var resume``,
+        With ``resume`` (a SLURM task), an attempt stopped after it wrote a whole stage-2
+        restart is kept as the run's next part and resumed from it (``-var resume``,
         :func:`ljbreak.parts.shelve`); ``extra``: more deck variables for this attempt.
         """
         rd = self.run_dir(run)
         extra = dict(extra or {})
-        if rd.exists():  # an unfinished attempt (nothing finished is in it)
+        if rd.exists():  # an attempt that did not end (no run that ended is prepared again)
             processes.stop_leftovers(rd)
             source = parts.shelve(rd) if resume and self.summary(run) is None else None
             if source is None:
@@ -324,7 +347,7 @@ class Sweep:
         A failure is the run's own (``"failure": "run"``: a LAMMPS ERROR, a bad value, a
         crash, a timeout) or its environment's (``"environment"``: a full disk or quota, a
         read-only file system, a kill from outside, its folder gone; redone by the next
-        sweep of the folder, :func:`is_finished`).
+        sweep of the folder, :func:`needs_running`).
         """
         rd = self.run_dir(run)
         vanished = not rd.is_dir()
@@ -370,7 +393,7 @@ class Sweep:
         return out
 
     def run(self, jobs=1, progress=True, retry_failed=False, stream=None, run_timeout=None):
-        """Run every unfinished run; return the list of summaries (None: not run).
+        """Run every run that needs running; return the list of summaries (None: not run).
 
         Parameters
         ----------
@@ -380,9 +403,9 @@ class Sweep:
             Seconds a run may take; a run still going then is stopped and
             recorded as failed (timed out). None or 0: no limit.
         progress : bool
-            A tqdm bar (done, running, failed, ETA) on a terminal, plain lines
-            elsewhere (one per finished run, one a minute while none finishes);
-            False: one line per finished run.
+            A tqdm bar (ended, running, failed, ETA) on a terminal, plain lines
+            elsewhere (one per run that ended, one a minute while none ends);
+            False: one line per run that ended.
         retry_failed : bool
             Run again the runs recorded as failed (those failed by their
             environment are run again anyway).
@@ -392,46 +415,23 @@ class Sweep:
         Raises
         ------
         KeyboardInterrupt
-            After stopping the running runs (they are redone on resume).
+            After stopping the running runs (they are redone when the sweep is continued).
         """
-        stream = stream or sys.stderr
         self.lock()
         self.write_manifest()
         (self.folder / layout.CACHE).mkdir(exist_ok=True)
         summaries = self.summaries()
-        pending = [r for r in self.runs if not is_finished(summaries[r.run_id], retry_failed)]
-        todo = {r.run_id for r in pending}
-        for rid, s in summaries.items():  # a runner that finished while no sweep was there to record it
-            if s is not None and rid not in todo:
-                (layout.run_dir(self.folder, rid) / layout.PGID).unlink(missing_ok=True)
-        failed = sum(1 for rid, s in summaries.items()
-                     if s is not None and s["status"] == "failed" and rid not in todo)
-        # A stage-1 group is seeded once one of its runs has finished ok: its restart exists.
-        # (After a failed first run, the next run of the group computes it, again alone.)
-        seeded = {self.stage1_key(r) for r in self.runs
-                  if (summaries[r.run_id] or {}).get("status") == "ok"}
-        self.finished_count = len(self.runs) - len(pending)
-        state = _State(_Queue(pending, self.stage1_key), seeded, failed)
-        shown = _Progress(len(self.runs), self.finished_count, failed, stream, progress)
-        table = _TableWrites()
+        state = self._plan(summaries, retry_failed)
+        shown = _Progress(len(self.runs), self.ended_count, state.failed, stream or sys.stderr,
+                          progress)
+        table = _TableWrites(lambda: self.write_table(summaries))
         try:
-            while state.queue.left or state.running:
-                processes.check_stop()
-                self._start_more(state, jobs, shown)
-                for r, rc, wall, late in self._ended(state, run_timeout):
-                    s = self.record(r, rc, wall, timed_out=run_timeout if late else None)
-                    summaries[r.run_id] = s
-                    self.finished_count += 1
-                    state.ended(self.stage1_key(r), s)
-                    shown.finished(r, s, state)
-                    table.due(lambda: self.write_table(summaries))
-                shown.tick(state)
-                time.sleep(0.1)
+            self._run_all(state, jobs, run_timeout, summaries, shown, table)
         except BaseException:
             for r, proc, _ in state.running.values():
                 processes.stop(proc)
             try:
-                table.flush(lambda: self.write_table(summaries))
+                table.flush()
             except OSError:
                 pass  # the error being raised (e.g. the disk is full) is the one to report
             raise
@@ -439,6 +439,35 @@ class Sweep:
             shown.close()
         self.write_table(summaries)
         return [summaries[r.run_id] for r in self.runs]
+
+    def _plan(self, summaries, retry_failed):
+        """The state of the sweep about to run: the runs that need running, queued by
+        stage-1 group, the groups already seeded, the failures so far (``ended_count``
+        set)."""
+        pending = [r for r in self.runs if needs_running(summaries[r.run_id], retry_failed)]
+        todo = {r.run_id for r in pending}
+        for rid, s in summaries.items():  # a runner that ended while no sweep was there to record it
+            if s is not None and rid not in todo:
+                (layout.run_dir(self.folder, rid) / layout.PGID).unlink(missing_ok=True)
+        failed = sum(1 for rid, s in summaries.items()
+                     if s is not None and s["status"] == "failed" and rid not in todo)
+        self.ended_count = len(self.runs) - len(pending)
+        return _State(_Queue(pending, self.stage1_key), self.seeded_groups(summaries), failed)
+
+    def _run_all(self, state, jobs, run_timeout, summaries, shown, table):
+        """Start runs, record those that ended, until none is left (``summaries`` updated)."""
+        while state.queue.left or state.running:
+            processes.check_stop()
+            self._start_more(state, jobs, shown)
+            for r, rc, wall, late in self._ended(state, run_timeout):
+                s = self.record(r, rc, wall, timed_out=run_timeout if late else None)
+                summaries[r.run_id] = s
+                self.ended_count += 1
+                state.ended(self.stage1_key(r), s)
+                shown.ended(r, s, state)
+                table.due()
+            shown.tick(state)
+            time.sleep(0.1)
 
     def _start_more(self, state, jobs, shown):
         """Start pending runs up to ``jobs`` at a time (a group's first run alone)."""
@@ -485,17 +514,17 @@ class Sweep:
 ENVIRONMENT = "environment"
 
 
-def is_finished(summary, retry_failed=False):
-    """Is a run with this summary (None: none) done for a sweep of its folder?
+def needs_running(summary, retry_failed=False):
+    """Does a sweep of its folder (re)run a run with this summary (None: it has not ended)?
 
-    Done: ok, or failed by itself (unless ``retry_failed``). A run failed by its
-    environment (:meth:`Sweep.record`) is not: the next sweep of the folder redoes it.
+    No for a run that completed ok, or failed by itself (unless ``retry_failed``); yes for
+    one that has not ended, or failed by its environment (:meth:`Sweep.record`).
     """
     if summary is None:
-        return False
-    if summary.get("status") == "ok":
         return True
-    return not retry_failed and summary.get("failure") != ENVIRONMENT
+    if summary.get("status") == "ok":
+        return False
+    return retry_failed or summary.get("failure") == ENVIRONMENT
 
 
 class _Queue:
@@ -538,11 +567,9 @@ class _State:
         self.queue, self.seeded, self.failed = queue, seeded, failed
         self.running = {}           # run ID -> (run, process, start time)
         self.groups = Counter()     # stage-1 key -> runs of it running
-        self.done = 0               # runs finished by this sweep process
 
     def ended(self, key, summary):
         self.groups[key] -= 1
-        self.done += 1
         if summary["status"] == "ok":
             self.seeded.add(key)
         else:
@@ -550,46 +577,48 @@ class _State:
 
 
 class _TableWrites:
-    """When to rewrite ``results.csv``: after a run, unless the last write was so recent that
-    writing would take more than a sixth of the time (a table of 10^6 rows takes seconds)."""
+    """When to rewrite ``results.csv`` (``write()``): after a run, unless the last write was so
+    recent that writing would take more than a sixth of the time (a table of 10^6 rows takes
+    seconds)."""
 
-    def __init__(self, clock=time.monotonic):
-        self.clock = clock
+    def __init__(self, write, clock=time.monotonic):
+        self.write, self.clock = write, clock
         self.at, self.took, self.dirty = 0.0, 0.0, False
 
-    def due(self, write):
+    def due(self):
         self.dirty = True
         if self.clock() - self.at >= 5 * self.took:
-            self.flush(write)
+            self.flush()
 
-    def flush(self, write):
+    def flush(self):
         if self.dirty:
             t0 = self.clock()
             self.dirty = False
-            write()
+            self.write()
             self.at = self.clock()
             self.took = self.at - t0
 
 
 class _Progress:
     """What a running sweep says: a tqdm bar on a terminal; elsewhere (a log file, a pipe)
-    plain lines, one per finished run and one every :attr:`EVERY` s while none finishes.
-    Without ``progress`` (``--no-progress``): one line per finished run only."""
+    plain lines, one per run that ended and one every :attr:`EVERY` s while none ends.
+    Without ``progress`` (``--no-progress``): one line per run that ended only."""
 
     EVERY = 60.0
 
-    def __init__(self, total, done, failed, stream, progress):
+    def __init__(self, total, ended, failed, stream, progress):
         self.total, self.stream, self.progress = total, stream, progress
         self.last = time.time()
         self.bar = None
         if progress and getattr(stream, "isatty", lambda: False)():
             from tqdm import tqdm
-            self.bar = tqdm(total=total, initial=done, unit="run", file=stream,
+            self.bar = tqdm(total=total, initial=ended, unit="run", file=stream,
                             dynamic_ncols=True, desc="sweep")
             self.bar.set_postfix_str(f"running 0, failed {failed}", refresh=True)
 
-    def _counts(self, state, done):
-        return (f"{done:,} of {plural(self.total, 'run')} finished, {state.failed:,} failed, "
+    def _counts(self, state):
+        ended = self.total - state.queue.left - len(state.running)
+        return (f"{ended:,} of {plural(self.total, 'run')} ended, {state.failed:,} failed, "
                 f"{len(state.running)} running")
 
     def update(self, state):
@@ -597,21 +626,19 @@ class _Progress:
             self.bar.set_postfix_str(f"running {len(state.running)}, failed {state.failed}",
                                      refresh=True)
 
-    def finished(self, run, s, state):
+    def ended(self, run, s, state):
         if self.bar is not None:
             self.bar.update(1)
             self.update(state)
             return
         why = f" ({s.get('reason')})" if s["status"] != "ok" else ""
-        done = self.total - state.queue.left - len(state.running)
-        print(f"[sweep] {run.label}: {s['status']}{why}; {self._counts(state, done)}",
+        print(f"[sweep] {run.label}: {s['status']}{why}; {self._counts(state)}",
               file=self.stream, flush=True)
         self.last = time.time()
 
     def tick(self, state):
         if self.bar is None and self.progress and time.time() - self.last >= self.EVERY:
-            done = self.total - state.queue.left - len(state.running)
-            print(f"[sweep] {self._counts(state, done)}", file=self.stream, flush=True)
+            print(f"[sweep] {self._counts(state)}", file=self.stream, flush=True)
             self.last = time.time()
 
     def close(self):

@@ -1,11 +1,16 @@
 """The results table of a sweep (``results.csv``): its columns, written and read here.
 
 :data:`GLOSSARY` says what every column holds (the report prints it under its table,
-docs/python.md lists it). Older tables (the committed docs/data/regime_*.csv among them)
-named ``any_bond_broken`` ``outcome`` (intact / cracked / broke-through, "cracked" as soon as
-one bond broke);
-:func:`upgrade_row` reads them with today's names (:data:`RENAMED`), so every reader of a
-run table (``read_table``, ``read_rows``, bench/ensemble.py, bench/regime.py) takes both.
+docs/python.md lists it). The parameter columns hold the ``-var`` values as the user gave
+them (``W``, ``H``, ``t_end`` among them); what the deck derived from them has columns of its
+own: ``box_width`` (the periodic window), ``layer_thickness`` (whole rows), ``t_last`` (the
+last thermo time).
+
+Older tables (the committed docs/data/regime_*.csv among them) named ``any_bond_broken``
+``outcome`` (intact / cracked / broke-through, "cracked" as soon as one bond broke), and wrote
+the derived values over the ``W``, ``H`` and ``t_end`` columns; :func:`upgrade_row` reads them
+with today's names (:data:`RENAMED`, :data:`DERIVED_RENAMED`), so every reader of a run table
+(``read_table``, ``read_rows``, the studies) takes both.
 """
 
 import csv
@@ -20,46 +25,52 @@ METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragment
            "first_break_time", "crack_outcome", "any_bond_broken", "broken_soil",
            "broken_support", "cracks", "longest_crack", "longest_crack_formed", "born_near_b",
            "first_crack_time", "work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
-           "released_after_removal", "fracture_work", "a", "m", "W", "H", "N", "g", "dt_stack",
-           "t_end",
+           "released_after_removal", "fracture_work", "a", "m", "box_width", "layer_thickness",
+           "N", "g", "dt_stack", "t_last",
            "wall_time", "lammps_version", "plugin_version")
 
 #: What each column of results.csv holds (LJ units: lengths in the bond length scale, energies
 #: in D, time dimensionless with t = 0 at the start of stage 2). The parameter columns between
-#: ``status`` and the metrics are the run's ``-var`` values.
+#: ``status`` and the metrics are the run's ``-var`` values as given; those of W, H and t_end
+#: are here because a reader of an older table met them as derived values.
 GLOSSARY = {
     "run_id": "the run's folder under runs/",
     "name": "the run's label (name= of --run, else its variables)",
     "status": "ok, failed, or pending (not finished yet)",
-    "final_sag": "drop of the midspan at t_end (length, positive down)",
+    "final_sag": "drop of the midspan at t_last (length, positive down)",
     "peak_sag": "largest drop of the midspan after the removal",
     "broken_fraction": "broken bonds / bonds formed at t = 0",
-    "broken_bonds": "bonds broken by t_end (the plugin's exact count)",
-    "fragments": "clusters of at least 3 soil particles joined by intact bonds, at t_end",
+    "broken_bonds": "bonds broken by t_last (the plugin's exact count)",
+    "fragments": "clusters of at least 3 soil particles joined by intact bonds, at t_last",
     "first_break_time": "time of the first broken bond (empty: none broke)",
     "crack_outcome": "THE outcome: broke-through (several fragments and a final sag larger "
-                     "than H), cracked (a crack of broken soil-soil bonds at least H/4 long), "
+                     "than layer_thickness), cracked (a crack of broken soil-soil bonds at "
+                     "least layer_thickness/4 long), "
                      "else intact; empty without the bonds dump (dump_bonds no) unless it "
                      "broke through",
     "any_bond_broken": "yes if at least one bond broke (a bond born near b breaks under any "
                        "load, so yes is not a crack; see crack_outcome), else no",
-    "broken_soil": "broken soil-soil bonds at t_end",
-    "broken_support": "broken soil-obstacle bonds at t_end (the layer peeling off its supports)",
-    "cracks": "cracks (connected sets of broken soil-soil bonds) at t_end",
-    "longest_crack": "length of the longest crack at t_end (length; one broken bond is a)",
+    "broken_soil": "broken soil-soil bonds at t_last",
+    "broken_support": "broken soil-obstacle bonds at t_last (the layer peeling off its supports)",
+    "cracks": "cracks (connected sets of broken soil-soil bonds) at t_last",
+    "longest_crack": "length of the longest crack at t_last (length; one broken bond is a)",
     "longest_crack_formed": "longest_crack without the bonds born longer than 0.98 b",
     "born_near_b": "soil-soil bonds born longer than 0.98 b (left out of longest_crack_formed)",
-    "first_crack_time": "time a crack first reached H/4 (empty: never)",
-    "work_gravity": "work of gravity on the soil from t_remove to t_end (D)",
-    "elastic_change": "change of the pair (elastic) energy from t_remove to t_end (D)",
-    "kinetic_end": "kinetic energy at t_end (D)",
+    "first_crack_time": "time a crack first reached layer_thickness/4 (empty: never)",
+    "work_gravity": "work of gravity on the soil from t_remove to t_last (D)",
+    "elastic_change": "change of the pair (elastic) energy from t_remove to t_last (D)",
+    "kinetic_end": "kinetic energy at t_last (D)",
     "kinetic_peak": "largest kinetic energy after the removal (D)",
     "released_after_removal": "energy released by the bonds broken after the removal (D)",
     "fracture_work": "bonds broken after the removal times the work to break one from rest (D)",
     "a": "equilibrium distance (bond length)", "m": "particle mass",
-    "W": "width of the periodic window", "H": "thickness of the layer (whole rows)",
+    "box_width": "width of the periodic window (W rounded to whole particles)",
+    "layer_thickness": "thickness of the layer (H rounded to whole rows)",
     "N": "soil particles", "g": "gravity of stage 2", "dt_stack": "stage-1 time step",
-    "t_end": "end time of stage 2",
+    "t_last": "time of the last thermo row (t_end, unless the run stopped early)",
+    "W": "width of the periodic window asked for (-var W; the box's is box_width)",
+    "H": "thickness of the layer asked for (-var H; the whole rows' is layer_thickness)",
+    "t_end": "end time of stage 2 asked for (-var t_end; the last thermo row's is t_last)",
     "wall_time": "seconds the run took (both stages)",
     "lammps_version": "LAMMPS version of the run", "plugin_version": "lj/break plugin version",
     "reason": "why a run failed (empty when ok)",
@@ -68,6 +79,13 @@ GLOSSARY = {
 #: Old column name -> (today's name, the old value -> today's).
 RENAMED = {"outcome": ("any_bond_broken", lambda v: "" if v == "" else
                        ("no" if v == "intact" else "yes"))}
+
+#: Columns of an older table (keys of an older summary.json) that held derived values under
+#: the ``-var`` names -> today's names. Such a table is one without ``layer_thickness``:
+#: today's tables always have it, and their ``W``, ``H`` and ``t_end`` (where the sweep set
+#: them) are the values given.
+DERIVED_RENAMED = {"W": "box_width", "H": "layer_thickness", "t_end": "t_last"}
+_DERIVED_OLD_NAME = {new: old for old, new in DERIVED_RENAMED.items()}
 
 
 def upgrade_row(row):
@@ -84,10 +102,13 @@ def upgrade_row(row):
         The old columns renamed and their values converted; a row that has today's
         column already keeps it.
     """
+    old = "layer_thickness" not in row
     out = {}
     for key, value in row.items():
         new, convert = RENAMED.get(key, (key, None))
-        if convert is None:
+        if old and key in DERIVED_RENAMED:
+            out[DERIVED_RENAMED[key]] = value
+        elif convert is None:
             out[key] = value
         elif new not in row:
             out[new] = convert(value)
@@ -129,9 +150,18 @@ def row(run_id, name, params, summary):
     """
     summary = summary or {"status": "pending"}
     out = {"run_id": run_id, "name": name, "status": summary.get("status"), **params}
-    out.update({k: _cell(summary.get(k)) for k in METRICS})
+    out.update({k: _cell(summary_value(summary, k)) for k in METRICS})
     out["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
     return out
+
+
+def summary_value(summary, key):
+    """``summary[key]``, also from a summary.json written before its key was renamed
+    (:data:`DERIVED_RENAMED`: there ``W``, ``H`` and ``t_end`` held the derived values); None
+    if it has neither."""
+    if key in summary or "layer_thickness" in summary:
+        return summary.get(key)
+    return summary.get(_DERIVED_OLD_NAME.get(key))
 
 
 def write_table(path, table):
