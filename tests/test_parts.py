@@ -99,6 +99,6 @@ def test_sweep_task_continues_its_last_whole_restart(tmp_path):
     assert json.loads((rd / "parts.json").read_text())[0]["restart"] == 1400
     assert table_without_timing(stopped / "results.csv") == table_without_timing(full / "results.csv")
     p = ljbreak("status", stopped)
-    assert p.returncode == 0 and p.stdout.splitlines()[-1] == "1 done of 1 run", p.stdout
+    assert p.returncode == 0 and p.stdout.splitlines()[-1] == "1 ok of 1 run", p.stdout
     p = ljbreak("report", stopped, "--no-movie")
     assert p.returncode == 0 and (stopped / "report.html").is_file(), p.stderr[-2000:]

@@ -107,7 +107,7 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     assert second != first and jobs[ids["weakB"]]["job"] == f"{second}_3"
 
     # at once: a local sweep in the folder refuses; status names the jobs of the runs not
-    # finished yet (a loaded machine may be slower than the runs: weakA done, badB failed)
+    # finished yet (a loaded machine may be slower than the runs: weakA ok, badB failed)
     local_here = ljbreak("sweep", out, *SWEEP, "--no-report", env=env)
     assert local_here.returncode == 2 and "queued or running on SLURM" in local_here.stderr
     states, text = _status(out, env)

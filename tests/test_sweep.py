@@ -390,3 +390,19 @@ def test_shipped_sweep_files_name_only_deck_variables(path):
     assert runs
     assert len({r.run_id for r in runs}) == len(runs)
     check_names({k for r in runs for k in r.vars}, spec.get("deck", REPO / "inputs" / "soil_layer.in"))
+
+
+@pytest.mark.python_only
+def test_a_row_keeps_the_values_given_beside_the_derived_ones():
+    """The -var columns W, H, t_end hold what was given; box_width, layer_thickness, t_last
+    what the deck derived, from a summary.json of today or of before the rename (whose W, H
+    and t_end held the derived values)."""
+    from ljbreak.table import row
+    given = {"W": "30", "H": "4", "t_end": "30"}
+    derived = {"box_width": 30.0, "layer_thickness": 3.4641016, "t_last": 29.99}
+    today = row("r-1", "", given, {"status": "ok", **derived})
+    before = row("r-1", "", given, {"status": "ok", "W": 30.0, "H": 3.4641016, "t_end": 29.99})
+    assert today == before
+    assert (today["W"], today["H"], today["t_end"]) == ("30", "4", "30")
+    assert (today["box_width"], today["layer_thickness"], today["t_last"]) == \
+        ("30", "3.4641", "29.99")

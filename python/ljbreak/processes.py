@@ -2,7 +2,7 @@
 
 Each run is a process group of its own (``start_new_session``), led by the
 process the sweep starts; its id is written to the run folder
-(:data:`ljbreak.layout.PGID`) while it runs, so that a sweep resumed after
+(:data:`ljbreak.layout.PGID`) while it runs, so that a sweep continued after
 a crash stops what an earlier sweep left running in that folder by that
 group, before it clears the folder.
 """
@@ -89,7 +89,7 @@ def stop_leftovers(run_dir, timeout=30.0):
 
     A sweep killed outright (SIGKILL) leaves its runners to the parent-death
     signal, which a runner may outlive for a while; one that still runs would
-    write into the folder that the resumed sweep clears and reuses. The group
+    write into the folder that the continued sweep clears and reuses. The group
     is killed only while its leader's command line still names ``run_dir``
     (a recycled process id belongs to someone else).
     """

@@ -10,7 +10,7 @@ The words: a run has *ended* once its ``summary.json`` exists: ``status`` ``ok``
 completed), or ``failed`` with the reason (exit status, the log's last ``ERROR`` line). A
 sweep is *continued* when its command is given its existing folder again: it skips the
 runs that ended, clears and redoes the others (:func:`needs_running`). A run is *resumed*
-only from its own stage-2 restart (``-var resume``: a SLURM task continuing a run its time
+only from its own stage-2 restart (``-var resume``: a SLURM task taking up a run its time
 limit stopped, :meth:`Sweep.prepare_run`). A run that failed because of its environment (a
 full disk, a kill from outside: :meth:`Sweep.record`) still needs running: the next sweep of
 the folder runs it again; one that failed by itself stays failed until ``retry_failed``.
