@@ -84,10 +84,13 @@ def test_committed_run_tables_read_with_todays_names():
     long = read_rows(REPO / "docs" / "data" / "regime_long.csv")[0]
     assert float(long["layer_thickness"]) == pytest.approx(12 * math.sqrt(3) / 2, rel=1e-5)
     # a table with today's names is left as it is: its W, H, t_end are the values given
-    today = {"run_id": "x", "W": "100", "H": "10", "t_end": "70", "crack_outcome": "intact",
+    today = {"run_id": "x", "status": "ok", "W": "100", "H": "10", "t_end": "70", "crack_outcome": "intact",
              "any_bond_broken": "yes", "box_width": "100", "layer_thickness": "10.3923",
              "t_last": "70"}
     assert upgrade_row(today) == today
+    # a table that is no run table (no status: docs/data/packings.csv) keeps its H
+    packing = read_rows(REPO / "docs" / "data" / "packings.csv")[0]
+    assert "H" in packing and "layer_thickness" not in packing
 
 
 @python_only

@@ -80,10 +80,11 @@ GLOSSARY = {
 RENAMED = {"outcome": ("any_bond_broken", lambda v: "" if v == "" else
                        ("no" if v == "intact" else "yes"))}
 
-#: Columns of an older table (keys of an older summary.json) that held derived values under
-#: the ``-var`` names -> today's names. Such a table is one without ``layer_thickness``:
-#: today's tables always have it, and their ``W``, ``H`` and ``t_end`` (where the sweep set
-#: them) are the values given.
+#: Columns of an older run table (keys of an older summary.json) that held derived values
+#: under the ``-var`` names -> today's names. Such a table is a run table (a ``status``
+#: column) without ``layer_thickness``: today's always have it, and their ``W``, ``H`` and
+#: ``t_end`` (where the sweep set them) are the values given. Other tables (packings.csv's
+#: ``H``) are no run tables and keep their columns.
 DERIVED_RENAMED = {"W": "box_width", "H": "layer_thickness", "t_end": "t_last"}
 _DERIVED_OLD_NAME = {new: old for old, new in DERIVED_RENAMED.items()}
 
@@ -102,7 +103,7 @@ def upgrade_row(row):
         The old columns renamed and their values converted; a row that has today's
         column already keeps it.
     """
-    old = "layer_thickness" not in row
+    old = "status" in row and "layer_thickness" not in row
     out = {}
     for key, value in row.items():
         new, convert = RENAMED.get(key, (key, None))
