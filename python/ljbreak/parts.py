@@ -1,8 +1,8 @@
 """A run made of parts: stage 2 continued with ``-var resume DIR`` into new outdirs.
 
-Each continued part's log says where it came from (``soil_layer: stage 2: continuing DIR
-from DIR/restart.STEP``). :func:`run_parts` follows those lines from the last part back to
-the first; :func:`joined_dumps` writes the parts' frames and bond dumps as one file each, in
+Each continued part's record says where it came from (its ``resume`` event: the folder and
+the restart's step, :mod:`ljbreak.record`). :func:`run_parts` follows them from the last part
+back to the first; :func:`joined_dumps` writes the parts' frames and bond dumps as one file each, in
 time order, without the overlap: a part's frames from the step its successor continued at on
 are dropped (the successor wrote them again, from the restart). The obstacle is written at
 t = 0, so it is the first part's. A run in one piece is one part, and its own files are used.
@@ -14,20 +14,13 @@ lists the shelved parts (folder, wall time, the restart step each ended at).
 """
 
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from . import layout, scenario
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
-
-#: LAMMPS's end-of-file mark of a restart file (NUL-padded): a restart cut by a kill lacks it.
-RESTART_END = b"LammpS RestartT"
-
-#: The deck's line in a continued part's log: the folder it continued and the restart's step.
-CONTINUED = re.compile(r"^soil_layer: stage 2: continuing (.+) from .+/restart\.(\d+) \(t = ",
-                       re.M)
+from .record import continue_point, read_record
 
 
 @dataclass(frozen=True)
@@ -39,12 +32,12 @@ class Part:
 
 
 def _locate(named, later):
-    """The folder a log line names: as written (absolute, or from where the deck ran), else
+    """The folder a record names: as written (absolute, or from where the deck ran), else
     beside the part that continued it (a run folder moved or copied as a whole)."""
     for candidate in (Path(named), later.parent / Path(named).name):
         if (candidate / scenario.LOG).is_file():
             return candidate.resolve()
-    raise LJBreakInputError(f"{later / scenario.LOG}: continues {named}, which is not there "
+    raise LJBreakInputError(f"{later / scenario.RECORD}: continues {named}, which is not there "
                             f"(nor beside it as {later.parent / Path(named).name}): the run's "
                             f"earlier parts are needed to analyse it")
 
@@ -59,14 +52,14 @@ def run_parts(outdir):
     """
     parts = [Part(Path(outdir).resolve())]
     while True:
-        m = CONTINUED.search((parts[0].folder / scenario.LOG).read_text(errors="replace"))
-        if not m:
+        resumed = read_record(parts[0].folder).resumed
+        if not resumed:
             return parts
-        earlier = _locate(m.group(1), parts[0].folder)
+        earlier = _locate(resumed["from"], parts[0].folder)
         if any(p.folder == earlier for p in parts):
-            raise LJBreakInputError(f"{parts[0].folder / scenario.LOG}: continues {earlier}, "
+            raise LJBreakInputError(f"{parts[0].folder / scenario.RECORD}: continues {earlier}, "
                                     f"which continues it again: not a run in parts")
-        parts[0] = Part(parts[0].folder, int(m.group(2)))
+        parts[0] = Part(parts[0].folder, int(resumed["step"]))
         parts.insert(0, Part(earlier))
 
 
@@ -100,42 +93,11 @@ def joined_dumps(parts, name, where):
 
 
 # -------------------------------------------------------------------- continuing a run folder
-def last_thermo_step(log):
-    """The step of the last thermo row of log file ``log`` (-1: none), as resume.in reads it."""
-    last, ncols = -1, None
-    for line in Path(log).read_text(errors="replace").splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            ncols = len(words)
-        elif ncols and len(words) == ncols and words[0].isdigit():
-            last = int(words[0])
-    return last
-
-
-def _ends_whole(path):
-    with open(path, "rb") as f:
-        f.seek(0, 2)
-        f.seek(max(0, f.tell() - 16))
-        return f.read().replace(b"\0", b"") == RESTART_END
-
-
 def whole_restart(outdir):
-    """The step of the restart that ``-var resume outdir`` would continue from, or None.
-
-    The newest ``restart.<step>`` that the log shows reached and that ends whole
-    (inputs/resume.in's rule), in an unfinished outdir that reached stage 2b
-    (``t0.restart``); None for a complete run, one stopped in stage 1, or before its
-    first restart.
-    """
-    outdir = Path(outdir)
-    log = outdir / scenario.LOG
-    if (outdir / scenario.MARKER).exists() or not (outdir / "t0.restart").is_file() \
-            or not log.is_file():
-        return None
-    last = last_thermo_step(log)
-    steps = sorted((int(p.suffix[1:]) for p in outdir.glob("restart.*") if p.suffix[1:].isdigit()),
-                   reverse=True)
-    return next((s for s in steps if s <= last and _ends_whole(outdir / f"restart.{s}")), None)
+    """The step of the restart that ``-var resume outdir`` would continue from, or None
+    (:func:`ljbreak.record.continue_point`: the deck's rule)."""
+    restart = continue_point(outdir)
+    return None if restart is None else int(restart.suffix[1:])
 
 
 def earlier_parts(run_dir):

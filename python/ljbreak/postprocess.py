@@ -7,7 +7,9 @@ checks that they are whole, reads the stage-2 thermo data from the log
 (MDAnalysis, :mod:`ljbreak.analysis`), with the run's parameters from
 :class:`ljbreak.runparams.RunParams`, and writes:
 
-* ``summary.json``: status, parameters, the table's numbers (final and peak
+* ``summary.json``: status, parameters (``W``, ``H``, ``t_end`` as given; the
+  derived ``box_width``, ``layer_thickness`` and the last thermo time
+  ``t_last`` under their own names), the table's numbers (final and peak
   sag, broken-bond fraction, fragment count, time of first break, wall
   time, LAMMPS and plugin versions), the outcome by cracks (``crack_outcome``)
   and whether any bond broke (``any_bond_broken``, yes/no);
@@ -18,7 +20,6 @@ checks that they are whole, reads the stage-2 thermo data from the log
 """
 
 import json
-import re
 import tempfile
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .logio import last_error, read_log
 from .parts import joined_dumps, run_parts
+from .record import read_record
 from .runparams import RunParams
 from .series import RunResults
 
@@ -43,13 +45,6 @@ CRACK_MIN = 0.25
 BORN_BELOW = 0.98
 #: Work to break a bond from rest, Pi(b) - Pi(a) = (1 - (a/b)^6)^2 D = (6/13)^2 D at the default b.
 FRACTURE_WORK = (6 / 13) ** 2
-
-
-def _float(text):
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return None
 
 
 def _write_json(path, data):
@@ -101,11 +96,17 @@ def check_dump_end(path, last_time, t_end, dump_dt, dt):
             f"to another run; not analysed")
 
 
+def _thickness(summary):
+    """The layer's whole-row thickness: ``layer_thickness`` (a summary from before it had
+    the key held it under ``H``)."""
+    return summary.get("layer_thickness", summary.get("H", np.inf))
+
+
 def broke_through(summary):
     """Whether the soil fell apart into several fragments and the midspan dropped more than
-    the layer is thick (bonds broke, ``fragments >= 2`` and ``final_sag > H``)."""
+    the layer is thick (bonds broke, ``fragments >= 2`` and ``final_sag > layer_thickness``)."""
     return (summary.get("broken_bonds", 0) > 0 and summary.get("fragments", 1) >= 2
-            and summary.get("final_sag", 0) > summary.get("H", np.inf))
+            and summary.get("final_sag", 0) > _thickness(summary))
 
 
 def crack_outcome(summary, min_length=CRACK_MIN):
@@ -113,7 +114,8 @@ def crack_outcome(summary, min_length=CRACK_MIN):
     ``intact``, by cracks, not single bonds.
 
     ``broke-through``: :func:`broke_through`; ``cracked``: the longest crack of broken
-    soil-soil bonds (:mod:`ljbreak.cracks`) is at least ``min_length`` H long; ``intact``:
+    soil-soil bonds (:mod:`ljbreak.cracks`) is at least ``min_length`` times the layer's
+    thickness (``layer_thickness``) long; ``intact``:
     neither. Without the bonds dump (no ``longest_crack``) a run that did not break through
     gets None: no verdict. Whether any bond at all broke is ``any_bond_broken``, apart.
     """
@@ -121,14 +123,15 @@ def crack_outcome(summary, min_length=CRACK_MIN):
         return "broke-through"
     if summary.get("longest_crack") is None:
         return None
-    return "cracked" if summary["longest_crack"] >= min_length * summary["H"] else "intact"
+    return "cracked" if summary["longest_crack"] >= min_length * _thickness(summary) else "intact"
 
 
 def crack_numbers(soil, bonds, p, removed_ids):
     """The table's crack columns (:class:`ljbreak.cracks.Cracks` at the end of the run):
     broken soil-soil and soil-obstacle bonds, cracks, the longest one (in a, absolute) with
-    and without the bonds born within 2 % of b, and when a crack first reached CRACK_MIN H."""
-    kw = dict(bonds=bonds, a=p.a, b=p.b, width=p.W, ignore=removed_ids)
+    and without the bonds born within 2 % of b, and when a crack first reached CRACK_MIN
+    times the layer's thickness."""
+    kw = dict(bonds=bonds, a=p.a, b=p.b, width=p.box_width, ignore=removed_ids)
     cracks = Cracks(soil, **kw).run()
     formed = Cracks(soil, born_below=BORN_BELOW, **kw).run()
     r = cracks.results
@@ -136,7 +139,7 @@ def crack_numbers(soil, bonds, p, removed_ids):
             "cracks": int(r.n_cracks[-1]), "longest_crack": float(r.longest[-1]),
             "longest_crack_formed": float(formed.results.longest[-1]),
             "born_near_b": formed.results.born_near_b,
-            "first_crack_time": cracks.first_time(CRACK_MIN * p.H)}
+            "first_crack_time": cracks.first_time(CRACK_MIN * p.layer_thickness)}
 
 
 def gravity_work(u, soil, p):
@@ -196,13 +199,13 @@ def _check_thermo_end(log, time, p):
             f"(any summary.json already there is kept)")
 
 
-def obstacle(path, p, logs):
+def obstacle(path, p, removed_count):
     """The obstacle at t = 0 (dump ``path``) and the part of it that the deck deletes at
     ``t_remove``.
 
     The deck deletes the particles of its region block ``|x - xmid| <= gap/2``
-    (bounds included); the count is checked against the line of the log (of
-    ``logs``, the run's parts) that says so.
+    (bounds included); the count is checked against ``removed_count``, the one the
+    deck recorded (None: not checked).
 
     Returns
     -------
@@ -211,15 +214,13 @@ def obstacle(path, p, logs):
     """
     (frame,) = read_frames(path, item="ATOMS")
     x, y = frame["x"], frame["y"]
-    removed = np.abs(x - p.xmid) <= 0.5 * p.gap + 1e-9 * max(1.0, p.W)
-    for log in logs:
-        m = re.search(scenario.REMOVED_LINE, log.path.read_text(errors="replace"), re.M)
-        if m and int(m.group(1)) != int(removed.sum()):
-            n = int(removed.sum())
-            raise LJBreakInputError(
-                f"{path}: {n} obstacle {'particle lies' if n == 1 else 'particles lie'} within "
-                f"gap/2 of xmid, but the log says {m.group(1)} "
-                f"{'was' if m.group(1) == '1' else 'were'} removed")
+    removed = np.abs(x - p.xmid) <= 0.5 * p.gap + 1e-9 * max(1.0, p.box_width)
+    n = int(removed.sum())
+    if removed_count is not None and int(removed_count) != n:
+        raise LJBreakInputError(
+            f"{path}: {n} obstacle {'particle lies' if n == 1 else 'particles lie'} within "
+            f"gap/2 of xmid, but the deck's record says {removed_count} "
+            f"{'was' if removed_count == 1 else 'were'} removed")
     return x, y, removed, frame["id"].astype(np.int64)
 
 
@@ -233,7 +234,7 @@ def joined_thermo(logs, parts, dt):
     return {k: np.concatenate([th[k][m] for th, m in zip(series, keep)]) for k in series[0]}
 
 
-def analyse(frames, bonds_file, obstacle_file, p, logs, th):
+def analyse(frames, bonds_file, obstacle_file, p, removed_count, th):
     """Run the analyses on a finished run's dumps (joined over its parts, :mod:`ljbreak.parts`);
     (summary numbers, :class:`RunResults`)."""
     u, columns = open_dump(frames, dt=p.dt, mass=p.m,
@@ -241,12 +242,12 @@ def analyse(frames, bonds_file, obstacle_file, p, logs, th):
     soil = u.atoms
     check_dump_end(frames, u.trajectory[-1].time, p.t_end, p.dump_dt, p.dt)
     # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
-    box = np.array([p.W, 1e6, 1e6, 90, 90, 90])
+    box = np.array([p.box_width, 1e6, 1e6, 90, 90, 90])
     sag = MidspanSag(soil, x_mid=p.xmid, width=2 * p.a).run()
     profile = LayerProfile(soil, n_bins=40).run()
     damage = DamageMap(soil, cutoff=p.b, method="columns", grid=(60, 8), columns=columns).run()
-    snaps = Snapshots(soil, width=p.W, columns=columns).run()
-    ox, oy, removed, oid = obstacle(obstacle_file, p, logs)
+    snaps = Snapshots(soil, width=p.box_width, columns=columns).run()
+    ox, oy, removed, oid = obstacle(obstacle_file, p, removed_count)
     numbers = {}
     if bonds_file is not None:
         bonds = read_bond_dump(bonds_file, D=p.D, a=p.a)
@@ -270,7 +271,7 @@ def analyse(frames, bonds_file, obstacle_file, p, logs, th):
         soil_x=snaps.results.x, soil_y=snaps.results.y, soil_damage=snaps.results.damage,
         soil_displacement=snaps.results.displacement,
         obstacle_x=ox, obstacle_y=oy, obstacle_removed=removed,
-        a=p.a, width=p.W, t_remove=p.t_remove)
+        a=p.a, width=p.box_width, t_remove=p.t_remove)
     numbers.update({
         "fragments": int(frag.results.n_fragments[-1]),
         "debris_particles": int(frag.results.n_debris[-1]),
@@ -279,6 +280,69 @@ def analyse(frames, bonds_file, obstacle_file, p, logs, th):
         "n_frames": int(u.trajectory.n_frames),
     })
     return numbers, results
+
+
+def thermo_numbers(th, p):
+    """The table's numbers from the joined stage-2 thermo rows ``th``: the last thermo time
+    (``t_last``), final and peak sag, broken bonds and fraction, breaks before the removal,
+    the first break and the energy drift before the removal."""
+    time, broken, intact, sag = th["time"], th["broken"], th["intact"], th["sag"]
+    after = time >= p.t_remove - 1e-9
+    first = np.nonzero(broken > 0)[0]
+    total = intact[-1] + broken[-1]
+    return {
+        "t_last": float(time[-1]),
+        "final_sag": float(sag[-1]),
+        "peak_sag": float(sag[after].max()) if after.any() else float(sag.max()),
+        "broken_bonds": int(broken[-1]),
+        "broken_fraction": float(broken[-1] / total) if total else 0.0,
+        "broken_before_removal": int(broken[~after].max()) if (~after).any() else 0,
+        "first_break_time": float(time[first[0]]) if len(first) else None,
+        "energy_drift_before_removal": float(np.ptp(th["budget"][~after])) if (~after).any() else None,
+    }
+
+
+def parameter_numbers(p):
+    """The run's parameters in the summary: the given W, H and t_end under their ``-var``
+    names, the derived box width and whole-row thickness under their own."""
+    return {"N": p.N, "D": p.D, "a": p.a, "m": p.m, "W": p.W, "H": p.H, "box_width": p.box_width,
+            "layer_thickness": p.layer_thickness, "g": p.g, "gap": p.gap,
+            "t_remove": p.t_remove, "t_end": p.t_end, "dt_stack": p.dt_stack}
+
+
+def run_facts(run_dir, logs, parts):
+    """What the summary says of the run itself: its id and name, the ``-var`` values the
+    sweep gave, wall time, versions, parts and build flavor (``params.json``,
+    ``runner.json``, the logs)."""
+    params = read_json(run_dir / layout.PARAMS)
+    runner = read_json(run_dir / layout.RUNNER)
+    return {
+        "run_id": params.get("run_id", run_dir.name),
+        "name": params.get("name", ""),
+        "params": params.get("vars", {}),
+        "wall_time": runner.get("wall_time"),
+        "lammps_version": logs[-1].version or str(runner.get("lammps_version", "")),
+        # the log's own line (a deck run by hand has no runner.json), else the library's
+        "plugin_version": next((lg.plugin_version for lg in reversed(logs) if lg.plugin_version),
+                               None) or runner.get("plugin_version") or "unknown",
+        "parts": len(parts),
+        "flavor": runner.get("flavor", ""),
+    }
+
+
+def read_run(run_dir):
+    """A finished run folder's parameters, parts and their logs, and its stage-2 thermo
+    rows joined over the parts (checked to reach ``t_end``)."""
+    out = layout.outdir(run_dir)
+    _check_finished(out, run_dir)
+    p = RunParams.from_run_dir(run_dir)
+    parts = run_parts(out)                     # one, unless continued with -var resume
+    # (an earlier part's log ends where its job was stopped)
+    logs = [read_log(part.folder / scenario.LOG, allow_truncated=part is not parts[-1])
+            for part in parts]
+    th = joined_thermo(logs, parts, p.dt)
+    _check_thermo_end(logs[-1], th["time"], p)
+    return p, parts, logs, th
 
 
 def summarize_run(run_dir, write=True):
@@ -302,49 +366,19 @@ def summarize_run(run_dir, write=True):
         are missing, empty, truncated or lack columns.
     """
     run_dir = Path(run_dir)
-    out = layout.outdir(run_dir)
-    params = read_json(run_dir / layout.PARAMS)
-    runner = read_json(run_dir / layout.RUNNER)
-    _check_finished(out, run_dir)
-    p = RunParams.from_run_dir(run_dir)
-    parts = run_parts(out)                     # one, unless continued with -var resume
-    # (an earlier part's log ends where its job was stopped)
-    logs = [read_log(part.folder / scenario.LOG, allow_truncated=part is not parts[-1])
-            for part in parts]
-    log = logs[-1]
-    th = joined_thermo(logs, parts, p.dt)
-    time, broken, intact, sag = th["time"], th["broken"], th["intact"], th["sag"]
-    _check_thermo_end(log, time, p)
-    after = time >= p.t_remove - 1e-9
-    first = np.nonzero(broken > 0)[0]
+    p, parts, logs, th = read_run(run_dir)
+    # the gap is removed in the part that ran through t_remove
+    removed = next((r for r in (read_record(part.folder).removed for part in parts)
+                    if r is not None), None)
     with tempfile.TemporaryDirectory(prefix="ljbreak-parts-") as joined:
         numbers, results = analyse(joined_dumps(parts, scenario.FRAMES, joined),
                                    joined_dumps(parts, scenario.BONDS, joined),
-                                   parts[0].folder / scenario.OBSTACLE, p, logs, th)
-    total = intact[-1] + broken[-1]
+                                   parts[0].folder / scenario.OBSTACLE, p, removed, th)
     summary = {
         "status": "ok",
-        "run_id": params.get("run_id", run_dir.name),
-        "name": params.get("name", ""),
-        "params": params.get("vars", {}),
-        "N": p.N, "D": p.D, "a": p.a, "m": p.m, "W": p.W, "H": p.H, "g": p.g, "gap": p.gap,
-        "t_remove": p.t_remove,
-        "dt_stack": _float(scenario.logged_parameters(parts[0].folder / scenario.LOG).get("dt_stack")),
-        "t_end": float(time[-1]),
-        "final_sag": float(sag[-1]),
-        "peak_sag": float(sag[after].max()) if after.any() else float(sag.max()),
-        "broken_bonds": int(broken[-1]),
-        "broken_fraction": float(broken[-1] / total) if total else 0.0,
-        "broken_before_removal": int(broken[~after].max()) if (~after).any() else 0,
-        "first_break_time": float(time[first[0]]) if len(first) else None,
-        "energy_drift_before_removal": float(np.ptp(th["budget"][~after])) if (~after).any() else None,
-        "wall_time": runner.get("wall_time"),
-        "lammps_version": log.version or str(runner.get("lammps_version", "")),
-        # the log's own line (a deck run by hand has no runner.json), else the library's
-        "plugin_version": next((lg.plugin_version for lg in reversed(logs) if lg.plugin_version),
-                               None) or runner.get("plugin_version") or "unknown",
-        "parts": len(parts),
-        "flavor": runner.get("flavor", ""),
+        **run_facts(run_dir, logs, parts),
+        **parameter_numbers(p),
+        **thermo_numbers(th, p),
         **numbers,
         **removal_energies(th, after_removal(logs, p), p, numbers.get("work_gravity")),
     }

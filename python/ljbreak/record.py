@@ -27,11 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import LJBreakInputError
+from .scenario import DECK, MARKER, RECORD
 
-#: The record's file in the deck's outdir.
-RECORD = "record.jsonl"
-#: The marker the deck writes last, in a finished run's outdir.
-MARKER = "COMPLETED"
 #: The deck's rule for the restart that ``-var resume`` continues from (a sh script).
 CONTINUE_RULE = "continue_point.in"
 
@@ -189,12 +186,6 @@ def read_record(outdir):
     return rec
 
 
-def _deck_folder():
-    from .scenario import DECK
-
-    return DECK.parent
-
-
 def continue_point(outdir, deck_folder=None):
     """The restart that ``-var resume outdir`` continues from, or None.
 
@@ -216,7 +207,7 @@ def continue_point(outdir, deck_folder=None):
     outdir = Path(outdir)
     if not outdir.is_dir():
         return None
-    rule = Path(deck_folder or _deck_folder()) / CONTINUE_RULE
+    rule = Path(deck_folder or DECK.parent) / CONTINUE_RULE
     done = subprocess.run(["sh", str(rule), str(outdir)], capture_output=True, text=True,
                           check=False)
     m = re.search(r"^variable rstep equal (-?\d+)$", done.stdout, re.M)

@@ -20,6 +20,7 @@ from . import figures, layout, scenario, table
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
+from .record import read_record
 from .sweep import Sweep
 from .table import GLOSSARY, METRICS, read_table, write_table
 from .text import plural
@@ -96,8 +97,8 @@ def _hand_runs(folder, outdirs, log):
     entries, rows = [], []
     for d in outdirs:
         summary = _analysed(d, log)
-        logged = scenario.logged_parameters(d / scenario.LOG)
-        rows.append(table.row(d.name, d.name, {k: logged.get(k, "") for k in HAND_RUN_PARAMS},
+        given = read_record(d).given
+        rows.append(table.row(d.name, d.name, {k: given.get(k, "") for k in HAND_RUN_PARAMS},
                               summary))
         entries.append((d.name, d, summary))
     write_table(folder / layout.TABLE, rows)

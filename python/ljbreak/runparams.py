@@ -1,9 +1,9 @@
 """The parameters of one soil-layer run, read once from its folder.
 
 The deck's variables as LAMMPS held them come from ``runner.json`` (a sweep
-run, :mod:`ljbreak.runner`) or, for a deck run by hand, from its
-``soil_layer: parameters:`` log line. :class:`RunParams` maps the deck's
-names (``Wb``, ``Heff``, ``xmid``, ...) to fields once; the post-processing,
+run, :mod:`ljbreak.runner`) or, for a deck run by hand, from its record
+(:mod:`ljbreak.record`). :class:`RunParams` maps the deck's names (``Wb``,
+``Heff``, ``xmid``, ...) to fields once; the post-processing,
 the figures and the report take it (or its fields) as arguments and never
 read a parameter from those files or guess a default themselves.
 (:func:`ljbreak.postprocess.summarize_run` does read ``runner.json`` for what
@@ -18,6 +18,7 @@ from pathlib import Path
 from . import layout, scenario
 from .errors import LJBreakInputError
 from .fileio import read_json
+from .record import read_record
 
 
 @dataclass(frozen=True)
@@ -30,10 +31,10 @@ class RunParams:
         Time step of stage 2.
     a, D, m, b : float
         Equilibrium distance, bond energy, particle mass, critical distance.
-    W : float
-        Box width (the deck's ``Wb``: W rounded to whole particles; periodic in x).
-    H : float
-        Effective thickness (``Heff``: whole rows).
+    box_width : float
+        The periodic window (the deck's ``Wb``: W rounded to whole particles).
+    layer_thickness : float
+        The layer's thickness in whole rows (``Heff``).
     N : int
         Soil particles.
     gap, xmid : float
@@ -42,6 +43,11 @@ class RunParams:
     bond_form : float
         The t = 0 network bonds the pairs closer than ``bond_form * b`` (1 for a run made
         before the deck had the variable).
+    dt_stack : float or None
+        Time step of stage 1 (None: a run made before the deck had the variable).
+    W, H : float or None
+        Window width and layer thickness as given (``-var W``, ``-var H``, or their
+        defaults); None where only the derived values are known.
     """
 
     dt: float
@@ -49,8 +55,8 @@ class RunParams:
     D: float
     m: float
     b: float
-    W: float
-    H: float
+    box_width: float
+    layer_thickness: float
     N: int
     gap: float
     xmid: float
@@ -59,11 +65,14 @@ class RunParams:
     dump_dt: float
     g: float
     bond_form: float = 1.0
+    dt_stack: float = None
+    W: float = None
+    H: float = None
 
     #: field to the deck's variable that holds it
-    DECK_NAMES = {"W": "Wb", "H": "Heff"}
+    DECK_NAMES = {"box_width": "Wb", "layer_thickness": "Heff"}
     #: fields that a run made before the deck had their variable lacks (their default holds)
-    OPTIONAL = ("bond_form",)
+    OPTIONAL = ("bond_form", "dt_stack", "W", "H")
 
     @classmethod
     def from_variables(cls, variables, source="the run's variables"):
@@ -88,7 +97,7 @@ class RunParams:
 
     @classmethod
     def from_run_dir(cls, run_dir):
-        """From a run folder: ``runner.json``, else the deck's parameter line in its log.
+        """From a run folder: ``runner.json``, else the deck's record in its outdir.
 
         Raises
         ------
@@ -99,9 +108,9 @@ class RunParams:
         runner = read_json(run_dir / layout.RUNNER)
         if runner.get("variables"):
             return cls.from_variables(runner["variables"], f"{run_dir / layout.RUNNER}: the variables")
-        log = layout.outdir(run_dir) / scenario.LOG
-        return cls.from_variables(scenario.logged_parameters(log),
-                                  f"{log}: the 'soil_layer: parameters:' line (no {layout.RUNNER})")
+        out = layout.outdir(run_dir)
+        return cls.from_variables(read_record(out).variables(),
+                                  f"{out / scenario.RECORD}: the parameters (no {layout.RUNNER})")
 
     def as_dict(self):
         return asdict(self)

@@ -7,7 +7,6 @@ deck's header documents (see ``inputs/soil_layer.in`` and
 ``docs/soil_layer.md``).
 """
 
-import re
 from pathlib import Path
 
 from .deckvars import string_variable
@@ -23,9 +22,7 @@ FRAMES = "frames.lammpstrj"     # dump custom of the soil: id type x y z vx vy v
 OBSTACLE = "obstacle.lammpstrj" # write_dump of the obstacle at t = 0: id type x y z
 BONDS = "bonds.lammpstrj"       # dump local: index patom1 patom2 dist eng (pairs within b)
 MARKER = "COMPLETED"            # written last by a finished run
-
-#: The deck's log line that says how many obstacle particles t_remove deleted.
-REMOVED_LINE = r"^soil_layer: removing (\d+) obstacle particles"
+RECORD = "record.jsonl"         # the deck's record of the run (ljbreak.record reads it)
 
 #: Atom types: the soil layer and the fixed obstacle (partly deleted at t_remove).
 SOIL_TYPE = 1
@@ -60,31 +57,20 @@ STAGE1_VARIABLE = "stage1_vars"
 
 
 def logged_parameters(log_path):
-    """The deck's variables from its ``soil_layer: parameters:`` log line.
+    """The deck's variables as the run in the folder of ``log_path`` recorded them.
 
-    For a run without ``runner.json`` (the deck run by hand). The line gives
-    the box width ``W`` and the effective thickness ``H`` (whole rows): they
-    are returned as ``Wb`` and ``Heff`` too, the deck's names for them; ``b``
-    and ``xmid`` as the deck computed them.
+    For a run without ``runner.json`` (the deck run by hand): the ``-var`` values as the
+    deck resolved them, and its derived values under its variable names (``Wb``, ``Heff``,
+    ``b``, ``xmid``, ...), from the folder's record (:func:`ljbreak.record.read_record`).
 
     Returns
     -------
-    dict of str to str
-        Empty if the log has no such line.
+    dict of str to str or float
+        Empty if the folder has no record.
     """
-    try:
-        text = Path(log_path).read_text(errors="replace")
-    except OSError:
-        return {}
-    m = re.search(r"^soil_layer: parameters: (.*)$", text, re.M)
-    if not m:
-        return {}
-    found = dict(re.findall(r"(\w+)=(\S+)", m.group(1)))
-    if "W" in found:
-        found["Wb"] = found["W"]
-    if "H" in found:
-        found["Heff"] = found["H"]
-    return found
+    from .record import read_record
+
+    return read_record(Path(log_path).parent).variables()
 
 
 def stage1_variables(deck=DECK):
