@@ -12,18 +12,21 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from ljbreak.record import continue_point, read_record
 from ljbreak.series import RunResults
 from ljbreak_sweeplib import killed_copy, ljbreak, table_without_timing
 from ljbreak_testlib import HANG, child_env
-from test_stage2_resume import VARS, deck, whole_restart
+from test_stage2_resume import VARS, deck
 
-EXACT = ("N", "D", "a", "gap", "t_remove", "t_end", "broken_bonds", "broken_fraction",
-         "broken_before_removal", "first_break_time", "fragments", "debris_particles",
-         "n_frames", "crack_outcome", "any_bond_broken", "plugin_version", "lammps_version")
+EXACT = ("N", "D", "a", "W", "H", "box_width", "layer_thickness", "gap", "t_remove", "t_end",
+         "t_last", "broken_bonds", "broken_fraction", "broken_before_removal", "first_break_time",
+         "fragments", "debris_particles", "n_frames", "crack_outcome", "any_bond_broken",
+         "plugin_version", "lammps_version")
 
 
 def cut_back(full, cut, step):
@@ -42,7 +45,7 @@ def test_analyse_reads_a_continued_run_as_one(tmp_path):
     p = deck(full, cache)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
     cut_back(full, tmp_path / "part-1", 1600)
-    assert whole_restart(tmp_path / "part-1") == 1400
+    assert continue_point(tmp_path / "part-1") == tmp_path / "part-1" / "restart.1400"
     part2 = tmp_path / "part-2"
     p = deck(part2, cache, resume=tmp_path / "part-1")
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
@@ -93,7 +96,7 @@ def test_sweep_task_continues_its_last_whole_restart(tmp_path):
                        stdin=subprocess.DEVNULL)
     assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
     assert f"[slurm] {rid}: continuing part-1 from its restart.1400 (part 2)" in p.stdout, p.stdout
-    assert f"\nsoil_layer: stage 2: continuing {rd}/part-1 from " in (rd / "out" / "log.lammps").read_text()
+    assert Path(read_record(rd / "out").resumed["from"]).resolve() == (rd / "part-1").resolve()
     summary = json.loads((rd / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["parts"] == 2, summary
     assert json.loads((rd / "parts.json").read_text())[0]["restart"] == 1400

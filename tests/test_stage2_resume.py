@@ -3,15 +3,16 @@
 A TINY run (ljbreak_sweeplib) with a restart every time unit is killed (SIGKILL, its
 process group) once its first restart.<step> exists, and continued into a new outdir;
 its t_end results must equal an uninterrupted run's to the printed digits. The
-restart it continues from is the newest one its log shows whole, which the test
-works out from the files. A second case continues after the removal from a copy of
-a finished run cut back, with its newest restart half-written. What is bitwise equal
+restart it continues from is the deck's rule (inputs/continue_point.in, which
+ljbreak.record.continue_point runs for Python): the deck's record and Python must name
+the same one, and on folders made for it (restarts written whole, cut short, after the
+last thermo row) the one the test made the newest whole. A second case continues after
+the removal from a copy of a finished run cut back, with its newest restart half-written. What is bitwise equal
 at t_end (final.restart) is printed, not asserted: read_restart's setup rebuilds the
 neighbour lists, which changes the order of the force sums (tests/test_restart.py).
 """
 
 import os
-import re
 import shutil
 import signal
 from pathlib import Path
@@ -19,13 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ljbreak.record import continue_point, read_record
 from ljbreak_testlib import new_lammps, pre_form_restart
 from ljbreak_sweeplib import TINY, killed_copy, soil_deck, wait_for
 
 VARS = {**TINY, "preset": "weak", "restart_dt": "1"}   # restarts at steps 200, 400, ...
-RESULT = re.compile(r"^soil_layer: t_end = .*$", re.M)
-NUMBER = re.compile(r"(intact|broken|broken[ _]fraction|sag|released) ?= ?([-+.\de]+)")
-
 
 def deck(outdir, cache, nprocs=1, popen=False, **extra):
     return soil_deck({**VARS, "outdir": outdir, "cache": cache, **extra}, nprocs=nprocs,
@@ -59,28 +58,15 @@ def kill_all(proc, outdir):
 
 
 def result(outdir):
-    """The numbers of the deck's t_end line as printed: intact, broken, broken fraction, sag,
-    released (the continued run words them as its COMPLETED line does)."""
-    found = RESULT.findall((outdir / "log.lammps").read_text())
-    assert len(found) == 1, found
-    numbers = {k.replace(" ", "_"): v for k, v in NUMBER.findall(found[0])}
-    assert len(numbers) == 5, found
-    return numbers
+    """The deck's recorded numbers at t_end: intact, broken, broken fraction, sag, released."""
+    found = read_record(outdir).result
+    assert found is not None and len(found) == 5, found
+    return found
 
 
-def whole_restart(outdir):
-    """The newest restart.<step> whose step the log's last thermo block reached and that ends
-    with LAMMPS's end-of-file mark (a kill can cut the file being written)."""
-    last, ncols = -1, None
-    for line in (outdir / "log.lammps").read_text().splitlines():
-        words = line.split()
-        if words[:1] == ["Step"]:
-            ncols = len(words)
-        elif ncols and len(words) == ncols and words[0].isdigit():
-            last = int(words[0])
-    steps = [int(p.name.split(".")[1]) for p in outdir.glob("restart.*")
-             if p.read_bytes()[-16:] == b"LammpS RestartT\0"]
-    return max(s for s in steps if s <= last)
+def resumed_from(outdir):
+    """The restart the continued run in ``outdir`` recorded that it continued from."""
+    return Path(read_record(outdir).resumed["restart"])
 
 
 def final_state(outdir):
@@ -136,17 +122,14 @@ def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted,
     finally:
         proc.wait()
     assert not (cut / "COMPLETED").exists(), "the run ended before it was killed"
-    step = whole_restart(cut)
+    point = continue_point(cut)
+    assert point is not None and point.name.startswith("restart.")
     cont = tmp_path / "cont"
     p = deck(cont, cache, nprocs, resume=cut)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
-    log = (cont / "log.lammps").read_text()
-    assert f"\nsoil_layer: stage 2: continuing {cut} from {cut}/restart.{step} " in log
+    assert resumed_from(cont) == point                  # the deck chose as Python says
+    assert read_record(cont).completed and (cont / "COMPLETED").is_file()
     assert result(cont) == result(full)
-    done = (cont / "COMPLETED").read_text()
-    assert done.startswith("soil_layer: completed (continued from")
-    assert [s for s in done.splitlines() if s.startswith("result:")] == \
-        [s for s in (full / "COMPLETED").read_text().splitlines() if s.startswith("result:")]
     compare_final(full, cont)
 
 
@@ -159,12 +142,12 @@ def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cac
     log = (cut / "log.lammps").read_text().splitlines(keepends=True)
     end = next(k for k, s in enumerate(log) if s.split()[:1] == ["1600"])
     (cut / "log.lammps").write_text("".join(log[:end]))
-    assert whole_restart(cut) == 1400
+    assert continue_point(cut) == cut / "restart.1400"
     cont = tmp_path / "cont"
     p = deck(cont, cache, resume=cut)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
-    text = (cont / "log.lammps").read_text()
-    assert f"from {cut}/restart.1400 (t = 7)" in text and "\nsoil_layer: removing" not in text
+    assert resumed_from(cont) == cut / "restart.1400" and read_record(cont).resumed["t"] == 7
+    assert read_record(cont).removed is None            # the gap was gone at step 1400
     assert result(cont) == result(full)
     compare_final(full, cont)
     # continued again (it copied t0.restart): from its own restarts
@@ -182,11 +165,11 @@ def test_a_restart_cut_after_its_thermo_row_is_not_resumed_from(tmp_path, cache,
     cut = killed_copy(full, tmp_path / "cut", 1600)
     data = (cut / "restart.1600").read_bytes()
     (cut / "restart.1600").write_bytes(data[:-100])
-    assert whole_restart(cut) == 1400
+    assert continue_point(cut) == cut / "restart.1400"
     cont = tmp_path / "cont"
     p = deck(cont, cache, resume=cut)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
-    assert f"from {cut}/restart.1400 (t = 7)" in (cont / "log.lammps").read_text()
+    assert resumed_from(cont) == cut / "restart.1400"
     assert result(cont) == result(full)
 
 
@@ -198,14 +181,14 @@ def test_a_run_from_before_bond_form_continues(tmp_path, cache, uninterrupted):
     full = uninterrupted(1)
     cut = killed_copy(full, tmp_path / "cut", 1600)
     log = (cut / "log.lammps").read_text()
-    assert re.search(r"^soil_layer: parameters: .* bond_form=1 ", log, re.M)
+    assert " bond_form=1 " in log                       # the parameter line's word
     (cut / "log.lammps").write_text(log.replace(" bond_form=1 ", " "))
     for restart in [cut / "t0.restart", *cut.glob("restart.*")]:
         restart.write_bytes(pre_form_restart(restart.read_bytes()))
     cont = tmp_path / "cont"
     p = deck(cont, cache, resume=cut)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
-    assert f"from {cut}/restart.1600 (t = 8)" in (cont / "log.lammps").read_text()
+    assert resumed_from(cont) == cut / "restart.1600"
     assert result(cont) == result(full)
 
 
@@ -238,3 +221,37 @@ def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
     assert "ERROR: soil_layer.in:" in p.stdout + p.stderr and words in p.stdout + p.stderr, \
         (p.stdout + p.stderr)[-1500:]
     assert sorted(q.name for q in src.iterdir()) == before
+
+
+# ------------------------------------------------------------------ the rule, on made folders
+END = b"LammpS RestartT\0"     # LAMMPS's end-of-file mark of a whole restart file
+
+
+def made_outdir(folder, last_row, restarts, complete=False, t0=True):
+    """An outdir as the deck leaves it: a log whose thermo rows end at step ``last_row``,
+    ``restarts`` (step to "whole" or "cut"), and t0.restart / COMPLETED."""
+    folder.mkdir()
+    rows = "".join(f"{s} 0.0 1.5\n" for s in range(0, last_row + 1, 100))
+    (folder / "log.lammps").write_text(f"Per MPI rank memory\nStep Time v_sag\n{rows}")
+    for step, state in restarts.items():
+        (folder / f"restart.{step}").write_bytes(b"x" * 64 + (END if state == "whole" else b""))
+    if t0:
+        (folder / "t0.restart").write_bytes(b"x" + END)
+    if complete:
+        (folder / "COMPLETED").write_text("done\n")
+    return folder
+
+
+@pytest.mark.python_only
+@pytest.mark.parametrize("last_row,restarts,extra,expected", [
+    (1000, {200: "whole", 400: "whole"}, {}, 400),               # the newest, whole
+    (1000, {200: "whole", 400: "cut"}, {}, 200),                 # the newest cut short
+    (300, {200: "whole", 400: "whole"}, {}, 200),                # 400: after the last row
+    (400, {200: "whole", 400: "whole"}, {}, 400),                # at the last row: shown
+    (1000, {200: "cut"}, {}, None),                              # none whole
+    (1000, {200: "whole"}, {"complete": True}, None),            # a complete run
+    (1000, {200: "whole"}, {"t0": False}, None),                 # never reached stage 2b
+])
+def test_the_rule_picks_the_newest_restart_known_whole(tmp_path, last_row, restarts, extra, expected):
+    out = made_outdir(tmp_path / "out", last_row, restarts, **extra)
+    assert continue_point(out) == (None if expected is None else out / f"restart.{expected}")

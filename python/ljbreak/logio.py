@@ -1,6 +1,7 @@
 """Read a LAMMPS log: thermo data, timing breakdowns, the version and errors.
 
-The one parser of the log format for the package, the tests and bench/.
+The one parser of the log format for the package, the tests and bench/: code that
+reads a log as text goes through :func:`log_text`.
 Both supported builds write the same layout: after ``Per MPI rank memory``
 comes a header line of thermo column names, then one row per thermo step,
 then ``Loop time of ...`` and the run's timing breakdown (sections, the
@@ -46,6 +47,9 @@ class RunTiming:
     neighs : float or None
         ``Ave neighs/atom``.
     neigh_builds : int or None
+    dangerous_builds : int or None
+        ``Dangerous builds``: neighbor lists rebuilt too late (an atom moved more than half
+        the skin between checks).
     memory_mb : float or None
         Largest per-rank memory of the run (the line before its thermo header).
     """
@@ -60,6 +64,7 @@ class RunTiming:
     histograms: dict = field(default_factory=dict)
     neighs: float = None
     neigh_builds: int = None
+    dangerous_builds: int = None
     memory_mb: float = None
 
 
@@ -95,6 +100,8 @@ def timings(text):
         t.neighs = float(c[1]) if c else None
         c = re.search(r"Neighbor list builds = (\d+)", seg)
         t.neigh_builds = int(c[1]) if c else None
+        c = re.search(r"Dangerous builds = (\d+)", seg)
+        t.dangerous_builds = int(c[1]) if c else None
         out.append(t)
     return out
 
@@ -288,11 +295,22 @@ def parse_log(text, path=None):
     return log
 
 
+def log_text(path):
+    """The text of log file ``path``, "" without one: for a log read with
+    :func:`parse_log`, :func:`timings` or :func:`error_lines` (the one place a log is
+    read as text)."""
+    try:
+        return Path(path).read_text(errors="replace")
+    except OSError:
+        return ""
+
+
+def error_lines(text):
+    """The ``ERROR`` lines of a log's (or a screen's) text, stripped, in order."""
+    return [s.strip() for s in text.splitlines() if s.strip().startswith("ERROR")]
+
+
 def last_error(path):
     """The last ``ERROR`` line of a log, or None (no log, or no error)."""
-    try:
-        text = Path(path).read_text(errors="replace")
-    except OSError:
-        return None
-    errors = [s.strip() for s in text.splitlines() if s.strip().startswith("ERROR")]
+    errors = error_lines(log_text(path))
     return errors[-1] if errors else None

@@ -5,7 +5,11 @@
 as text; ``derived``: the values it computed, numbers: ``box_width``,
 ``layer_thickness``, ``nrows``, ``N``, ``b``, ``xmid``, ``dt_stab``, ``T0``, ...),
 ``rest`` (a settling part at rest: ``stage`` 1a, 1b or 2a, ``t``, ``clock``, ``ke``,
-``weight``, ``reaction``), ``stage1`` (the cached packing: ``restart``, ``computed``),
+``weight``, ``reaction``), ``packing`` (stage 1's packing, when computed: ``N``, ``ymax``,
+``layer_thickness``, ``density``), ``stage1`` (the cached packing: ``restart``,
+``computed``), ``network`` (the bonds at t = 0: ``intact``, ``soil_soil``,
+``soil_obstacle``, ``coordination``, ``coordination_with_obstacle``, ``weight``,
+``reaction``),
 ``restart`` (a restart file the deck wrote itself: ``file``, ``step``, ``t``),
 ``removal`` (at ``t_remove``: ``t``, ``intact``, ``broken``, ``sag``, ``weight``,
 ``reaction``, ``removed``), ``resume`` (a run continued with ``-var resume``:
@@ -61,7 +65,8 @@ class Record:
     derived: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
 
-    def _last(self, name):
+    def last(self, name):
+        """The last event named ``name`` (e.g. ``"packing"``, ``"network"``), or None."""
         return next((e for e in reversed(self.events) if e.get("event") == name), None)
 
     def rest(self, stage):
@@ -73,39 +78,39 @@ class Record:
     @property
     def stage1(self):
         """The stage-1 restart (the cache entry) the run used, or None."""
-        event = self._last("stage1")
+        event = self.last("stage1")
         return event and event.get("restart")
 
     @property
     def stage1_computed(self):
         """Whether this run computed stage 1 (False: it reused the cache)."""
-        event = self._last("stage1")
+        event = self.last("stage1")
         return bool(event and event.get("computed"))
 
     @property
     def at_removal(self):
         """The state at ``t_remove`` (``t``, ``intact``, ``broken``, ``sag``, ``weight``,
         ``reaction``), or None: the run did not remove the gap (a resumed part after it)."""
-        event = self._last("removal")
+        event = self.last("removal")
         return event and {k: v for k, v in event.items() if k not in ("event", "removed")}
 
     @property
     def removed(self):
         """How many obstacle particles the gap's removal deleted, or None."""
-        event = self._last("removal")
+        event = self.last("removal")
         return event and event.get("removed")
 
     @property
     def result(self):
         """At ``t_end``: ``intact``, ``broken``, ``broken_fraction``, ``sag``, ``released``."""
-        event = self._last("result")
+        event = self.last("result")
         return event and {k: v for k, v in event.items() if k != "event"}
 
     @property
     def resumed(self):
         """The ``resume`` event (``from``: the outdir continued, ``restart``, ``step``, ``t``,
         ``skipped``), or None: the run began at stage 1 or 2."""
-        return self._last("resume")
+        return self.last("resume")
 
     @property
     def restarts(self):
@@ -115,7 +120,7 @@ class Record:
     @property
     def completed(self):
         """The run reached its end (the stage it was asked for)."""
-        return self._last("completed") is not None
+        return self.last("completed") is not None
 
     def variables(self):
         """The parameters under the deck's variable names: ``given``, and the derived values
