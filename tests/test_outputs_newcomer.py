@@ -7,6 +7,7 @@ others need no LAMMPS (``python_only``).
 """
 
 import csv
+import json
 import re
 import shutil
 import warnings
@@ -188,8 +189,11 @@ def test_synthetic_dump_time_from_the_log_beside_it(tmp_path):
     x = rng.uniform(0, 10, (3, 20, 2))
     steps = [0, 400, 800]
     write_dump(tmp_path / "frames.lammpstrj", steps, x, [[-1, 11], [-1, 11], [-0.5, 0.5]])
-    (tmp_path / "log.lammps").write_text("soil_layer: parameters: D=1 dt_stack=0.02 dt=0.0025 "
-                                         "g=0.01\ntimestep     0.02\nrun 800\n")
+    # the stage-2 dt of the deck's record, not the log's last timestep command (stage 1's)
+    (tmp_path / "log.lammps").write_text("timestep     0.02\nrun 800\n")
+    given = {"D": "1", "dt_stack": "0.02", "dt": "0.0025", "g": "0.01"}
+    (tmp_path / "record.jsonl").write_text(json.dumps({"event": "parameters", "given": given,
+                                                       "derived": {}}) + "\n")
     from ljbreak.dumpio import log_timestep, open_dump
     assert log_timestep(tmp_path / "frames.lammpstrj") == 0.0025
     with warnings.catch_warnings():
@@ -201,7 +205,7 @@ def test_synthetic_dump_time_from_the_log_beside_it(tmp_path):
     np.testing.assert_allclose(u.atoms.positions[:, :2], x[-1], atol=1e-4)
     u2, _ = open_dump(tmp_path / "frames.lammpstrj", dt=0.01, time_offset=5.0)
     assert [ts.time for ts in u2.trajectory] == pytest.approx([5.0, 9.0, 13.0])
-    (tmp_path / "log.lammps").unlink()
+    (tmp_path / "record.jsonl").unlink()
     with pytest.raises(LJBreakInputError, match="no timestep"):
         open_dump(tmp_path / "frames.lammpstrj")
 

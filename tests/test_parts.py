@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ljbreak.logio import log_text
 from ljbreak.record import continue_point, read_record
 from ljbreak.series import RunResults
 from ljbreak_sweeplib import killed_copy, ljbreak, table_without_timing
@@ -34,7 +35,7 @@ def cut_back(full, cut, step):
     killed_copy(full, cut, step)
     data = (cut / f"restart.{step}").read_bytes()
     (cut / f"restart.{step}").write_bytes(data[:len(data) // 2])
-    log = (cut / "log.lammps").read_text().splitlines(keepends=True)
+    log = log_text(cut / "log.lammps").splitlines(keepends=True)
     end = next(k for k, s in enumerate(log) if s.split()[:1] == [str(step)])
     (cut / "log.lammps").write_text("".join(log[:end]))
 

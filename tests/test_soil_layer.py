@@ -23,9 +23,10 @@ import pytest
 
 from ljbreak_testlib import FLAVOR
 from ljbreak.dumpio import read_frames
-from ljbreak.logio import parse_log
+from ljbreak.logio import log_text, parse_log
 from ljbreak.postprocess import CRACK_MIN, summarize_run
 from ljbreak.potential import B_OVER_A
+from ljbreak.record import read_record
 from ljbreak_sweeplib import DECK, soil_deck
 
 INPUTS = DECK.parent
@@ -52,25 +53,14 @@ def run_lmp(args, nprocs=1, cwd=None, timeout=900, screen=False):
 
 
 class Run:
-    """A finished run folder: its log, thermo blocks, summary lines and dumps."""
+    """A finished run folder: its log, thermo blocks, the deck's record and dumps."""
 
     def __init__(self, outdir, returncode, output):
         self.outdir = Path(outdir)
         self.returncode = returncode
         self.output = output
-        log = self.outdir / "log.lammps"
-        self.log = log.read_text() if log.exists() else ""
-
-    def lines(self, prefix):
-        """Printed lines (not the echoed commands) that start with ``prefix``."""
-        return [l for l in self.log.splitlines() if l.startswith(prefix)]
-
-    def value(self, prefix, key):
-        """The number after ``key =`` in the one printed line starting with ``prefix``."""
-        found = self.lines(prefix)
-        assert len(found) == 1, (prefix, found)
-        text = found[0].split(key + " = ", 1)[1]
-        return float(text.split(",")[0].split()[0])
+        self.log = log_text(self.outdir / "log.lammps")
+        self.record = read_record(self.outdir)
 
     def blocks(self):
         """Thermo blocks of the runs that ended, as (header, rows as float arrays)."""
@@ -154,7 +144,7 @@ def test_stage1_reaches_rest(strong):
     halts = [l for l in strong.log.splitlines() if l.startswith("Fix halt condition")]
     assert len(halts) == 2, halts
     for part in ("1a", "1b"):
-        ke = strong.value(f"soil_layer: stage {part} at rest", "KE/N")
+        ke = strong.record.rest(part)["ke"]
         assert 0 <= ke < KE_REST
     # stage 2 starts static: the kinetic energy at t = 0 is that of a packing at rest
     s2 = strong.stage2()
@@ -163,15 +153,14 @@ def test_stage1_reaches_rest(strong):
 
 def test_weight_equals_obstacle_reaction(strong, weak):
     """At rest the obstacle carries the whole layer: -sum(fy on the obstacle) = N m g."""
-    checks = [(strong, "soil_layer: stage 1a at rest", N * M * G * STACK_FACTOR),
-              (strong, "soil_layer: stage 1b at rest", N * M * G),
-              (strong, "soil_layer: t = 0 weight", N * M * G),
-              (strong, "soil_layer: t_remove = ", N * M * G),
-              (weak, "soil_layer: stage 2a at rest", N * M * G),
-              (weak, "soil_layer: t_remove = ", N * M * G)]
-    for run, prefix, weight in checks:
-        reaction = run.value(prefix, "obstacle reaction")
-        assert reaction == pytest.approx(weight, rel=REACTION_RTOL), prefix
+    checks = [("1a", strong.record.rest("1a"), N * M * G * STACK_FACTOR),
+              ("1b", strong.record.rest("1b"), N * M * G),
+              ("t = 0", strong.record.last("network"), N * M * G),
+              ("t_remove", strong.record.at_removal, N * M * G),
+              ("2a", weak.record.rest("2a"), N * M * G),
+              ("t_remove, weak", weak.record.at_removal, N * M * G)]
+    for when, event, weight in checks:
+        assert event["reaction"] == pytest.approx(weight, rel=REACTION_RTOL), when
     # and at every thermo step of stage 2 before t_remove (c_fobs = sum of fy = -reaction)
     for run in (strong, weak):
         s2 = run.stage2()
@@ -210,7 +199,7 @@ def test_dense_packing(strong, record_property):
     print(f"mean soil-soil coordination at t = 0: {z:.4f} ({FLAVOR})")
     assert z > 4.0
     assert z <= 6 - 4 / ROWS + 1e-12
-    deck_z = strong.value("soil_layer: t = 0 network", "mean coordination soil-soil 2*nss/N")
+    deck_z = strong.record.last("network")["coordination"]
     assert deck_z == pytest.approx(z, abs=1e-4)
 
 
@@ -289,7 +278,7 @@ def test_weak_set_breaks_through(weak, record_property):
     after = ~s2["pre"]
     n = np.count_nonzero(after)
     assert broken[after][-1] > broken[after][n // 4] > 0  # still growing after the first quarter
-    fraction = weak.value("soil_layer: t_end", "broken fraction")
+    fraction = weak.record.result["broken_fraction"]
     sag = s2["v_sag"][-1]
     record_property("weak_broken_fraction", fraction)
     record_property("weak_sag", sag)
@@ -305,7 +294,7 @@ def test_cracks_and_energies_of_the_weak_run(weak):
     t_end balance: work of gravity = kinetic + pair-energy change - energy released."""
     s = summarize_run(weak.outdir, write=False)
     assert s["broken_soil"] + s["broken_support"] == s["broken_bonds"] > 0
-    assert s["longest_crack"] >= CRACK_MIN * s["H"]
+    assert s["longest_crack"] >= CRACK_MIN * s["layer_thickness"]
     assert s["crack_outcome"] == "broke-through" and s["any_bond_broken"] == "yes"
     balance = s["kinetic_end"] + s["elastic_change"] - s["released_after_removal"]
     # positions in the dump are single precision: the drop of the mean height to ~1e-6 relative
@@ -316,7 +305,7 @@ def test_cracks_and_energies_of_the_weak_run(weak):
 def test_strong_set_stays_connected(strong, record_property):
     """Strong bonds: at every frame after t_remove the layer still spans the gap."""
     s2 = strong.stage2()
-    fraction = strong.value("soil_layer: t_end", "broken fraction")
+    fraction = strong.record.result["broken_fraction"]
     record_property("strong_broken_fraction", fraction)
     record_property("strong_sag", s2["v_sag"][-1])
     assert 0 < s2["v_sag"][-1] < H / 2
@@ -329,10 +318,9 @@ def test_strong_set_stays_connected(strong, record_property):
 
 
 def test_preset_bond_energies(strong, weak):
-    """The presets set D (the header's parameter line reports it)."""
+    """The presets set D (the record's parameters report it as the deck resolved it)."""
     for run, name in ((strong, "strong"), (weak, "weak")):
-        line = run.lines("soil_layer: parameters:")[0]
-        assert f" D={PRESET_D[name]} " in line
+        assert run.record.given["preset"] == name and run.record.given["D"] == PRESET_D[name]
 
 
 # ------------------------------------------------------------------ ranks, reuse, outputs
@@ -356,8 +344,8 @@ def test_one_and_two_ranks_agree(strong, strong_np2, record_property):
     record_property("late_sag_1rank", late1)
     record_property("late_sag_2ranks", late2)
     assert abs(late1 - late2) <= 0.1 * abs(late1) + 0.1 * A
-    f1 = strong.value("soil_layer: t_end", "broken fraction")
-    f2 = strong_np2.value("soil_layer: t_end", "broken fraction")
+    f1 = strong.record.result["broken_fraction"]
+    f2 = strong_np2.record.result["broken_fraction"]
     assert abs(f1 - f2) <= 0.02
 
 
@@ -368,25 +356,29 @@ def test_stage2_from_cache_equals_uninterrupted_run(strong, staged):
     right after computing it), so the results agree to the last bit.
     """
     cache3, first, second = staged
-    assert "soil_layer: stage 1: computing" in first.log
-    assert "soil_layer: stage 1: reusing" in second.log
+    assert first.record.stage1_computed and not second.record.stage1_computed
+    assert first.record.stage1 == second.record.stage1
     restarts = list(Path(cache3).glob("stage1-*.restart"))
     assert len(restarts) == 1
     assert not list(Path(cache3).glob("*.partial"))
-    assert (first.outdir / "COMPLETED").read_text().startswith("soil_layer: stage = 1")
+    assert first.record.completed and first.record.given["stage"] == "1"
+    assert first.record.result is None and (first.outdir / "COMPLETED").is_file()
     for name in ("frames.lammpstrj", "bonds.lammpstrj", "final.restart"):
         assert (strong.outdir / name).read_bytes() == (second.outdir / name).read_bytes(), name
     assert strong.stage2()["v_sag"].tolist() == second.stage2()["v_sag"].tolist()
 
 
 def test_outputs_and_marker(strong):
-    """Everything goes to outdir; the marker is written last and records the result."""
+    """Everything goes to outdir; the record holds the result; the marker is written last."""
     assert strong.inputs_before == strong.inputs_after        # nothing new in inputs/
     for name in ("log.lammps", "frames.lammpstrj", "obstacle.lammpstrj", "bonds.lammpstrj", "t0.restart",
-                 "t_remove.restart", "final.restart", "COMPLETED"):
+                 "t_remove.restart", "final.restart", "record.jsonl", "COMPLETED"):
         assert (strong.outdir / name).is_file(), name
-    marker = (strong.outdir / "COMPLETED").read_text()
-    assert "result: intact=" in marker and "preset=strong" in marker
+    rec = strong.record
+    assert rec.completed and rec.given["preset"] == "strong"
+    assert set(rec.result) == {"intact", "broken", "broken_fraction", "sag", "released"}
+    assert rec.restarts == [str(strong.outdir / f) for f in ("t0.restart", "t_remove.restart",
+                                                             "final.restart")]
     newest = max(p.stat().st_mtime_ns for p in strong.outdir.iterdir())
     assert (strong.outdir / "COMPLETED").stat().st_mtime_ns == newest
     frames = strong.frames()
@@ -396,12 +388,12 @@ def test_outputs_and_marker(strong):
 
 
 def test_rerun_into_finished_outdir_refuses(strong):
-    log_before = (strong.outdir / "log.lammps").read_bytes()
+    log_before = log_text(strong.outdir / "log.lammps")
     rc, output = run_lmp({"size": "small", "outdir": strong.outdir,
                           "cache": strong.outdir.parent}, screen=True)
     assert rc != 0
     assert f"ERROR: soil_layer.in: outdir = {strong.outdir} already holds a run" in output
-    assert (strong.outdir / "log.lammps").read_bytes() == log_before
+    assert log_text(strong.outdir / "log.lammps") == log_before
 
 
 # ------------------------------------------------------------------ removal with drag
@@ -458,7 +450,7 @@ def test_bond_form_leaves_the_pairs_near_b_out(strong, formed_95):
         assert np.all(e[clear & (r > form * b)] == 0)
         intact[form] = np.count_nonzero(e < 0)
         assert run.stage2()["c_net[1]"][0] == intact[form]
-        assert run.value("soil_layer: t = 0 network", "intact") == intact[form]
+        assert run.record.last("network")["intact"] == intact[form]
     _, bonds = strong.bonds()[0]
     r = bonds[:, 3]
     near_b = np.count_nonzero(r >= 0.95 * b)

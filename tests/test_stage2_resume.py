@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ljbreak.logio import log_text
 from ljbreak.record import continue_point, read_record
 from ljbreak_testlib import new_lammps, pre_form_restart
 from ljbreak_sweeplib import TINY, killed_copy, soil_deck, wait_for
@@ -139,7 +140,7 @@ def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cac
     # killed while writing restart.1600 (t = 8): half a file, and the log ends at t = 7.5
     data = (cut / "restart.1600").read_bytes()
     (cut / "restart.1600").write_bytes(data[:len(data) // 2])
-    log = (cut / "log.lammps").read_text().splitlines(keepends=True)
+    log = log_text(cut / "log.lammps").splitlines(keepends=True)
     end = next(k for k, s in enumerate(log) if s.split()[:1] == ["1600"])
     (cut / "log.lammps").write_text("".join(log[:end]))
     assert continue_point(cut) == cut / "restart.1400"
@@ -180,7 +181,7 @@ def test_a_run_from_before_bond_form_continues(tmp_path, cache, uninterrupted):
     is another run, refused (test_resume_bad_input)."""
     full = uninterrupted(1)
     cut = killed_copy(full, tmp_path / "cut", 1600)
-    log = (cut / "log.lammps").read_text()
+    log = log_text(cut / "log.lammps")
     assert " bond_form=1 " in log                       # the parameter line's word
     (cut / "log.lammps").write_text(log.replace(" bond_form=1 ", " "))
     for restart in [cut / "t0.restart", *cut.glob("restart.*")]:
@@ -197,8 +198,8 @@ def test_a_run_from_before_bond_form_continues(tmp_path, cache, uninterrupted):
     ("empty", "no t0.restart or log.lammps there"),
     ("no_restarts", "no restart.<step> there that its log shows whole"),
     ("same", "already holds a run"),
-    ("other", "soil_layer: parameters: differs from this one in 1 value(s)"),
-    ("other_form", "soil_layer: parameters: differs from this one in 1 value(s)"),
+    ("other", "log line soil_layer: parameters: differs from this one in 1 value(s)"),
+    ("other_form", "log line soil_layer: parameters: differs from this one in 1 value(s)"),
 ])
 def test_resume_bad_input(tmp_path, cache, uninterrupted, case, words):
     full = uninterrupted(1)

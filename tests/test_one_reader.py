@@ -1,0 +1,173 @@
+"""Every output of the deck has one reader, and nothing else parses it.
+
+:mod:`ljbreak.record` reads the deck's record (``record.jsonl``) and the content of
+``COMPLETED``; :mod:`ljbreak.logio` reads LAMMPS's log format (``log.lammps``: thermo,
+timings, errors). The scan below goes through every .py file of the repository (python/,
+bench/, studies/, scripts/, tests/) and reports, outside those two modules:
+
+* ``record``: ``record.jsonl`` or ``COMPLETED`` read (``read_text``, ``read_bytes``,
+  ``open``), by name or through the names of :mod:`ljbreak.scenario`;
+* ``log``: a log read as text (``log.lammps``, ``scenario.LOG``, or a name with ``log`` in
+  it): call :func:`ljbreak.logio.log_text`, :func:`~ljbreak.logio.read_log`, ...;
+* ``line``: a string that begins like one of the deck's ``soil_layer: ...`` log lines (a
+  regex, a ``startswith``, an ``in`` test): those lines are for people; the record says the
+  same for programs.
+
+A name assigned a file in the same function counts as that file (``log = d / "log.lammps"``).
+"""
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+#: The readers themselves.
+READERS = {"record": "python/ljbreak/record.py", "log": "python/ljbreak/logio.py"}
+#: Files not yet on the readers, by kind, each still offending (an entry that no longer
+#: does must go, and no file may join): bench/ moves to the helper layer, which reads
+#: through them; these tests read logs and the deck's lines for people as text.
+NOT_YET = {
+    "bench/support.py": "line log", "bench/stage1.py": "line log record",
+    "bench/cost_error.py": "line log", "bench/decomposition.py": "log record",
+    "bench/beam.py": "record", "bench/bench_pair.py": "log", "bench/gpu_bench.py": "log",
+    "bench/shear.py": "log", "bench/tension.py": "log", "bench/scaling.py": "log",
+    "bench/fire_step.py": "log", "bench/validate.py": "line log",
+    "tests/ljbreak_testlib.py": "log", "tests/test_deck_hostile.py": "line log",
+    "tests/test_faults.py": "line log", "tests/test_gpu_bad_input.py": "log",
+    "tests/test_gpu_deck.py": "line", "tests/test_gpu_mixed.py": "log",
+    "tests/test_gpu_sweep.py": "log", "tests/test_install.py": "log record",
+    "tests/test_slurm.py": "line log", "tests/test_stage1.py": "line log",
+    "tests/test_sweep.py": "line log", "tests/test_sweep_stress.py": "line log",
+}
+
+FILE_WORDS = {"record": ("record.jsonl", "COMPLETED"), "log": ("log.lammps",)}
+#: The names :mod:`ljbreak.scenario` gives those files.
+FILE_NAMES = {"record": ("RECORD", "MARKER"), "log": ("LOG",)}
+READS = ("read_text", "read_bytes", "open")
+DECK_LINE = re.compile(r"^(\^|\\n|\n|\s|\(\?m\))*soil_layer: ")
+
+
+def _denotes(node, kind, aliases):
+    """Whether expression ``node`` holds the name of a file of ``kind``."""
+    for sub in ast.walk(node):
+        if isinstance(sub, ast.Constant) and isinstance(sub.value, str) \
+                and any(w in sub.value for w in FILE_WORDS[kind]):
+            return True
+        name = sub.attr if isinstance(sub, ast.Attribute) else sub.id if isinstance(sub, ast.Name) else None
+        if name in FILE_NAMES[kind] or name in aliases[kind] \
+                or (kind == "log" and name is not None and "log" in name.lower()
+                    and not name.startswith("read_")):
+            return True
+    return False
+
+
+def _read_target(call):
+    """The expression a call reads from (``X.read_text()``, ``open(X)``), or None."""
+    func = call.func
+    if isinstance(func, ast.Attribute) and func.attr in READS:
+        return func.value
+    if isinstance(func, ast.Name) and func.id == "open" and call.args:
+        return call.args[0]
+    return None
+
+
+def _scopes(tree):
+    return [tree, *(n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)))]
+
+
+def _own_nodes(scope):
+    """The nodes of ``scope`` outside the functions defined in it."""
+    stack = list(ast.iter_child_nodes(scope))
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        yield node
+        stack.extend(ast.iter_child_nodes(node))
+
+
+def offences(path):
+    """(kind, line) of every read of a deck output in the Python file ``path``."""
+    tree = ast.parse(Path(path).read_text(), str(path))
+    found = set()
+    for scope in _scopes(tree):
+        nodes = list(_own_nodes(scope))
+        aliases = {kind: set() for kind in FILE_WORDS}
+        for node in nodes:
+            if isinstance(node, ast.Assign):
+                for kind in FILE_WORDS:
+                    if _denotes(node.value, kind, aliases):
+                        aliases[kind] |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+        for node in nodes:
+            target = _read_target(node) if isinstance(node, ast.Call) else None
+            for kind in FILE_WORDS:
+                if target is not None and _denotes(target, kind, aliases):
+                    found.add((kind, node.lineno))
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                    and DECK_LINE.match(node.value):
+                found.add(("line", node.lineno))
+    return sorted(found)
+
+
+def python_files():
+    for top in ("python", "bench", "studies", "scripts", "tests"):
+        yield from sorted((REPO / top).rglob("*.py"))
+
+
+@pytest.mark.python_only
+def test_no_deck_output_is_parsed_outside_its_reader():
+    wrong, stale = [], []
+    for path in python_files():
+        rel = str(path.relative_to(REPO))
+        kinds = {k for k, _ in offences(path) if READERS.get(k) != rel}
+        allowed = set(NOT_YET.get(rel, "").split())
+        wrong += [f"{rel}:{line}: {kind}" for kind, line in offences(path)
+                  if kind in kinds - allowed]
+        if allowed - kinds:
+            stale.append(f"{rel}: no longer reads {' '.join(sorted(allowed - kinds))}")
+    assert not wrong, "deck outputs read outside ljbreak.record / ljbreak.logio:\n" + "\n".join(wrong)
+    assert not stale, "drop from NOT_YET:\n" + "\n".join(stale)
+
+
+OFFENDER = '''
+import re
+from pathlib import Path
+from ljbreak import scenario
+
+def params(outdir):
+    text = (outdir / "COMPLETED").read_text()
+    return re.search(r"^soil_layer: parameters: (.*)$", text, re.M)
+
+def events(outdir):
+    return open(outdir / scenario.RECORD).readlines()
+
+def rows(d):
+    log = d / "log.lammps"
+    return [l for l in log.read_text().splitlines() if l.startswith("\\nsoil_layer: t_end")]
+'''
+
+CLEAN = '''
+from ljbreak.logio import log_text, read_log
+from ljbreak.record import read_record
+
+def numbers(outdir):
+    log = outdir / "log.lammps"
+    return read_record(outdir).result, read_log(log).blocks, log_text(log)
+
+def ok(outdir):
+    return (outdir / "COMPLETED").is_file() and "ERROR: soil_layer.in: x" in log_text(outdir)
+'''
+
+
+@pytest.mark.python_only
+def test_the_scan_finds_each_kind_of_reading(tmp_path):
+    """The scan on a file written to offend in each way, and on one that reads through the
+    readers (names of the files, existence checks and error words are no reading)."""
+    bad, good = tmp_path / "bad.py", tmp_path / "good.py"
+    bad.write_text(OFFENDER)
+    good.write_text(CLEAN)
+    assert offences(bad) == [("line", 8), ("line", 15), ("log", 15), ("record", 7),
+                             ("record", 11)]
+    assert offences(good) == []
