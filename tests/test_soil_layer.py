@@ -379,7 +379,8 @@ def test_outputs_and_marker(strong):
     assert set(rec.result) == {"intact", "broken", "broken_fraction", "sag", "released"}
     assert rec.restarts == [str(strong.outdir / f) for f in ("t0.restart", "t_remove.restart",
                                                              "final.restart")]
-    newest = max(p.stat().st_mtime_ns for p in strong.outdir.iterdir())
+    # (but the log, which LAMMPS ends with its wall time at exit, after the deck's last line)
+    newest = max(p.stat().st_mtime_ns for p in strong.outdir.iterdir() if p.name != "log.lammps")
     assert (strong.outdir / "COMPLETED").stat().st_mtime_ns == newest
     frames = strong.frames()
     assert 30 <= len(frames) <= 60
