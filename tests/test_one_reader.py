@@ -171,3 +171,39 @@ def test_the_scan_finds_each_kind_of_reading(tmp_path):
     assert offences(bad) == [("line", 8), ("line", 15), ("log", 15), ("record", 7),
                              ("record", 11)]
     assert offences(good) == []
+
+
+# ------------------------------------------------------------------ the reader itself
+@pytest.mark.python_only
+def test_a_folder_from_before_the_record_is_read_from_its_marker(tmp_path):
+    """The old COMPLETED wrote the box width and whole-row thickness over W and H: they come
+    back as the derived values, the rest as given, with the stage-1 file and the result."""
+    from ljbreak.record import read_record
+    (tmp_path / "COMPLETED").write_text(
+        "parameters: preset=weak size=small D=0.2 W=30 H=4.33013 rows=5 "
+        "N=150 b=1.1087 xmid=15 gap=12 t_end=30 dt=0.005\nstage1=/c/stage1-x.restart\n"
+        "result: intact=371 broken=12 broken_fraction=0.031332 sag=1.7481 released=1.88735\n")
+    rec = read_record(tmp_path)
+    assert rec.derived == {"box_width": 30.0, "layer_thickness": 4.33013, "nrows": 5.0,
+                           "N": 150.0, "b": 1.1087, "xmid": 15.0}
+    assert rec.given == {"preset": "weak", "size": "small", "D": "0.2", "gap": "12",
+                         "t_end": "30", "dt": "0.005"}
+    assert rec.stage1 == "/c/stage1-x.restart" and rec.completed
+    assert rec.result == {"intact": 371, "broken": 12, "broken_fraction": 0.031332,
+                          "sag": 1.7481, "released": 1.88735}
+    assert rec.variables()["Wb"] == 30.0 and rec.variables()["Heff"] == 4.33013
+
+
+@pytest.mark.python_only
+def test_a_record_cut_mid_line_or_damaged(tmp_path):
+    """A kill can leave half a last line: it is not an event. A damaged line is named."""
+    from ljbreak.record import RecordError, read_record
+    first = '{"event": "parameters", "given": {"W": "30"}, "derived": {"box_width": 30}}\n'
+    (tmp_path / "record.jsonl").write_text(first + '{"event": "rest", "sta')
+    rec = read_record(tmp_path)
+    assert [e["event"] for e in rec.events] == ["parameters"] and not rec.completed
+    assert rec.given == {"W": "30"} and rec.rest("1a") is None and rec.result is None
+    (tmp_path / "record.jsonl").write_text(first + "[1, 2]\n")
+    with pytest.raises(RecordError, match=r"record\.jsonl:2: not a JSON object"):
+        read_record(tmp_path)
+    assert read_record(tmp_path / "nothing").events == []
