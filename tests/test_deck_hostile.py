@@ -337,7 +337,7 @@ def test_resume_says_which_restart_and_why_not_a_later_one(tmp_path):
     rc, output = run_deck(tmp_path / "second", **{**TINY, "t_end": "8", "dump_dt": "1",
                                                   "restart_dt": "2", "resume": out})
     assert rc == 0, output[-3000:]
-    said = (f"WARNING: soil_layer.in: resume = {out}: continuing from restart.{steps[-2]}; "
+    said = (f"WARNING: soil_layer.in: resume = {out}: resuming from restart.{steps[-2]}; "
             f"skipped: restart.{steps[-1]} (cut short: no end-of-file mark)")
     assert said in output
     assert said in (tmp_path / "second" / "out" / "log.lammps").read_text()
