@@ -35,7 +35,7 @@ NOT_YET = {
     "bench/shear.py": "log", "bench/tension.py": "log", "bench/scaling.py": "log",
     "bench/fire_step.py": "log", "bench/validate.py": "line log",
     "tests/ljbreak_testlib.py": "log", "tests/test_deck_hostile.py": "line log",
-    "tests/test_faults.py": "line log", "tests/test_gpu_bad_input.py": "log",
+    "tests/test_faults.py": "line log",
     "tests/test_gpu_deck.py": "line", "tests/test_gpu_mixed.py": "log",
     "tests/test_gpu_sweep.py": "log", "tests/test_install.py": "log record",
     "tests/test_slurm.py": "line log", "tests/test_stage1.py": "line log",
