@@ -48,35 +48,11 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import report_check
-from ljbreak.deck import LOAD_LINE
-from ljbreak.logio import parse_log
-from ljbreak.potential import bond_energy, bond_force, critical_distance
+from ljbreak.lab.common import REPO, report_check
+from ljbreak.lab.pairbench import (SCENES, SIZES, STRAIN_C, VARIANTS, bond_counts, check_run, make_deck, timed_run,
+                                   write_bond_table)
 
-REPO = Path(__file__).resolve().parent.parent
 
-# Model constants (a = D = 1, LJ units).
-A = 1.0
-B = critical_distance(A)                          # 1.1086834...: inflection, critical distance
-B_STR = "1.1086834"                          # the value written into the decks
-SIGMA = 2.0 ** (-1.0 / 6.0)                  # LJ sigma with its minimum at a
-SIGMA_STR = "0.8908987181403393"
-LATTICE_RHO = "1.1547005383792515"           # hex lattice density 2/sqrt(3): spacing a = 1
-K_BOND = 72.0                                # Pi''(a) = 72 D / a^2
-STRAIN_C = (float(B_STR) - A) / A            # 0.1086834
-SKIN = 0.3
-DT = 0.005
-TEMP = 0.01
-assert B is None or abs(float(B_STR) - B) < 1e-7
-assert abs(float(SIGMA_STR) - SIGMA) < 1e-15
-
-SIZES = {
-    # name: lattice cells nx, ny (2 atoms per cell), warm-up and timed steps, thermo interval
-    "full": dict(nx=200, ny=100, warmup=100, steps=2000, thermo=1000),
-    "quick": dict(nx=100, ny=50, warmup=50, steps=500, thermo=250),
-}
-SCENES = ("intact", "fracturing")
-VARIANTS = ("ljbreak", "ljcut", "emulation", "bpm")
 LABELS = {
     "ljbreak": "lj/break",
     "ljcut": "lj/cut (reference, no breaking)",
@@ -85,145 +61,6 @@ LABELS = {
 }
 
 SHORT = {"ljbreak": "lj/break", "ljcut": "lj/cut", "emulation": "emulation", "bpm": "BPM"}
-
-
-# ---------------------------------------------------------------------------
-# Decks
-
-def lattice_block(c, atom_style, periodic_x, create_box_extra=""):
-    """Lattice, box and atoms: 2 nx ny atoms (non-periodic x: the lattice plane at
-    x = nx, which create_atoms would add to a non-periodic box, is left out)."""
-    xhi = c['nx'] if periodic_x else c['nx'] - 0.25
-    return f"""\
-units lj
-dimension 2
-atom_style {atom_style}
-lattice hex {LATTICE_RHO}
-region box block 0 {c['nx']} 0 {c['ny']} -0.5 0.5
-region atoms block 0 {xhi} 0 {c['ny']} -0.5 0.5
-create_box 1 box{create_box_extra}
-create_atoms 1 region atoms
-mass 1 1.0
-"""
-
-
-def interaction_block(variant, c):
-    """Pair/bond styles; returns (text, thermo columns, names of those columns)."""
-    if variant == "ljbreak":
-        text = """\
-pair_style lj/break
-pair_coeff 1 1 1.0 1.0
-compute pb all pair lj/break
-"""
-        return text, "c_pb[1] c_pb[2] c_pb[4]", ["intact", "broken", "formed"]
-    if variant == "ljcut":
-        text = f"""\
-pair_style lj/cut {B_STR}
-pair_coeff 1 1 1.0 {SIGMA_STR} {B_STR}
-"""
-        return text, "", []
-    if variant == "emulation":
-        text = f"""\
-bond_style table linear {c['table_n']}
-bond_coeff 1 {c['table_file']} LJBOND
-pair_style lj/cut 1.0
-pair_coeff 1 1 1.0 {SIGMA_STR} 1.0
-pair_modify shift yes
-create_bonds many all all 1 0.0 {B_STR}
-fix bb all bond/break 1 1 {B_STR}
-"""
-        return text, "bonds f_bb[2]", ["intact", "broken"]
-    if variant == "bpm":
-        text = f"""\
-comm_modify vel yes
-pair_style bpm/spring
-pair_coeff 1 1 {K_BOND} 1.0 0.0
-# as in examples/bpm: bonds first (create_bonds wants 1-2 weights 0), then the
-# weights of breakable BPM bonds without pair overlay (1-2 pairs stay in the
-# neighbor list, excluded by the special list), then the bond style
-create_bonds many all all 1 0.0 {B_STR}
-special_bonds lj 0.0 1.0 1.0 coul 1.0 1.0 1.0
-bond_style bpm/spring smooth no
-bond_coeff 1 {K_BOND} {c['bpm_strain']:.7f} 0.0
-compute nb all nbond/atom
-compute nbsum all reduce sum c_nb
-variable bpm_intact equal c_nbsum/2
-"""
-        return text, "v_bpm_intact", ["intact"]
-    raise ValueError(variant)
-
-
-def make_deck(scene, variant, c):
-    """The input deck of one run."""
-    bonded = variant in ("emulation", "bpm")
-    out = [LOAD_LINE, f"# lj/break benchmark: scene {scene}, variant {variant}"]
-    if bonded:
-        # 6 bonds per atom in the triangular lattice; with newton bond off (BPM)
-        # every bond is stored on both atoms.
-        out.append("newton on off" if variant == "bpm" else "newton on on")
-        extra = " bond/types 1 extra/bond/per/atom 6 extra/special/per/atom 8"
-    else:
-        extra = ""
-    out.append(f"boundary {'p' if scene == 'intact' else 's'} p p")
-    out.append(lattice_block(c, "bond" if bonded else "atomic", scene == "intact", extra))
-    if bonded:
-        # create_bonds needs 1-2 weights 0 (fix bond/break needs 0,1,1 for lj and coul)
-        out.append("special_bonds lj/coul 0.0 1.0 1.0")
-    out.append(f"neighbor {SKIN} bin")
-    out.append(f"timestep {DT}")
-    inter, cols, _ = interaction_block(variant, c)
-    out.append(inter)
-    out.append(f"thermo_style custom step temp pe etotal atoms {cols}".rstrip())
-    out.append("thermo_modify norm no lost error")
-    out.append(f"thermo {c['thermo']}")
-    if scene == "intact":
-        out.append(f"velocity all create {TEMP} {c['seed']} loop geom")
-    else:
-        # Set up the network (lj/break, BPM reference lengths) on the unstretched
-        # lattice, then pre-stretch it homogeneously and impose a uniform strain
-        # rate; the edge columns keep their velocity (setforce 0).
-        out.append(f"""\
-run 0 post no
-variable xc equal 0.5*(xlo+xhi)
-variable xc0 equal $(v_xc)
-change_box all x scale {c['prestrain']} remap
-variable xlo0 equal $(xlo)
-variable xhi0 equal $(xhi)
-region lreg block INF $(v_xlo0+0.75) INF INF INF INF units box
-region rreg block $(v_xhi0-0.75) INF INF INF INF INF units box
-group left region lreg
-group right region rreg
-group edges union left right
-velocity all create {TEMP} {c['seed']} loop geom
-variable vprof atom {c['rate']}*(x-v_xc0)
-velocity all set v_vprof NULL NULL sum yes units box
-velocity left set $(-{c['rate']}*(v_xc0-v_xlo0)) 0 0 units box
-velocity right set $({c['rate']}*(v_xhi0-v_xc0)) 0 0 units box
-fix hold edges setforce 0.0 0.0 0.0""")
-    out.append("fix integrate all nve")
-    out.append("fix twod all enforce2d")
-    out.append(f"run {c['warmup']}")
-    out.append("print BENCH_TIMED_RUN")
-    out.append(f"run {c['steps']}")
-    return "\n".join(out) + "\n"
-
-
-def write_bond_table(path, n, rlo, rhi):
-    """LJ bond Pi(r) = D[(a/r)^12 - 2(a/r)^6] and f = -dPi/dr, for bond_style table."""
-    lines = [
-        "# LJ bond for the lj/break benchmark: Pi(r) = D[(a/r)^12 - 2(a/r)^6], D = a = 1",
-        f"# r from {rlo} to {rhi} (beyond b = {B_STR} only for the steps until fix bond/break",
-        "# has broken the bond: it breaks at most one bond per atom and step)",
-        "",
-        "LJBOND",
-        f"N {n} EQ {A}",
-        "",
-    ]
-    for i in range(n):
-        r = rlo + (rhi - rlo) * i / (n - 1)
-        e, f = bond_energy(r, 1.0, A), bond_force(r, 1.0, A)
-        lines.append(f"{i + 1} {r:.10f} {e:.12e} {f:.12e}")
-    Path(path).write_text("\n".join(lines) + "\n")
 
 
 # ---------------------------------------------------------------------------
@@ -302,65 +139,6 @@ def run_env():
         env["LAMMPS_PLUGIN_PATH"] = str(PLUGIN_SNAPSHOT.parent)
         env["LJBREAK_PLUGIN"] = str(PLUGIN_SNAPSHOT)
     return env
-
-
-def timed_run(text):
-    """Numbers of the timed run (the last run in the log)."""
-    idx = text.rfind("BENCH_TIMED_RUN")
-    if idx < 0:
-        raise RuntimeError("the timed run did not start")
-    log = parse_log(text[idx:])
-    if not log.timings:
-        raise RuntimeError("the timed run did not end (no timing breakdown in its log)")
-    t = log.timings[0]
-    if t.steps_per_s is None:
-        raise RuntimeError("no 'Performance:' line in the timed run")
-    res = {"loop_s": t.loop, "steps": t.steps, "atoms": t.atoms, "steps_per_s": t.steps_per_s,
-           "cpu_percent": t.cpu, "mem_mb": t.memory_mb, "neigh_builds": t.neigh_builds}
-    # steps per second of CPU time: less sensitive to a busy machine than wall time
-    res["steps_per_cpu_s"] = t.steps_per_s * 100.0 / t.cpu if t.cpu else None
-    res["sections"] = {name: {"time_s": v["avg"], "percent": v["pct"]}
-                       for name, v in t.sections.items()}
-    res["pair_percent"] = res["sections"].get("Pair", {}).get("percent")
-    # thermo rows of the timed run
-    block = log.blocks[0] if log.blocks else None
-    if block is not None:
-        res["thermo_header"] = block.columns
-    res["thermo_rows"] = block.data.tolist() if block is not None else []
-    return res
-
-
-def bond_counts(variant, parsed, text):
-    """Bond numbers at the start and end of the timed run (None where n/a)."""
-    rows = parsed["thermo_rows"]
-    if not rows or variant == "ljcut":
-        return {}
-    first, last = rows[0], rows[-1]
-    h = parsed["thermo_header"]
-    out = {}
-    if variant == "ljbreak":
-        i1, i2, i4 = h.index("c_pb[1]"), h.index("c_pb[2]"), h.index("c_pb[4]")
-        out = {"formed": int(last[i4]), "intact_start": int(first[i1]),
-               "intact_end": int(last[i1]), "broken_before": int(first[i2]),
-               "broken_end": int(last[i2])}
-    elif variant == "emulation":
-        ib, ik = h.index("Bonds"), h.index("f_bb[2]")
-        m = re.search(r"(?:Created|Added) (\d+) bonds", text)
-        out = {"formed": int(m.group(1)) if m else None, "intact_start": int(first[ib]),
-               "intact_end": int(last[ib]), "broken_before": int(first[ik]),
-               "broken_end": int(last[ik])}
-    elif variant == "bpm":
-        ii = h.index("v_bpm_intact")
-        m = re.search(r"(?:Created|Added) (\d+) bonds", text)
-        formed = int(m.group(1)) if m else None
-        out = {"formed": formed, "intact_start": int(round(first[ii])),
-               "intact_end": int(round(last[ii]))}
-        if formed is not None:
-            out["broken_before"] = formed - out["intact_start"]
-            out["broken_end"] = formed - out["intact_end"]
-    if "broken_end" in out and "broken_before" in out:
-        out["broken_timed"] = out["broken_end"] - out["broken_before"]
-    return out
 
 
 def run_one(lmp, deck_path, log_path, cpu, timeout):
@@ -547,29 +325,7 @@ def print_table(res):
     print(markdown_build(res))
 
 
-# ---------------------------------------------------------------------------
-
-def check_run(scene, variant, rec, c):
-    """Sanity checks of one run: atoms, bond network, breaking. Returns problems."""
-    probs = []
-    natoms = 2 * c["nx"] * c["ny"]
-    if rec["atoms"] != natoms:
-        probs.append(f"{rec['atoms']} atoms, expected {natoms}")
-    b = rec.get("bonds", {})
-    expected_formed = 3 * natoms if scene == "intact" else 3 * natoms - 4 * c["ny"]
-    if variant in ("ljbreak", "emulation", "bpm"):
-        if b.get("formed") != expected_formed:
-            probs.append(f"{b.get('formed')} bonds formed, expected {expected_formed}")
-        if scene == "intact" and b.get("broken_end") not in (0, None):
-            probs.append(f"{b.get('broken_end')} bonds broke in the intact lattice")
-        if (scene == "fracturing" and variant != "bpm"
-                and (b.get("broken_timed") or 0) < 0.01 * expected_formed):
-            probs.append(f"only {b.get('broken_timed')} bonds broke during the timed run "
-                         "(expected a fracture)")
-    return probs
-
-
-def main(argv=None):
+def parse_args(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="smoke test: 10,000 atoms, 50 + 500 steps")
@@ -590,30 +346,148 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=900, help="per run, seconds")
     ap.add_argument("--combine", nargs="+", metavar="JSON",
                     help="only combine results-*.json files into --out/results.{md,json}")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def subset(text, known, what):
+    """The comma-separated names of ``text``, each one of ``known`` (else exit)."""
+    names = [n for n in text.split(",") if n]
+    for n in names:
+        if n not in known:
+            sys.exit(f"unknown {what} {n}")
+    return names
+
+
+def deck_config(args):
+    """The decks' settings (:func:`ljbreak.lab.pairbench.make_deck`) of a command line."""
+    c = dict(SIZES["quick" if args.quick else "full"])
+    c.update(seed=args.seed, prestrain=args.prestrain or (1.06 if args.quick else 1.05), rate=args.rate,
+             table_n=4000, bpm_strain=args.bpm_strain)
+    return c
+
+
+def snapshot_plugin(work, meta):
+    """Copy the plugin library that every run of this call loads: a rebuild during the call
+    (by someone else) cannot then mix two builds in one comparison."""
+    global PLUGIN_SNAPSHOT
+    src = plugin_file()
+    if src is None:
+        return
+    snapdir = work / "plugin"
+    snapdir.mkdir(exist_ok=True)
+    PLUGIN_SNAPSHOT = (snapdir / "ljbreakplugin.so").resolve()
+    shutil.copy2(src, PLUGIN_SNAPSHOT)
+    meta["plugin_used"] = dict(file_state(PLUGIN_SNAPSHOT), copied_from=str(src))
+
+
+def run_meta(args, flavor, version, c):
+    size = "quick" if args.quick else "full"
+    return {
+        "flavor": flavor, "lammps_version": version, "lmp": args.lmp,
+        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "host": socket.gethostname(), "cpus": os.cpu_count(), "platform": platform.platform(),
+        "size": size, "repeats": args.repeats, "cpu": args.cpu, "config": c,
+        "loadavg_start": " ".join(f"{x:.2f}" for x in os.getloadavg()),
+        "tagint_bytes": tagint_size(), "maxbond": 16,
+        "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
+        "git": git_state(),
+        "plugin_start": file_state(plugin_file()),
+    }
+
+
+def measure(args, deck, log, scene, variant, c):
+    """One timed run: its record and the problems :func:`check_run` finds in it."""
+    text, wall = run_one(args.lmp, deck, log, args.cpu, args.timeout)
+    rec = timed_run(text)
+    rec.update(wall_s=wall, bonds=bond_counts(variant, rec, text), log=str(log))
+    probs = check_run(scene, variant, rec, c)
+    rec.pop("thermo_rows", None)
+    return rec, probs
+
+
+def run_all(args, decks, scenes, variants, c, work):
+    """Every repeat of every scene and variant, interleaved in a rotating order.
+
+    Returns the runs by (scene, variant), the failures as text, and the (scene, variant)
+    pairs that failed (not retried)."""
+    runs = {(s, v): [] for s in scenes for v in variants}
+    failures, failed = [], set()
+    n_total, n_done = args.repeats * len(scenes) * len(variants), 0
+    for rep in range(args.repeats):
+        for si, s in enumerate(scenes):
+            k = (rep + si) % len(variants)
+            for v in variants[k:] + variants[:k]:          # rotate: ABCD, BCDA, ...
+                n_done += 1
+                if (s, v) in failed:
+                    continue
+                try:
+                    rec, probs = measure(args, decks[s, v], work / f"{s}-{v}-r{rep}.log", s, v, c)
+                except (RuntimeError, subprocess.TimeoutExpired, OSError) as exc:
+                    print(f"[bench] FAILED {s}/{v} repeat {rep}: {exc}", flush=True)
+                    failures.append(f"{s}/{v} repeat {rep}: {exc}")
+                    failed.add((s, v))       # do not retry a variant that fails
+                    continue
+                rec["repeat"] = rep
+                failures += [m for m in (f"{s}/{v} repeat {rep}: {p}" for p in probs) if m not in failures]
+                runs[s, v].append(rec)
+                print_run(f"{n_done}/{n_total} {s:10s} {v:9s} r{rep}", rec, probs)
+    return runs, failures, failed
+
+
+def print_run(head, rec, probs):
+    bb = rec["bonds"]
+    extra = f", broken in timed run {bb.get('broken_timed')}" if "broken_timed" in bb else ""
+    print(f"[bench] {head}: {rec['steps_per_s']:8.1f} steps/s, CPU {fmt(rec['cpu_percent'], '.0f')} %, "
+          f"Pair {fmt(rec['pair_percent'], '.1f')} %, {fmt(rec['mem_mb'], '.2f')} MB{extra}"
+          + (f"  CHECK: {'; '.join(probs)}" if probs else ""), flush=True)
+
+
+def scene_ratios(summ, runs, s):
+    """The RATIOS of a scene's summaries: of the medians, paired, and per CPU second."""
+    ratios = {}
+    for key, num, den, goal in RATIOS:
+        if num not in summ or den not in summ:
+            continue
+        ratios[key] = {"of_medians": summ[num]["steps_per_s"]["median"] / summ[den]["steps_per_s"]["median"],
+                       "paired": paired_ratio(runs[s, num], runs[s, den]), "goal": goal}
+        if summ[num]["steps_per_cpu_s"] and summ[den]["steps_per_cpu_s"]:
+            ratios[key]["per_cpu_s"] = {
+                "of_medians": summ[num]["steps_per_cpu_s"]["median"] / summ[den]["steps_per_cpu_s"]["median"],
+                "paired": paired_ratio(runs[s, num], runs[s, den], "steps_per_cpu_s"),
+            }
+    return ratios
+
+
+def results(meta, runs, failures, failed, scenes, variants, skipped):
+    res = {"meta": meta, "scenes": {}, "failures": failures, "runs": {}}
+    for s in scenes:
+        summ = {v: summarize(runs[s, v]) for v in variants if runs[s, v]}
+        sk = dict(skipped, **{v: "failed (see Failures)" for v in variants if (s, v) in failed and not runs[s, v]})
+        res["scenes"][s] = {"summary": summ, "ratios": scene_ratios(summ, runs, s), "skipped": sk}
+        res["runs"][s] = {v: runs[s, v] for v in variants}
+    return res
+
+
+def note_rebuild(meta):
+    meta["loadavg_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    meta["plugin_end"] = file_state(plugin_file())
+    if meta["plugin_start"] != meta["plugin_end"]:
+        meta["notes"] = meta.get("notes", []) + [
+            f"{meta['plugin_start']['path'] if meta['plugin_start'] else 'the plugin'} was rebuilt "
+            "during this call; every run used the snapshot taken at the start "
+            f"(sha256 {(meta.get('plugin_used') or {}).get('sha256')})"]
+
+
+def main(argv=None):
+    args = parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-
     if args.combine:
         return combine(args.combine, out)
 
     flavor = os.environ.get("LJBREAK_FLAVOR", "unknown")
-    size = "quick" if args.quick else "full"
-    c = dict(SIZES[size])
-    c["seed"] = args.seed
-    c["prestrain"] = args.prestrain or (1.06 if args.quick else 1.05)
-    c["rate"] = args.rate
-    c["table_n"] = 4000
-    c["bpm_strain"] = args.bpm_strain
-    scenes = [s for s in args.scenes.split(",") if s]
-    variants = [v for v in args.variants.split(",") if v]
-    for s in scenes:
-        if s not in SCENES:
-            sys.exit(f"unknown scene {s}")
-    for v in variants:
-        if v not in VARIANTS:
-            sys.exit(f"unknown variant {v}")
-
+    c = deck_config(args)
+    scenes, variants = subset(args.scenes, SCENES, "scene"), subset(args.variants, VARIANTS, "variant")
     version, has_bpm = lmp_info(args.lmp)
     skipped = {}
     if "bpm" in variants and not has_bpm:
@@ -627,134 +501,48 @@ def main(argv=None):
     decks = {}
     for s in scenes:
         for v in variants:
-            p = work / f"{s}-{v}.in"
-            p.write_text(make_deck(s, v, c))
-            decks[s, v] = p
-
-    tsize = tagint_size()
-    maxbond = 16
-    meta = {
-        "flavor": flavor, "lammps_version": version, "lmp": args.lmp,
-        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-        "host": socket.gethostname(), "cpus": os.cpu_count(), "platform": platform.platform(),
-        "size": size, "repeats": args.repeats, "cpu": args.cpu, "config": c,
-        "loadavg_start": " ".join(f"{x:.2f}" for x in os.getloadavg()),
-        "tagint_bytes": tsize, "maxbond": maxbond,
-        "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
-        "git": git_state(),
-        "plugin_start": file_state(plugin_file()),
-    }
-    # Snapshot the plugin library: a rebuild during the call (by someone else) cannot then
-    # mix two builds in one comparison.
-    global PLUGIN_SNAPSHOT
-    src = plugin_file()
-    if src is not None:
-        snapdir = work / "plugin"
-        snapdir.mkdir(exist_ok=True)
-        PLUGIN_SNAPSHOT = (snapdir / "ljbreakplugin.so").resolve()
-        shutil.copy2(src, PLUGIN_SNAPSHOT)
-        meta["plugin_used"] = file_state(PLUGIN_SNAPSHOT)
-        meta["plugin_used"]["copied_from"] = str(src)
-    print(f"[bench] {flavor}: LAMMPS {version}, {size}, {args.repeats} repeats, "
+            decks[s, v] = work / f"{s}-{v}.in"
+            decks[s, v].write_text(make_deck(s, v, c))
+    meta = run_meta(args, flavor, version, c)
+    snapshot_plugin(work, meta)
+    print(f"[bench] {flavor}: LAMMPS {version}, {meta['size']}, {args.repeats} repeats, "
           f"scenes {scenes}, variants {variants}" + (f"; skipped {skipped}" if skipped else ""),
           flush=True)
 
-    runs = {(s, v): [] for s in scenes for v in variants}
-    failures = []
-    failed = set()
-    n_total = args.repeats * len(scenes) * len(variants)
-    n_done = 0
-    for rep in range(args.repeats):
-        for si, s in enumerate(scenes):
-            k = (rep + si) % len(variants)
-            order = variants[k:] + variants[:k]          # rotate: ABCD, BCDA, ...
-            for v in order:
-                n_done += 1
-                if (s, v) in failed:
-                    continue
-                log = work / f"{s}-{v}-r{rep}.log"
-                try:
-                    text, wall = run_one(args.lmp, decks[s, v], log, args.cpu, args.timeout)
-                    rec = timed_run(text)
-                except (RuntimeError, subprocess.TimeoutExpired, OSError) as exc:
-                    msg = f"{s}/{v} repeat {rep}: {exc}"
-                    print(f"[bench] FAILED {msg}", flush=True)
-                    failures.append(msg)
-                    failed.add((s, v))       # do not retry a variant that fails
-                    continue
-                rec["repeat"] = rep
-                rec["wall_s"] = wall
-                rec["bonds"] = bond_counts(v, rec, text)
-                rec["log"] = str(log)
-                probs = check_run(s, v, rec, c)
-                for p in probs:
-                    msg = f"{s}/{v} repeat {rep}: {p}"
-                    if msg not in failures:
-                        failures.append(msg)
-                rec.pop("thermo_rows", None)
-                runs[s, v].append(rec)
-                bb = rec["bonds"]
-                extra = (f", broken in timed run {bb.get('broken_timed')}"
-                         if "broken_timed" in bb else "")
-                print(f"[bench] {n_done}/{n_total} {s:10s} {v:9s} r{rep}: "
-                      f"{rec['steps_per_s']:8.1f} steps/s, CPU {fmt(rec['cpu_percent'], '.0f')} %, "
-                      f"Pair {fmt(rec['pair_percent'], '.1f')} %, "
-                      f"{fmt(rec['mem_mb'], '.2f')} MB{extra}"
-                      + (f"  CHECK: {'; '.join(probs)}" if probs else ""), flush=True)
-
-    meta["loadavg_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    meta["plugin_end"] = file_state(plugin_file())
-    if meta["plugin_start"] != meta["plugin_end"]:
-        meta["notes"] = meta.get("notes", []) + [
-            f"{meta['plugin_start']['path'] if meta['plugin_start'] else 'the plugin'} was rebuilt "
-            "during this call; every run used the snapshot taken at the start "
-            f"(sha256 {(meta.get('plugin_used') or {}).get('sha256')})"]
-    res = {"meta": meta, "scenes": {}, "failures": failures, "runs": {}}
-    for s in scenes:
-        summ = {v: summarize(runs[s, v]) for v in variants if runs[s, v]}
-        ratios = {}
-        for key, num, den, goal in RATIOS:
-            if num in summ and den in summ:
-                ratios[key] = {
-                    "of_medians": summ[num]["steps_per_s"]["median"]
-                    / summ[den]["steps_per_s"]["median"],
-                    "paired": paired_ratio(runs[s, num], runs[s, den]),
-                    "goal": goal,
-                }
-                if summ[num]["steps_per_cpu_s"] and summ[den]["steps_per_cpu_s"]:
-                    ratios[key]["per_cpu_s"] = {
-                        "of_medians": summ[num]["steps_per_cpu_s"]["median"]
-                        / summ[den]["steps_per_cpu_s"]["median"],
-                        "paired": paired_ratio(runs[s, num], runs[s, den], "steps_per_cpu_s"),
-                    }
-        sk = dict(skipped)
-        for v in variants:
-            if (s, v) in failed and not runs[s, v]:
-                sk[v] = "failed (see Failures)"
-        res["scenes"][s] = {"summary": summ, "ratios": ratios, "skipped": sk}
-        res["runs"][s] = {v: runs[s, v] for v in variants}
+    runs, failures, failed = run_all(args, decks, scenes, variants, c, work)
+    note_rebuild(meta)
+    res = results(meta, runs, failures, failed, scenes, variants, skipped)
     (out / f"results-{flavor}.json").write_text(json.dumps(res, indent=1))
     md = f"# lj/break benchmark: {flavor}\n\n" + markdown_build(res) + "\n"
     (out / f"results-{flavor}.md").write_text(md)
     print_table(res)
     print(f"[bench] wrote {out / f'results-{flavor}.json'} and {out / f'results-{flavor}.md'}")
-    return report_check(out, "bench_pair", expected_ranges(res), failures, name=f"check-{flavor}.json")
+    values, smoke = expected_ranges(res, c)
+    return report_check(out, "bench_pair", values, failures, name=f"check-{flavor}.json", smoke=smoke)
 
 
-def expected_ranges(res):
-    """The numbers of a run and the ranges they must lie in (:func:`benchlib.report_check`):
-    every variant ran at a finite positive speed and memory, and the paired ratios are within
-    a factor 100 of one (the emulation is 8 times slower while bonds break on a quiet machine,
-    and one repeat on a busy one moves a ratio by more; a wrong network or a runaway
-    neighbour list is far outside)."""
-    values = {}
+def expected_ranges(res, c):
+    """The numbers of a run that are checked (:func:`ljbreak.lab.common.report_check`), and
+    those only reported (its ``smoke``).
+
+    Checked, exactly: each variant's atoms (2 nx ny) and, where it has a network, the bonds
+    it formed (3 per atom less the cut edges' for the fracturing scene). Speeds, memory and
+    their ratios depend on the machine and its load, so no bound on them is derived: they
+    are a smoke run, which must only give finite numbers."""
+    values, smoke = {}, {}
+    natoms = 2 * c["nx"] * c["ny"]
     for s, scene in res["scenes"].items():
+        formed = 3 * natoms if s == "intact" else 3 * natoms - 4 * c["ny"]
         for v, summ in scene["summary"].items():
-            values[f"{s}/{v} steps/s"] = (summ["steps_per_s"]["median"], 1e-3, 1e9)
-            values[f"{s}/{v} MB per rank"] = (summ["mem_mb"], 1e-3, 1e5)
+            values[f"{s}/{v} atoms"] = (summ["atoms"], natoms, natoms)
+            counts = set(summ.get("bonds", {}).get("formed", ()))
+            if counts:
+                values[f"{s}/{v} bonds formed"] = (counts.pop() if len(counts) == 1 else None, formed, formed)
+            smoke[f"{s}/{v} steps/s"] = summ["steps_per_s"]["median"]
+            smoke[f"{s}/{v} MB per rank"] = summ["mem_mb"]
         for key, ratio in scene["ratios"].items():
-            values[f"{s}: {key}"] = ((ratio["paired"] or {}).get("median"), 0.01, 100.0)
-    return values
+            smoke[f"{s}: {key}"] = (ratio["paired"] or {}).get("median")
+    return values, smoke
 
 
 def combine(paths, out):

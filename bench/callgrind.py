@@ -24,9 +24,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import bench_pair  # noqa: E402  (the decks of the wall-clock benchmark)
-from benchlib import report_check  # noqa: E402
+from ljbreak.lab import pairbench  # the decks of the wall-clock benchmark
+from ljbreak.lab.common import REPO, report_check
 
 VARIANTS = ("ljbreak", "ljcut", "emulation")
 
@@ -58,7 +57,7 @@ def count(outfile):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--steps", type=int, default=200)
-    ap.add_argument("--out", default=str(bench_pair.REPO / "build" / "callgrind"))
+    ap.add_argument("--out", default=str(REPO / "build" / "callgrind"))
     ap.add_argument("--quick", action="store_true", help="10,000 atoms, 20 steps")
     args = ap.parse_args(argv)
     variants = VARIANTS[:2] if args.quick else VARIANTS
@@ -66,15 +65,15 @@ def main(argv=None):
         args.steps = 20
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    c = dict(bench_pair.SIZES["quick" if args.quick else "full"], warmup=0, steps=args.steps, seed=4928459,
+    c = dict(pairbench.SIZES["quick" if args.quick else "full"], warmup=0, steps=args.steps, seed=4928459,
              table_n=4000)
     c["table_file"] = str((out / "ljbond.table").resolve())
-    bench_pair.write_bond_table(c["table_file"], 2001, 0.75, 1.5)
+    pairbench.write_bond_table(c["table_file"], 2001, 0.75, 1.5)
     flavor = os.environ.get("LJBREAK_FLAVOR", "unknown")
     rows = {}
     for v in variants:
         deck = out / f"intact-{v}.in"
-        deck.write_text(bench_pair.make_deck("intact", v, c))
+        deck.write_text(pairbench.make_deck("intact", v, c))
         cg = out / f"callgrind-{flavor}-{v}.out"
         subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg}", lmp_binary(), "-in",
                         deck.name, "-log", "none", "-screen", "none", "-nocite"],

@@ -57,9 +57,11 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, LOAD_LINE, REPO, fmt_spread as fmt, med, parse_runs, report_check, run_lmp
+from ljbreak.deck import LOAD_LINE
+from ljbreak.lab.common import REPO, fmt_spread as fmt, med, parse_runs, report_check, run_deck, run_lmp
+from ljbreak.logio import dangerous_builds, parse_log
+from ljbreak.potential import B_OVER_A
 
-B = (13.0 / 7.0) ** (1.0 / 6.0)
 T_REMOVE, T_BEAM = 20.0, 25.0
 DT_DEFAULT = 0.005
 DT_REF = DT_DEFAULT / 16
@@ -148,9 +150,9 @@ def run_setting(work, name, s, seed, restart, timeout):
         r["fbroken"] = float(m.group(3)) / float(m.group(4))
     if re.search(r"^[ \t]*\d+[ \t].*\b(nan|inf)\b", text, re.I | re.M) or re.search(r"sag=(nan|inf|-nan)", text, re.I):
         r["nan"] = True
-    m = re.findall(r"Dangerous builds = (\d+)", text)
-    r["dangerous"] = sum(int(x) for x in m) if m else None
-    err = re.findall(r"^ERROR.*$", text + "\n" + out, re.M)
+    dangerous = dangerous_builds(text)
+    r["dangerous"] = sum(dangerous) if dangerous else None
+    err = parse_log(text).errors + parse_log(out).errors
     r["error"] = err[0][:160] if err else (None if rc == 0 else f"rc={rc}")
     runs = parse_runs(text)
     if runs and rc == 0:
@@ -176,10 +178,9 @@ def deck_dt_messages(work, ratios):
         d = work / f"deckdt-{r}"
         shutil.rmtree(d, ignore_errors=True)
         d.mkdir(parents=True)
-        rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d / "o"), "-var", "cache",
-                                 str(d / "nocache"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
-                                 "-var", "stage", "2", "-var", "dt", f"{dt:.6g}"],
-                                d / "log.txt", timeout=60)
+        run = run_deck(dict(outdir=d / "o", cache=d / "nocache", size=SIZE, D=D_BOND, stage=2, dt=f"{dt:.6g}"),
+                       d / "log.txt", timeout=60)
+        rc, out = run.rc, run.out
         text = (d / "log.txt").read_text() if (d / "log.txt").exists() else ""
         # the folder names hold "dt" too: judge the message without them
         msgs = [l.strip().replace(str(d), "DIR") for l in (text + out).splitlines()]
@@ -189,32 +190,29 @@ def deck_dt_messages(work, ratios):
     return res
 
 
-def deck_run(work, name, extra, timeout=300):
+def deck_run(work, name, timeout=300, **extra):
     """One full deck run into a fresh cache (so that its stage 1 is computed, and timed)."""
     d = work / f"deck-{name}"
     shutil.rmtree(d, ignore_errors=True)
     shutil.rmtree(work / f"cache-{name}", ignore_errors=True)
-    rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d), "-var", "cache",
-                             str(work / f"cache-{name}"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
-                             "-var", "dump_bonds", "no", "-var", "restart_dt", "0"] + extra,
-                            "none", timeout=timeout)
+    run = run_deck(dict(outdir=d, cache=work / f"cache-{name}", size=SIZE, D=D_BOND, dump_bonds="no",
+                        restart_dt=0, **extra), "none", timeout=timeout)
     log = d / "log.lammps"
     text = log.read_text() if log.exists() else ""
-    r = dict(name=name, extra=extra, rc=rc, wall=wall)
-    # stage 1 = the runs between the deck's "computing" and "written" lines (1a, 1b at dt_stack)
-    m = re.search(r"^soil_layer: stage 1: computing.*?^soil_layer: stage 1 written", text, re.M | re.S)
-    stage1 = parse_runs(m.group(0)) if m else []
-    if rc == 0 and stage1:
+    record = run.record
+    r = dict(name=name, extra=extra, rc=run.rc, wall=run.wall)
+    if run.rc == 0 and record.stage1_computed:
+        stage1 = parse_runs(text)[:2]       # the run computed stage 1 first: 1a, 1b at dt_stack
         r["stage1_loop"] = sum(x["loop"] for x in stage1)
         r["stage1_steps"] = sum(x["steps"] for x in stage1)
-    tail = text.split("t = 0 network", 1)[-1]
-    rows = re.findall(r"^[ \t]*(\d+)[ \t]+(25(?:\.0*)?)[ \t]+\S+[ \t]+\S+[ \t]+\S+[ \t]+\S+[ \t]+(\S+)", tail, re.M)
-    r["sag_beam"] = float(rows[0][2]) if rows else None
-    m = re.search(r"^soil_layer: t_end = .*broken fraction = ([0-9.eE+-]+), sag = ([0-9.eE+-]+),", text, re.M)
-    if m:
-        r["fbroken"] = float(m.group(1))
-    m = re.search(r"^soil_layer: stage 1b at rest at t_stack = ([0-9.eE+-]+):", text, re.M)
-    r["t_stack"] = float(m.group(1)) if m else None
+    # the midspan sag at t = 25, in the stage-2 thermo that has it (after the removal at 20)
+    sag = [row[block.columns.index("v_sag")] for block in parse_log(text).blocks if "v_sag" in block.columns
+           for row in block.data.tolist() if abs(row[block.columns.index("Time")] - 25) < 1e-9]
+    r["sag_beam"] = sag[0] if sag else None
+    if record.result:
+        r["fbroken"] = record.result["broken_fraction"]
+    rest = record.rest("1b")
+    r["t_stack"] = rest["t"] if rest else None
     return r, d
 
 
@@ -237,7 +235,7 @@ def main():
     t_start = time.time()
 
     print(f"cost_error: reference deck run ({SIZE}, D = {D_BOND}, dt 0.005) ...", flush=True)
-    ref, refdir = deck_run(work, "shipped", [])
+    ref, refdir = deck_run(work, "shipped")
     if ref["rc"] != 0:
         sys.exit(f"deck run failed: {ref}")
     restart = refdir / "t_remove.restart"
@@ -289,7 +287,7 @@ def main():
         ok = [r for r in rs if r["rc"] == 0 and not r.get("nan") and r.get("fbroken") is not None]
         row = dict(setting=name, group=s["group"], dt=s["dt"], dt_T0=s["dt"] / T0,
                    skin=s["skin"], every=s["every"], check=s["check"],
-                   cutoff=s["cutoff"] or B, n_ok=len(ok), n=len(rs),
+                   cutoff=s["cutoff"] or B_OVER_A, n_ok=len(ok), n=len(rs),
                    errors=sorted({r["error"] for r in rs if r.get("error")}),
                    nan=any(r.get("nan") for r in rs),
                    dangerous=max([r["dangerous"] or 0 for r in ok], default=None))
@@ -323,15 +321,15 @@ def main():
 
     print("cost_error: stage-1 strategy (full deck runs) ...", flush=True)
     stage1 = [dict(ref, name="ke_rest=1e-12,stack_factor=10 (shipped)")]
-    s1list = [("ke_rest=1e-6", ["-var", "ke_rest", "1e-6"])]
+    s1list = [("ke_rest=1e-6", dict(ke_rest="1e-6"))]
     if not a.quick:
-        s1list[:0] = [("ke_rest=1e-9", ["-var", "ke_rest", "1e-9"])]
-        s1list.append(("stack_factor=3", ["-var", "stack_factor", "3"]))
+        s1list[:0] = [("ke_rest=1e-9", dict(ke_rest="1e-9"))]
+        s1list.append(("stack_factor=3", dict(stack_factor=3)))
     if not few:
-        s1list.insert(1, ("ke_rest=1e-10", ["-var", "ke_rest", "1e-10"]))
-        s1list.append(("stack_factor=1", ["-var", "stack_factor", "1"]))
+        s1list.insert(1, ("ke_rest=1e-10", dict(ke_rest="1e-10")))
+        s1list.append(("stack_factor=1", dict(stack_factor=1)))
     for name, extra in s1list:
-        r, d = deck_run(work, name.replace("=", ""), extra)
+        r, d = deck_run(work, name.replace("=", ""), **extra)
         r["name"] = name
         stage1.append(r)
         shutil.rmtree(d, ignore_errors=True)

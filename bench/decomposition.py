@@ -42,10 +42,11 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, LOAD_LINE, REPO, mpirun_prefix, report_check
+from ljbreak.deck import LOAD_LINE
+from ljbreak.lab.common import REPO, report_check, run_error
+from ljbreak.lab.scaling import B, SKIN, model, run_case, run_deck_case
 from ljbreak.logio import timings
-from ljbreak.mpirun import MPICH_YIELD
-from scaling import B, SKIN, model, run_case
+from ljbreak.mpirun import MPICH_YIELD, mpirun_prefix
 
 DELTA = B + SKIN
 PIT = 52.0           # default pit, g (t_end - t_remove)^2 / 2 + 2 a
@@ -109,20 +110,19 @@ def lmp_case(work, tag, P, restart, grid="slab", prep="", after="", D=1.0):
     blocks, bal, pgrid = parse(text)
     res = dict(tag=tag, P=P, rc=rc, wall=round(wall, 1), blocks=blocks, balance=bal, grid=pgrid)
     if rc != 0:
-        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+        res["error"] = run_error(text, out)
         log(f"{tag}: rc {rc}: {res['error']}")
     return res
 
 
-def deck_run(work, tag, cache, n, extra, timeout=1200):
+def deck_run(work, tag, cache, n, timeout=1200, **extra):
     """inputs/soil_layer.in on n ranks; returns its outdir and the stage-1 restart it used."""
     o = work / tag / "o"
-    rc, out, wall, d = run_case(work, tag, n, ["-nocite", "-in", str(DECK), "-var", "outdir", str(o),
-                                               "-var", "cache", str(cache)] + extra, timeout)
-    if rc != 0:
-        sys.exit(f"decomposition: {tag} failed: {out[-500:]}")
-    log(f"{tag} done ({wall:.0f} s)")
-    return o, re.search(r"^stage1=(.*)$", (o / "COMPLETED").read_text(), re.M)[1]
+    run, _ = run_deck_case(work, tag, n, dict(outdir=o, cache=cache, **extra), timeout)
+    if run.rc != 0:
+        sys.exit(f"decomposition: {tag} failed: {run.out[-500:]}")
+    log(f"{tag} done ({run.wall:.0f} s)")
+    return o, run.record.stage1
 
 
 def ratio(b, key):
@@ -200,10 +200,8 @@ def main():
         os.environ.update(MPICH_YIELD)           # 64 ranks on 2 cores: MPICH must yield
     t0 = time.time()
     widths = [200] if a.quick else [200, a.wide]
-    s1 = {W: deck_run(work, f"stage1-W{W}", cache, 1, ["-var", "stage", "1", "-var", "W", str(W)])[1]
-          for W in widths}
-    frac = deck_run(work, "weak", cache, 2, ["-var", "stage", "2", "-var", "preset", "weak",
-                                             "-var", "dump_bonds", "no"])[0]
+    s1 = {W: deck_run(work, f"stage1-W{W}", cache, 1, stage=1, W=W)[1] for W in widths}
+    frac = deck_run(work, "weak", cache, 2, stage=2, preset="weak", dump_bonds="no")[0]
     S = []
     for W in widths:
         S += settled(work, s1[W], W, [2, 16] if a.quick else

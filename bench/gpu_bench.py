@@ -40,11 +40,10 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_pair import LOAD_LINE, bond_counts, check_run, make_deck, timed_run  # noqa: E402
-from ljbreak.logio import timings  # noqa: E402
-from benchlib import REPO, fmt_spread as text, med as spread, report_check  # noqa: E402
-from ljbreak.mpirun import mpirun_prefix  # noqa: E402
+from ljbreak.lab.common import REPO, fmt_spread as text, med as spread, report_check
+from ljbreak.lab.pairbench import LOAD_LINE, bond_counts, check_run, make_deck, timed_run
+from ljbreak.logio import timings
+from ljbreak.mpirun import mpirun_prefix
 
 GPU_ARGS = ["-sf", "gpu", "-pk", "gpu", "1", "neigh", "no"]
 VARIANTS = ("ljbreak-gpu", "ljcut-gpu", "ljbreak-cpu")

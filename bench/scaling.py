@@ -27,26 +27,18 @@ Writes DIR/scaling.json, DIR/scaling.md, DIR/scaling_model.png (default build/sc
 
 import argparse
 import json
-import math
 import os
-import re
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from benchlib import (DECK, LOAD_LINE, REPO, SECTIONS, fmt_spread as fmt, med, mpirun_prefix,
-                      parse_runs, report_check, run_lmp)
+from ljbreak.deck import LOAD_LINE
+from ljbreak.lab.common import REPO, SECTIONS, fmt_spread as fmt, med, parse_runs, report_check, run_error
+from ljbreak.lab.scaling import ALPHA, BETA, SKIN, model, run_case, run_deck_case
+from ljbreak.mpirun import mpirun_prefix
 
-B = (13.0 / 7.0) ** (1.0 / 6.0)
-SKIN = 0.3
-RHO = 2.0 / math.sqrt(3.0)           # atoms per a^2, triangular packing
-
-
-def ghost_count(text):
-    m = re.findall(r"Nghost:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", text)
-    return [float(x[0]) for x in m]
 
 
 LATTICE = """{load}
@@ -84,26 +76,16 @@ run {nsteps}
 """
 
 
-def run_case(work, tag, n, args, timeout):
-    d = work / tag
-    shutil.rmtree(d, ignore_errors=True)
-    d.mkdir(parents=True)
-    rc, out, wall = run_lmp(args, d / "log.lammps", timeout, cwd=d, nprocs=n)
-    return rc, out, wall, d
-
-
-def deck_case(work, tag, n, cache, timeout, extra=()):
+def deck_case(work, tag, n, cache, timeout, **extra):
     outdir = work / tag / "o"
-    rc, out, wall, d = run_case(work, tag, n, ["-in", str(DECK), "-var", "outdir", str(outdir),
-                                               "-var", "cache", str(cache), "-var", "stage", "2",
-                                               "-var", "dump_bonds", "no", "-var", "restart_dt", "0"]
-                                + list(extra), timeout)
+    run, d = run_deck_case(work, tag, n, dict(outdir=outdir, cache=cache, stage=2, dump_bonds="no", restart_dt=0,
+                                              **extra), timeout)
     log = outdir / "log.lammps"
     text = log.read_text() if log.exists() else ""
     runs = parse_runs(text)
-    res = dict(tag=tag, ranks=n, rc=rc, wall=wall, runs=runs[-2:], ghosts=ghost_count(text)[-2:])
-    if rc != 0:
-        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+    res = dict(tag=tag, ranks=n, rc=run.rc, wall=run.wall, runs=runs[-2:], ghosts=[r["ghosts"] for r in runs[-2:]])
+    if run.rc != 0:
+        res["error"] = run_error(text, run.out)
     shutil.rmtree(d, ignore_errors=True)
     return res
 
@@ -116,9 +98,10 @@ def lattice_case(work, tag, n, nx, ny, nsteps, timeout):
     rc, out, wall, d = run_case(work, tag, n, ["-in", str(work / f"{tag}.in")], timeout)
     text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
     runs = parse_runs(text)
-    res = dict(tag=tag, ranks=n, nx=nx, ny=ny, rc=rc, wall=wall, runs=runs[-1:], ghosts=ghost_count(text)[-1:])
+    res = dict(tag=tag, ranks=n, nx=nx, ny=ny, rc=rc, wall=wall, runs=runs[-1:],
+               ghosts=[r["ghosts"] for r in runs[-1:]])
     if rc != 0:
-        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+        res["error"] = run_error(text, out)
     shutil.rmtree(d, ignore_errors=True)
     return res
 
@@ -140,46 +123,6 @@ def summarize(cases, which):
         s["ns_atom_step"] = s["loop"]["median"] * 1e9 * n / (s["steps"] * s["atoms"])  # core-ns
         out[n] = s
     return out
-
-
-# ------------------------------------------------------------------ model
-ALPHA = 2e-6        # s, latency per message
-BETA = 10e9         # bytes/s
-
-
-def model(N, W, H, P, t_a, rc=B, skin=SKIN, grid="best", fwd_bytes=24, rev_bytes=24,
-          neigh_every=10):
-    """Time per step on P ranks; returns dict(eff, t_comp, t_comm, px, py, halo)."""
-    delta = rc + skin
-    best = None
-    pys = [1] if grid == "slab" else [py for py in range(1, P + 1) if P % py == 0]
-    for py in pys:
-        px = P // py
-        w, h = W / px, H / py
-        if w < delta or h < delta:           # a subdomain thinner than the ghost cutoff:
-            hops = math.ceil(delta / min(w, h))   # LAMMPS needs multi-hop comm (cutoff > sub-domain)
-        else:
-            hops = 1
-        # ghost atoms per rank: left/right faces of height h (px > 1 or periodic x:
-        # always, x is periodic), top/bottom faces only inside the layer (py > 1),
-        # corners for 2D grids
-        faces_y = 2 if py > 2 else (1 if py == 2 else 0)
-        ghosts = RHO * delta * (2 * h + faces_y * w) + (faces_y * 2 * RHO * delta * delta if py > 1 else 0)
-        nmsg = (2 + 2 * (faces_y > 0)) * hops     # swaps per direction (send+recv counted once)
-        # forward (x) each step, reverse (f, newton on) each step; exchange+borders at rebuilds
-        bytes_step = ghosts * (fwd_bytes + rev_bytes)
-        t_comm = 2 * nmsg * ALPHA + bytes_step / BETA
-        t_comm += (2 * nmsg * ALPHA + ghosts * 40 / BETA) / neigh_every   # borders at rebuilds
-        t_comp = t_a * N / P
-        # pair work on ghosts is not duplicated with newton on; the neighbour binning of the
-        # ghosts is: t_a * ghosts * 0.1 (a tenth of an atom-step per ghost, measured order)
-        t_ghost = 0.1 * t_a * ghosts
-        t = t_comp + t_ghost + t_comm
-        r = dict(P=P, px=px, py=py, eff=t_comp / t, t_step=t, t_comp=t_comp, t_comm=t_comm,
-                 ghosts=ghosts, atoms_per_rank=N / P, hops=hops)
-        if best is None or r["t_step"] < best["t_step"]:
-            best = r
-    return best
 
 
 def efficiencies(S, keys):
@@ -208,8 +151,7 @@ def large_only(out, work, cache, reps):
     cases = []
     for rep in range(reps):
         for n in ([1, 2] if rep % 2 == 0 else [2, 1]):
-            cases.append(deck_case(work, f"large-np{n}-r{rep}", n, cache, 1800,
-                                   ["-var", "size", "large", "-var", "t_end", "30"]))
+            cases.append(deck_case(work, f"large-np{n}-r{rep}", n, cache, 1800, size="large", t_end=30))
             print(f"scaling: large, {n} rank(s), repeat {rep}: rc {cases[-1]['rc']} "
                   f"({time.time() - t0:.0f} s)", flush=True)
     S = {k: summarize(cases, i) for i, k in enumerate(LARGE_TITLES)}
@@ -245,11 +187,10 @@ def main():
     t0 = time.time()
 
     # stage 1 of the default deck, once
-    rc, outp, wall, d = run_case(work, "stage1", 1, ["-in", str(DECK), "-var", "outdir", str(work / "stage1" / "o"),
-                                                     "-var", "cache", str(cache), "-var", "stage", "1"], 1200)
-    if rc != 0:
-        sys.exit(f"stage 1 failed: {outp[-500:]}")
-    print(f"scaling: stage 1 ready ({wall:.0f} s)", flush=True)
+    run, _ = run_deck_case(work, "stage1", 1, dict(outdir=work / "stage1" / "o", cache=cache, stage=1), 1200)
+    if run.rc != 0:
+        sys.exit(f"stage 1 failed: {run.out[-500:]}")
+    print(f"scaling: stage 1 ready ({run.wall:.0f} s)", flush=True)
 
     deck, strong, weak = [], [], []
     for rep in range(reps):

@@ -38,14 +38,13 @@ Writes DIR/stage1-<lammps version>.{json,md} (default DIR = build/stage1).
 import argparse
 import json
 import math
-import re
 import statistics
 import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, REPO, new_lmp, parse_runs, report_check, run_lmp
-from tension import SEEDS, tension, thermo_rows
+from ljbreak.lab.common import REPO, new_lmp, parse_runs, report_check, run_deck
+from ljbreak.lab.packing import SEEDS, tension, thermo_rows
 
 SIZES = {"small": 0.5, "default": 1.0}
 SHIPPED = "dt_stack 0.02 (shipped)"
@@ -61,42 +60,51 @@ def default_drag(scale):
 
 def variants(scale):
     drag = default_drag(scale)
-    return {BEFORE: ["-var", "dt_stack", "0.005"],
-            "dt_stack 0.01": ["-var", "dt_stack", "0.01"],
-            SHIPPED: [],
-            "dt_stack 0.04": ["-var", "dt_stack", "0.04"],
-            "drag x0.5": ["-var", "drag", f"{drag / 2:.4g}"],
-            "drag x2": ["-var", "drag", f"{drag * 2:.4g}"],
-            "loose 1.12": ["-var", "loose", "1.12", "-var", "jitter", "0.07"]}
-
-
-def number(text, prefix, key):
-    m = re.search(rf"^{re.escape(prefix)}.*?{re.escape(key)} = ([-0-9.eE+]+)", text, re.M)
-    return float(m.group(1)) if m else None
+    return {BEFORE: dict(dt_stack="0.005"),
+            "dt_stack 0.01": dict(dt_stack="0.01"),
+            SHIPPED: {},
+            "dt_stack 0.04": dict(dt_stack="0.04"),
+            "drag x0.5": dict(drag=f"{drag / 2:.4g}"),
+            "drag x2": dict(drag=f"{drag * 2:.4g}"),
+            "loose 1.12": dict(loose="1.12", jitter="0.07")}
 
 
 def stage1(work, size, seed, name, extra, tag):
     """One stage-1 run of the deck into its own cache; its loop times and packing."""
     d = work / size / f"{name.split(' (')[0].replace(' ', '_')}-{seed}-{tag}"
     d.mkdir(parents=True, exist_ok=True)
-    rc, out, wall = run_lmp(["-nocite", "-in", str(DECK), "-var", "stage", "1", "-var", "size", size,
-                             "-var", "seed", str(seed), "-var", "outdir", str(d / "out"),
-                             "-var", "cache", str(d / "cache"), *extra], d.with_suffix(".log"), timeout=3600)
+    run = run_deck(dict(stage=1, size=size, seed=seed, outdir=d / "out", cache=d / "cache", **extra),
+                   d.with_suffix(".log"), timeout=3600)
     text = (d / "out" / "log.lammps").read_text() if (d / "out" / "log.lammps").exists() else ""
     runs = parse_runs(text)
-    if rc != 0 or len(runs) != 2:
-        return dict(ok=False, rc=rc, error=out[-300:])
+    record = run.record
+    if run.rc != 0 or len(runs) != 2 or not record.stage1:
+        return dict(ok=False, rc=run.rc, error=run.out[-300:])
+    rest = record.rest("1b")
     return dict(ok=True, loop=sum(r["loop"] for r in runs), steps=sum(r["steps"] for r in runs),
-                steps_1a=runs[0]["steps"], steps_1b=runs[1]["steps"],
-                density=number(text, "soil_layer: stage 1 packing", "N h a/(W y_max)"),
-                react_1b=number(text, "soil_layer: stage 1b at rest", "relative difference"),
-                restart=str(next((d / "cache").glob("stage1-*.restart"))), cache=str(d / "cache"),
-                trace_1a=stage1a_trace(text), wall=wall)
+                steps_1a=runs[0]["steps"], steps_1b=runs[1]["steps"], density=density(record),
+                react_1b=abs(rest["reaction"] - rest["weight"]) / rest["weight"],
+                restart=record.stage1, cache=str(d / "cache"), trace_1a=stage1a_trace(text), wall=run.wall)
+
+
+def density(record):
+    """The stage-1 packing's density relative to a perfect one of as many rows, N h a /
+    (W y_max), y_max its highest particle (read from its restart)."""
+    lmp = new_lmp()
+    lmp.commands_string(f"""
+read_restart {record.stage1}
+group soil type 1
+variable top equal bound(soil,ymax)
+""")
+    top = lmp.extract_variable("top", None, 0)
+    lmp.close()
+    d = record.derived
+    return d["N"] * d["h"] * float(record.given["a"]) / (d["box_width"] * top)
 
 
 def stage1a_trace(text):
-    """(step, window-mean KE/N, c_fobs) of stage 1a's thermo block."""
-    rows = thermo_rows(text.split("soil_layer: stage 1a at rest")[0], "v_kewin")
+    """(step, window-mean KE/N, c_fobs) of stage 1a's thermo block (the first that settles)."""
+    rows = thermo_rows(text, "v_kewin", first=True)
     return [(r[0], r[4], r[5]) for r in rows]
 
 
@@ -104,17 +112,15 @@ def stage2(work, size, seed, cache, preset, tag, extra):
     """Stage 2 of a preset from a cached packing; its result and stage-2 loop time."""
     d = work / size / f"s2-{preset}-{seed}-{tag}"
     d.parent.mkdir(parents=True, exist_ok=True)
-    rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "stage", "2", "-var", "size", size,
-                          "-var", "seed", str(seed), "-var", "preset", preset, "-var", "dump_bonds", "no",
-                          "-var", "outdir", str(d), "-var", "cache", cache, *extra], d.with_suffix(".log"),
-                         timeout=3600)
-    if rc != 0:
-        return dict(ok=False, error=out[-300:])
+    run = run_deck(dict(stage=2, size=size, seed=seed, preset=preset, dump_bonds="no", outdir=d, cache=cache,
+                        **extra), d.with_suffix(".log"), timeout=3600)
+    if run.rc != 0:
+        return dict(ok=False, error=run.out[-300:])
     text = (d / "log.lammps").read_text()
-    res = dict(re.findall(r"(\w+)=(\S+)", re.search(r"^result: (.*)$", (d / "COMPLETED").read_text(), re.M)[1]))
-    return dict(ok=True, loop=sum(r["loop"] for r in parse_runs(text)),
-                coordination=number(text, "soil_layer: t = 0 network", "mean coordination soil-soil 2*nss/N"),
-                broken_fraction=float(res["broken_fraction"]), sag=float(res["sag"]))
+    record = run.record
+    t0 = next(f for f in record.restarts if Path(f).name == "t0.restart")
+    return dict(ok=True, loop=sum(r["loop"] for r in parse_runs(text)), coordination=coordination(t0),
+                broken_fraction=record.result["broken_fraction"], sag=record.result["sag"])
 
 
 def coordination(restart):
@@ -289,19 +295,18 @@ def bench_large(work, nprocs):
     6,000-step slice of its stage 2 from the same packing: stage-2 loop per step x its steps."""
     d = work / "large"
     d.mkdir(parents=True, exist_ok=True)
-    common = ["-nocite", "-in", str(DECK), "-var", "size", "large", "-var", "cache", str(d / "cache")]
-    rc, out, wall1 = run_lmp([*common, "-var", "stage", "1", "-var", "outdir", str(d / "s1")],
-                             d / "s1.log", timeout=7200, nprocs=nprocs)
-    if rc != 0:
-        return dict(ok=False, error=out[-300:])
+    common = dict(size="large", cache=d / "cache")
+    run = run_deck(dict(common, stage=1, outdir=d / "s1"), d / "s1.log", timeout=7200, nprocs=nprocs)
+    if run.rc != 0:
+        return dict(ok=False, error=run.out[-300:])
+    wall1 = run.wall
     runs1 = parse_runs((d / "s1" / "log.lammps").read_text())
     print(f"stage1: large stage 1: {sum(r['steps'] for r in runs1)} steps, {wall1:.0f} s", flush=True)
     t_end = 20 + 10                                  # 6,000 steps at dt 0.005, 2,000 of them after the removal
-    rc, out, _ = run_lmp([*common, "-var", "stage", "2", "-var", "t_end", str(t_end), "-var", "restart_dt", "0",
-                          "-var", "dump_dt", str(t_end), "-var", "outdir", str(d / "s2")],
-                         d / "s2.log", timeout=7200, nprocs=nprocs)
-    if rc != 0:
-        return dict(ok=False, error=out[-300:])
+    run = run_deck(dict(common, stage=2, t_end=t_end, restart_dt=0, dump_dt=t_end, outdir=d / "s2"),
+                   d / "s2.log", timeout=7200, nprocs=nprocs)
+    if run.rc != 0:
+        return dict(ok=False, error=run.out[-300:])
     runs2 = [r for r in parse_runs((d / "s2" / "log.lammps").read_text()) if r["steps"]]
     per_step = sum(r["loop"] for r in runs2) / sum(r["steps"] for r in runs2)
     full_steps = round((20 + 100 * 5) / 0.005)

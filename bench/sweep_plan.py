@@ -34,8 +34,7 @@ GRID = {"D": [f"0.{i}" for i in range(1, 10)] + ["1.0"],
         "dump_dt": [str(t) for t in range(1, 11)]}
 FIXED = {"size": "small", "W": "30", "H": "4"}
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from benchlib import report_check  # noqa: E402
+from ljbreak.lab.common import report_check
 
 
 def _peak_kib(pid):

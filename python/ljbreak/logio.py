@@ -296,3 +296,8 @@ def last_error(path):
         return None
     errors = [s.strip() for s in text.splitlines() if s.strip().startswith("ERROR")]
     return errors[-1] if errors else None
+
+
+def dangerous_builds(text):
+    """The ``Dangerous builds`` count of every run in a log text, in order."""
+    return [int(n) for n in re.findall(r"^Dangerous builds = (\d+)", text, re.M)]

@@ -267,5 +267,10 @@ def main(argv=None):
     return run(a.deck, a.run_dir, dict(a.var), analyse=not a.no_analyse, gpus=a.gpu)
 
 
+def deck_var_args(variables):
+    """``-var NAME VALUE`` command-line words for a deck's parameters (values through ``str``)."""
+    return [word for name, value in variables.items() for word in ("-var", str(name), str(value))]
+
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -36,10 +36,10 @@ import subprocess
 import sys
 import time
 
-from benchlib import REPO, report_check, study_args
+from ljbreak.lab.common import REPO, report_check, study_args
 from ljbreak import boundary
 from ljbreak.table import upgrade_row
-from tension import tension
+from ljbreak.lab.packing import tension
 
 SWEEPS = REPO / "inputs" / "sweeps"
 STUDIES = {"map": "regime_map_small.toml", "map-a1.4": "regime_map_a1.4_small.toml",

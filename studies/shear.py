@@ -38,8 +38,9 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import report_check
-from tension import add_packing_args, bonded_packing, seeds_of, stacked_packing, thermo_rows, write_results
+from ljbreak.lab.common import report_check
+from ljbreak.lab.packing import (add_packing_args, bonded_packing, seeds_of, stacked_packing, thermo_rows,
+                                 write_results)
 
 
 def shear(restart, log, D=1.0, a=1.0, rate=3e-3, band=2.0, gamma=0.5, dt=0.005, strain_max=0.5, every=None):

@@ -31,8 +31,10 @@ import time
 
 import numpy as np
 
-from benchlib import new_lmp, report_check
-from ljbreak.potential import B_OVER_A, bond_force as force
+from ljbreak.lab.common import new_lmp, report_check, run_deck
+from ljbreak.lab.lattice import ideal_strength_theory
+from ljbreak.potential import bond_force as force
+from ljbreak.record import read_record
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -103,37 +105,6 @@ def check_dt(dt, D=1.0, a=1.0, m=1.0):
     if dt > 0.1 * bound:
         return f"WARNING: dt = {dt:.4g} > 0.1 of the bound {bound:.4g}: energies drift"
     return None
-
-
-def ideal_strength_theory(direction, D=1.0, a=1.0):
-    """Uniaxial strain (lateral box fixed, affine, T = 0) along x (bond direction) or y.
-
-    Cauchy stress sigma(eps) = sum over the 3 bonds per atom of t(r) r_i r_i / r / A,
-    A = A0 (1 + eps), t = -f the bond tension. Returns the failure strain (first bonds
-    at b), the stress just before failure, the peak stress over [0, eps_fail], and the
-    curve function."""
-    b = a * B_OVER_A
-    A0 = SQ3 / 2 * a * a
-    bonds = [(a, 0.0), (a / 2, SQ3 / 2 * a), (-a / 2, SQ3 / 2 * a)]
-
-    def sigma(eps):
-        s = 0.0
-        for bx, by in bonds:
-            x, y = (bx * (1 + eps), by) if direction == "x" else (bx, by * (1 + eps))
-            r = math.hypot(x, y)
-            comp = x if direction == "x" else y
-            s += -force(r, D, a) * comp * comp / r
-        return s / (A0 * (1 + eps))
-
-    if direction == "x":
-        eps_f = b / a - 1
-    else:
-        eps_f = math.sqrt((4 * b * b / (a * a) - 1) / 3) - 1
-    es = np.linspace(0, eps_f, 20001)
-    sig = np.array([sigma(e) for e in es])
-    i = int(np.argmax(sig))
-    return dict(eps_fail=eps_f, sigma_at_fail=sigma(eps_f), sigma_peak=float(sig[i]),
-                eps_peak=float(es[i]), f_b=-force(b, D, a)), sigma
 
 
 # ----------------------------------------------------------------------------- LAMMPS
@@ -499,17 +470,10 @@ def soil_stage1(dt, stack_factor=None):
     """One stage-1 run of inputs/soil_layer.in, size small, in a child lmp process."""
     tmp = tempfile.mkdtemp(prefix="ljb-soil-")
     t = time.time()
-    cmd = [os.environ.get("LMP", "lmp"), "-in", os.path.join(REPO, "inputs", "soil_layer.in"),
-           "-var", "size", "small", "-var", "stage", "1", "-var", "dt", repr(dt),
-           "-var", "outdir", tmp + "/o", "-var", "cache", tmp + "/c",
-           "-log", tmp + "/log.lammps", "-screen", "none"]
+    deck = dict(size="small", stage=1, dt=repr(dt), outdir=tmp + "/o", cache=tmp + "/c")
     if stack_factor is not None:
-        cmd += ["-var", "stack_factor", repr(stack_factor)]
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        rc = p.returncode
-    except subprocess.TimeoutExpired:
-        rc = "timeout"
+        deck["stack_factor"] = repr(stack_factor)
+    rc = run_deck(deck, tmp + "/log.lammps", timeout=300).rc
     log = ""
     for lf in (tmp + "/log.lammps", tmp + "/o/log.lammps"):
         if os.path.exists(lf):
@@ -517,7 +481,7 @@ def soil_stage1(dt, stack_factor=None):
     msgs = [l.strip() for l in log.splitlines() if l.strip().startswith(("WARNING", "ERROR"))]
     thermo_lines = [l for l in log.splitlines() if l[:1] == " " or l[:1].isdigit()]
     nan = bool(re.search(r"(?i)(^|\s)[-+]?(nan|inf)(\s|$)", "\n".join(thermo_lines)))
-    summ = [l.strip() for l in log.splitlines() if l.startswith("soil_layer: stage 1")]
+    summ = [e for e in read_record(tmp + "/o").events if e["event"] in ("stage1", "rest")]
     return dict(dt=dt, dt_T0=dt / T0(), stack_factor=stack_factor if stack_factor is not None else 10,
                 rc=rc, ok=rc == 0 and not nan, wall=time.time() - t, messages=msgs[:6],
                 nan_in_log=nan, summary=summ[:4])

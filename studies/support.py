@@ -62,39 +62,32 @@ from pathlib import Path
 
 import numpy as np
 
-from benchlib import DECK, new_lmp, report_check, run_lmp
-from tension import add_packing_args, seeds_of, write_results
+from ljbreak.lab.common import new_lmp, report_check, run_deck
+from ljbreak.lab.packing import add_packing_args, seeds_of, write_results
+from ljbreak.record import read_record
 
 GAPS = (12, 18, 24, 36)
 DECK_WINDOW = {"small": 50.0, "default": 100.0}     # the deck's t_end - t_remove, 100 s
 B_UNBREAKABLE = 1.5
 
 
-def deck_params(log):
-    """The deck's ``soil_layer: parameters:`` line of a log, as a dict of strings."""
-    for line in Path(log).read_text().splitlines():
-        if line.startswith("soil_layer: parameters:"):
-            return dict(kv.split("=", 1) for kv in line.split(":", 1)[1].split() if "=" in kv)
-    raise ValueError(f"{log}: no 'soil_layer: parameters:' line")
-
-
 def removal_state(work, size, seed, D=1.0):
-    """The deck's ``t_remove.restart`` for a size, seed and D, and the deck's parameters.
+    """The deck's ``t_remove.restart`` for a size, seed and D, and the deck's parameters (its
+    record's: the -var values as given, and ``box_width``, the periodic window).
 
     Computed once into work/deck-<size>-seed<seed>[-D<D>]; the stage-1 cache is
     bench/tension.py's (work/cache/<size>-seed<seed>), so both scripts stack each packing once.
     """
     tag = f"{size}-seed{seed}"
     outdir = work / (f"deck-{tag}" + (f"-D{D:g}" if D != 1 else ""))
-    if not (outdir / "COMPLETED").exists():
+    if not read_record(outdir).completed:
         # t_end just past t_remove: the deck writes t_remove.restart before the removal
-        rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "size", size, "-var", "seed", str(seed), "-var", "D", f"{D:g}",
-                              "-var", "t_end", "20.05", "-var", "outdir", str(outdir),
-                              "-var", "cache", str(work / "cache" / tag), "-var", "dump_bonds", "no",
-                              "-var", "restart_dt", "0"], outdir.with_suffix(".log"), timeout=3600)
-        if rc != 0 or not (outdir / "COMPLETED").exists():
-            sys.exit(f"support: the deck failed (rc {rc}) for seed {seed}, see {outdir}:\n{out[-500:]}")
-    params = deck_params(outdir / "log.lammps")
+        run = run_deck(dict(size=size, seed=seed, D=f"{D:g}", t_end=20.05, outdir=outdir, cache=work / "cache" / tag,
+                            dump_bonds="no", restart_dt=0), outdir.with_suffix(".log"), timeout=3600)
+        if run.rc != 0 or not run.record.completed:
+            sys.exit(f"support: the deck failed (rc {run.rc}) for seed {seed}, see {outdir}:\n{run.out[-500:]}")
+    record = read_record(outdir)
+    params = dict(record.given, box_width=record.derived["box_width"])
     if float(params["t_remove"]) != 20.0 or float(params["D"]) != D:
         sys.exit(f"support: {outdir}: expected t_remove = 20 and D = {D:g}, found {params}")
     return outdir / "t_remove.restart", params
@@ -217,7 +210,7 @@ def span_weight(lmp, xmid, gap, m, g):
 
 def static_test(restart, params, gap, log, drag=0.5):
     """Static moments at the gap's edges, before and after the removal, at rest under drag."""
-    W, g, dt, m, D = (float(params[k]) for k in ("W", "g", "dt", "m", "D"))
+    W, g, dt, m, D = (float(params[k]) for k in ("box_width", "g", "dt", "m", "D"))
     xmid = W / 2
     lmp = open_state(restart, log, D, g, dt, drag)
     edges = both_edges(xmid, gap)
@@ -245,7 +238,7 @@ def dynamic_test(restart, params, gap, log, duration, deck_window, every=10):
     (t_end - t_remove, ``deck_window``): an undamped span keeps ringing, and beating modes
     can raise |M| after the deck has stopped.
     """
-    W, g, dt = (float(params[k]) for k in ("W", "g", "dt"))
+    W, g, dt = (float(params[k]) for k in ("box_width", "g", "dt"))
     xmid = W / 2
     lmp = open_state(restart, log, float(params["D"]), g, dt)
     edges = both_edges(xmid, gap)

@@ -54,7 +54,7 @@ import time
 
 import numpy as np
 
-from benchlib import REPO, report_check, study_args
+from ljbreak.lab.common import REPO, report_check, study_args
 from ljbreak import boundary
 from ljbreak.table import read_rows
 from ljbreak.regime_table import (THRESHOLDS, analyse, d50, flag, fmt_interval, interval, markdown, paired_ratio,

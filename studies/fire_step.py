@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-import beam
-from beam import (REL_TOL, S_ROW, add_gravity, commands, common, gravity_for, lattice_beam, midspan, new_lmp,
-                  open_gap, progress, stage1_packing, y_of)
-from benchlib import REPO, report_check
+from ljbreak.lab import beam
+from ljbreak.lab.beam import (REL_TOL, S_ROW, add_gravity, commands, common, gravity_for, lattice_beam, midspan,
+                              open_gap, progress, stage1_packing, y_of)
+from ljbreak.lab.common import REPO, new_lmp, report_check
 
 GAP = 96
 LATTICE_STEPS = (0.05, 0.06, 0.07, 0.08, 0.1, 0.2)    # FIRE's largest step on the perfect lattice

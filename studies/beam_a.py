@@ -32,11 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-import beam
-from beam import (S_ROW, gravity_for, mean_sd, packing_beam, packing_layer_stiffness, progress, stage1_packing,
-                  write_results)
-from benchlib import REPO, report_check
-from tension import SEEDS
+from ljbreak.lab import beam
+from ljbreak.lab.beam import (S_ROW, gravity_for, mean_sd, packing_beam, packing_layer_stiffness, progress,
+                              stage1_packing, write_results)
+from ljbreak.lab.common import REPO, report_check
+from ljbreak.lab.packing import SEEDS
 
 KEYS = ("sag", "ratio_t", "ratio_t_layer", "E_layer", "h", "prestress_drop")
 
