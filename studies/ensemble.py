@@ -1,25 +1,30 @@
-"""Issue 18: the regime boundary as a measured probability, against predictions declared first.
+"""The regime boundary as a measured probability, against predictions declared first.
 
-    scripts/with-lammps debian python bench/ensemble.py pilot            # where the transitions lie
-    scripts/with-lammps debian python bench/ensemble.py predict          # packings.csv -> predictions
-    scripts/with-lammps debian python bench/ensemble.py run [-j 2]       # the ensemble -> run table
-    scripts/with-lammps debian python bench/ensemble.py run-quasistatic  # gap 18, removal_drag 0.6
-    scripts/with-lammps debian python bench/ensemble.py run-size         # gap 18 at a = 2 and 0.5
-    scripts/with-lammps debian python bench/ensemble.py run-long         # gaps 24, 36 to t_end 110
-    scripts/with-lammps debian python bench/ensemble.py run-quasistatic-long   # gap 18, drag, t_end 110
-    scripts/with-lammps debian python bench/ensemble.py run-quasistatic-200    # gap 18, drag, t_end 200
-    scripts/with-lammps debian python bench/ensemble.py run-form         # gap 12, bonds formed < 0.98 b
-    scripts/with-lammps debian python bench/ensemble.py analyse [--docs] # run table -> numbers, figure
-    scripts/with-lammps debian python bench/ensemble.py quick            # the suite's smoke test
+    scripts/with-lammps debian python studies/ensemble.py pilot [--docs]   # where the transitions lie
+    scripts/with-lammps debian python studies/ensemble.py predict [--docs] # packings.csv -> predictions
+    scripts/with-lammps debian python studies/ensemble.py run [-j 2] [--docs]  # the ensemble -> run table
+    scripts/with-lammps debian python studies/ensemble.py run-quasistatic  # gap 18, removal_drag 0.6
+    scripts/with-lammps debian python studies/ensemble.py run-size         # gap 18 at a = 2 and 0.5
+    scripts/with-lammps debian python studies/ensemble.py run-long         # gaps 24, 36 to t_end 110
+    scripts/with-lammps debian python studies/ensemble.py run-quasistatic-long   # gap 18, drag, t_end 110
+    scripts/with-lammps debian python studies/ensemble.py run-quasistatic-200    # gap 18, drag, t_end 200
+    scripts/with-lammps debian python studies/ensemble.py run-form         # gap 12, bonds formed < 0.98 b
+    scripts/with-lammps debian python studies/ensemble.py analyse [--docs] # run table -> numbers, figure
+    scripts/with-lammps debian python studies/ensemble.py quick            # the suite's smoke test
+
+Every command writes into DIR (--out, default build/ensemble) unless --docs is given: then
+predict and the run commands write their committed table under docs/data/ (replacing it),
+and analyse docs/data/ensemble.md and docs/regime_ensemble.png. analyse always reads the
+committed tables.
 
 pilot: inputs/sweeps/regime_ensemble_pilot.toml (2 packings that are not the ensemble's, a
   wide D grid) into DIR/, its table docs/data/regime_pilot.csv: where the ensemble's D grids go.
 predict: the declared rules of docs/data/regime_predictions.md applied to each packing's own
-  measurements (docs/data/packings.csv: bench/tension.py, shear.py, support.py), one row per
-  packing and gap, written to docs/data/regime_predictions.csv.
+  measurements (docs/data/packings.csv: studies/tension.py, shear.py, support.py), one row per
+  packing and gap: regime_predictions.csv.
 run: the sweeps inputs/sweeps/regime_ensemble_gap*.toml (20 packings x D per gap) into
-  DIR/<sweep> (default DIR = build/ensemble; resumable: run it again), then their results
-  joined into one run table, docs/data/regime_ensemble.csv (a row per run: the columns of
+  DIR/<sweep> (default DIR = build/ensemble; continued by running it again), then their
+  results joined into one run table, regime_ensemble.csv (a row per run: the columns of
   RUN_COLUMNS). Nothing else is needed afterwards: analyse reads the committed tables only.
 run-quasistatic: regime_quasistatic_gap18.toml and regime_quasistatic_low_gap18.toml (the
   gap-18 cells with the drag that makes the removal quasi-static, and lower D) ->
@@ -54,15 +59,17 @@ import time
 
 import numpy as np
 
-from ljbreak.lab.common import REPO, report_check, study_args
 from ljbreak import boundary
-from ljbreak.table import read_rows
-from ljbreak.regime_table import (THRESHOLDS, analyse, d50, flag, fmt_interval, interval, markdown, paired_ratio,
-                                  predictions, scaled_d50, size_exponent, t_end_dependence, t_end_markdown)
+from ljbreak.boundary import fmt_interval
+from ljbreak.lab.common import REPO, report_check, study_args
+from ljbreak.table import read_rows, read_typed_rows
+from regime_table import (THRESHOLDS, analyse, d50, flag, interval, markdown, paired_ratio, predictions, scaled_d50,
+                          size_exponent, t_end_dependence, t_end_markdown)
 
 DATA = REPO / "docs" / "data"
 SWEEPS = REPO / "inputs" / "sweeps"
-RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "gap", "t_end", "dt_stack", "status", "any_bond_broken",
+RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "box_width", "layer_thickness", "gap", "t_end", "t_last",
+               "dt_stack", "status", "any_bond_broken",
                "crack_outcome", "broken_soil", "broken_support", "cracks", "longest_crack",
                "longest_crack_formed", "born_near_b", "first_break_time", "first_crack_time",
                "final_sag", "peak_sag", "fragments", "broken_bonds", "work_gravity",
@@ -85,15 +92,9 @@ STUDY_FILES = {
 }
 
 
-def read_csv(path):
-    """A table's rows; a run table's with today's column names (ljbreak.table.read_rows: the
-    committed docs/data/regime_*.csv name any_bond_broken by its old name, outcome)."""
-    return read_rows(path)
-
-
 def finished_runs(path):
-    """The rows of a run table whose runs finished (status ok)."""
-    return [r for r in read_csv(path) if r["status"] == "ok"]
+    """The rows of a run table whose runs completed (status ok), typed."""
+    return [r for r in read_typed_rows(path) if r["status"] == "ok"]
 
 
 def write_csv(path, rows, columns):
@@ -112,7 +113,7 @@ def run_sweeps(out, jobs, files):
         folder = out / f.stem
         rc = subprocess.run([sys.executable, "-m", "ljbreak", "sweep", str(folder), "--file", str(f),
                              "-j", str(jobs), "--no-report"]).returncode
-        for r in read_csv(folder / "results.csv"):
+        for r in read_rows(folder / "results.csv"):      # as text: the table keeps their digits
             rows.append({**r, "sweep_rc": rc})
     return rows, time.time() - t
 
@@ -125,7 +126,7 @@ def quasistatic_study(at18, qs, res, key):
                  for D in sorted({float(r["D"]) for r in qs})}
     res[key] = study = {"fraction cracked": fractions}
     md = ["", f"Gap 18, the same 20 packings, removed quasi-statically (removal_drag 0.6, {len(qs)} runs, "
-          f"t_end {float(qs[0]['t_end']):g}): fraction cracked at D = " +
+          f"t_end {float(qs[0]['t_last']):g}): fraction cracked at D = " +
           ", ".join(f"{D:g}: {f:.2f}" for D, f in fractions.items()) + "."]
     try:
         study["dynamic factor"] = paired_ratio(at18, qs)
@@ -148,7 +149,7 @@ def side_studies(runs, res):
     run-quasistatic, run-quasistatic-long, -200, run-size, run-form and run-long, where they exist),
     into ``res``."""
     md = []
-    at18 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 18]
+    at18 = [r for r in runs if r["status"] == "ok" and r["gap"] == 18]
     quasi = STUDY_FILES["run-quasistatic"][1]
     if quasi.exists() and at18:
         qs = finished_runs(quasi)
@@ -157,7 +158,7 @@ def side_studies(runs, res):
             later = STUDY_FILES[study][1]
             if later.exists():
                 qs_later = finished_runs(later)
-                t_end = f"{float(qs_later[0]['t_end']):g}"
+                t_end = f"{float(qs_later[0]['t_last']):g}"
                 lines = quasistatic_study(at18, qs_later, res, f"quasi-static to t_end {t_end}")
                 res[f"quasi-static t_end {t_end}"] = t_end_dependence(qs, qs_later)
                 md += lines + ["", f"The quasi-static runs ended at t_end = 70 and continued to {t_end}:", "",
@@ -175,7 +176,7 @@ def side_studies(runs, res):
     md += bond_form_study(runs, res)
     long = STUDY_FILES["run-long"][1]
     if long.exists():
-        res["t_end"] = t_end_dependence(runs, read_csv(long))
+        res["t_end"] = t_end_dependence(runs, read_typed_rows(long))
         md += ["", "The same runs ended at t_end = 70 and continued to a later t_end (the same packings and D); "
                "'diverged' counts pairs whose first bond broke at different times before t = 70:", "",
                t_end_markdown(res["t_end"]).rstrip(), "",
@@ -188,7 +189,7 @@ def bond_form_study(runs, res):
     b: D50 of "cracked" at each crack threshold, and the share of the strong runs (D >= 0.5)
     that lose a soil-soil bond, into ``res``; markdown lines."""
     form = STUDY_FILES["run-form"][1]
-    at12 = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == 12]
+    at12 = [r for r in runs if r["status"] == "ok" and r["gap"] == 12]
     if not form.exists() or not at12:
         return []
     fr = finished_runs(form)
@@ -229,7 +230,7 @@ def figure(runs, preds, res, path):
     gaps = list(res["gaps"])
     fig, axes = plt.subplots(1, len(gaps), figsize=(3.2 * len(gaps), 3.4), sharey=True, squeeze=False)
     for ax, gap in zip(axes[0], gaps):
-        rs = [r for r in runs if r["status"] == "ok" and int(float(r["gap"])) == gap]
+        rs = [r for r in runs if r["status"] == "ok" and r["gap"] == gap]
         Ds = sorted({float(r["D"]) for r in rs})
         for outcome, color in (("cracked", "tab:orange"), ("broke-through", "tab:red")):
             frac = [np.mean([flag(r, outcome) for r in rs if float(r["D"]) == D]) for D in Ds]
@@ -278,24 +279,30 @@ def checks(runs, res):
     return values, failed
 
 
+def table_path(committed, out, docs):
+    """Where a command writes a committed table: docs/data/ with --docs, else DIR."""
+    return committed if docs else out / committed.name
+
+
 def main():
-    args, out = study_args(__doc__, "command", [*STUDY_FILES, "predict", "analyse"],
-                           REPO / "build" / "ensemble", "analyse: write into docs/ and docs/data/")
+    args, out = study_args(__doc__, "command", [*STUDY_FILES, "predict", "analyse"], REPO / "build" / "ensemble",
+                           "predict, pilot, run*, analyse: write the committed tables and figure (docs/, docs/data/)")
     if args.command == "predict":
-        preds = predictions(read_csv(DATA / "packings.csv"))
-        write_csv(DATA / "regime_predictions.csv", preds, list(preds[0]))
-        print(f"ensemble: {len(preds)} predictions written to {DATA / 'regime_predictions.csv'}")
+        preds = predictions(read_typed_rows(DATA / "packings.csv", upgrade=False))
+        where = table_path(DATA / "regime_predictions.csv", out, args.docs)
+        write_csv(where, preds, list(preds[0]))
+        print(f"ensemble: {len(preds)} predictions written to {where}")
         return 0
     if args.command in STUDY_FILES:
         files, table = STUDY_FILES[args.command]
-        table = out / table.name if args.command == "quick" else table
+        table = table_path(table, out, args.docs and args.command != "quick")
         runs, wall = run_sweeps(out, args.j, files)
         print(f"ensemble: {len(runs)} runs in {wall:.0f} s; table {table}")
         write_csv(table, runs, RUN_COLUMNS)
         if args.command != "quick":
             return 0
-    runs = read_csv(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
-    preds = read_csv(DATA / "regime_predictions.csv")
+    runs = read_typed_rows(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
+    preds = read_typed_rows(DATA / "regime_predictions.csv")
     res = analyse(runs, preds)
     md = markdown(res) + (side_studies(runs, res) if args.command == "analyse" else "")
     where, figdir = (DATA, REPO / "docs") if args.docs else (out, out)

@@ -1,12 +1,14 @@
-"""Run tables of a regime ensemble (issue 18) turned into the numbers a referee asks for.
+"""The regime ensemble's run tables turned into the numbers a referee asks for (the
+analysis of studies/ensemble.py; docs/regime.md).
 
-A run table has one row per run (the columns of ``bench/ensemble.py``'s RUN_COLUMNS: the
-packing's ``seed``, ``D``, ``gap``, ``H``, ``crack_outcome``, ``broken_soil``,
-``longest_crack``, ...); a prediction table one row per packing and gap with the bond energy
-below which each declared rule predicts the outcome (the columns of RULES and TEAROFF)
-and ``gap_over_H``. :func:`analyse` fits P(outcome | D) per gap, with
-intervals from a bootstrap over packings, and scores each rule against the baselines
-(:mod:`ljbreak.boundary`); :func:`markdown` writes it as tables.
+A run table has one row per run (the columns of ``studies/ensemble.py``'s RUN_COLUMNS: the
+packing's ``seed``, ``D``, ``gap``, ``layer_thickness``, ``crack_outcome``, ``broken_soil``,
+``longest_crack``, ...), read with :func:`ljbreak.table.read_typed_rows`; a prediction table
+one row per packing and gap with the bond energy below which each declared rule predicts
+the outcome (the columns of RULES and TEAROFF) and ``gap_over_H``. :func:`analyse` fits
+P(outcome | D) per gap, with intervals from a bootstrap over packings, and scores each rule
+against the baselines (the generic statistics of :mod:`ljbreak.boundary`); :func:`markdown`
+writes it as tables.
 """
 
 import math
@@ -14,7 +16,8 @@ import statistics
 
 import numpy as np
 
-from . import boundary
+from ljbreak import boundary
+from ljbreak.boundary import baseline_prediction, fmt_interval
 
 #: crack thresholds shown (in H; 0: any broken soil-soil bond); the declared one is
 #: ljbreak.postprocess.CRACK_MIN
@@ -71,19 +74,14 @@ def flag(row, outcome, threshold=None, formed=False, by=None):
     if threshold == 0:
         return int(row["broken_soil"]) > 0
     key = "longest_crack_formed" if formed else "longest_crack"
-    return float(row[key]) >= threshold * float(row["H"])
+    return float(row[key]) >= threshold * float(row["layer_thickness"])
 
 
 def d50(rows, outcome, **kw):
     """D50 of a logistic fit of the outcome against ln D (ValueError: no boundary, or one
     outside the D of the runs, which the grid does not resolve)."""
-    D = np.array([float(r["D"]) for r in rows])
-    y = np.array([flag(r, outcome, **kw) for r in rows], dtype=float)
-    fractions = [y[D == d].mean() for d in np.unique(D)]
-    if not min(fractions) <= 0.5 <= max(fractions):
-        raise ValueError(f"the fraction {outcome} never crosses 1/2 within the runs' D "
-                         f"({D.min():g} to {D.max():g}: {min(fractions):.2f} to {max(fractions):.2f})")
-    return boundary.fit_logistic(D, y)["D50"]
+    return boundary.crossing_d50([float(r["D"]) for r in rows], [flag(r, outcome, **kw) for r in rows],
+                                 what=outcome)
 
 
 #: bootstrap resamples of the intervals
@@ -124,8 +122,8 @@ def ceiling_scores(rows, outcome):
     and the gap can do on these runs, for reference; with bootstrap intervals (refitted)."""
     def predict(rs):
         out = []
-        for gap in sorted({int(float(r["gap"])) for r in rs}):
-            sub = [r for r in rs if int(float(r["gap"])) == gap]
+        for gap in sorted({r["gap"] for r in rs}):
+            sub = [r for r in rs if r["gap"] == gap]
             try:
                 line = d50(sub, outcome)
                 out += [(float(r["D"]) < line, flag(r, outcome)) for r in sub]
@@ -142,17 +140,17 @@ def ceiling_scores(rows, outcome):
 
 def analyse(runs, preds):
     """Everything analyse reports, from the two tables."""
-    key = {(p["seed"], int(float(p["gap"]))): p for p in preds}
+    key = {(p["seed"], p["gap"]): p for p in preds}
     rows = []
     for r in runs:
         if r["status"] != "ok":
             continue
-        p = key[(r["seed"], int(float(r["gap"])))]
+        p = key[(r["seed"], r["gap"])]
         rows.append({**r, **{k: v for k, v in p.items() if k not in ("seed", "gap")}})
     res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
                gaps={}, rules={}, baselines={}, ceiling={}, mcnemar={})
-    for gap in sorted({int(float(r["gap"])) for r in rows}):
-        rs = [r for r in rows if int(float(r["gap"])) == gap]
+    for gap in sorted({r["gap"] for r in rows}):
+        rs = [r for r in rows if r["gap"] == gap]
         g = dict(runs=len(rs), gap_over_H=statistics.mean(float(r["gap_over_H"]) for r in rs))
         for outcome in ("cracked", "broke-through"):
             try:
@@ -185,31 +183,12 @@ def analyse(runs, preds):
         best = max(res["baselines"][outcome].items(), key=lambda kv: kv[1]["balanced_accuracy"]["estimate"])
         table = [dict(D=float(r["D"]), gap_over_H=float(r["gap_over_H"]), y=flag(r, outcome)) for r in rows]
         observed = np.array([t["y"] for t in table])
-        base_pred = _baseline_prediction(table, best[0])
+        base_pred = baseline_prediction(table, best[0])
         for name, col in rules.items():
             rule_pred = np.array([float(r["D"]) < float(r[col]) for r in rows])
             res["mcnemar"][f"{name} vs {best[0]} ({outcome})"] = boundary.mcnemar(
                 rule_pred == observed, base_pred == observed)
     return res
-
-
-def _baseline_prediction(table, name):
-    """The predictions of the baseline called ``name`` (boundary.baselines' names)."""
-    y = np.array([t["y"] for t in table])
-    if name == "always the majority":
-        return np.full(len(table), y.mean() >= 0.5)
-    for key in ("D", "gap_over_H"):
-        if name.startswith(f"threshold on {key} "):
-            t, direction, _ = boundary.best_threshold([r[key] for r in table], y)
-            x = np.array([r[key] for r in table])
-            return x > t if direction == ">" else x < t
-    raise ValueError(name)
-
-
-def fmt_interval(v, digits=3):
-    if "error" in v:
-        return "no boundary"
-    return f"{v['estimate']:.{digits}g} [{v['low']:.{digits}g}, {v['high']:.{digits}g}]"
 
 
 def markdown(res):
@@ -265,13 +244,13 @@ def t_end_dependence(short, long):
     the same packing, gap and D), per gap: the labels that change, D50 of each outcome at
     either end (on the long runs' packings), D50 of "cracked" read at LONG_TIMES, and how
     many pairs broke their first bond at different times before 70 (0: the same trajectory)."""
-    index = {(r["seed"], int(float(r["gap"])), float(r["D"])): r for r in short if r["status"] == "ok"}
+    index = {(r["seed"], r["gap"], float(r["D"])): r for r in short if r["status"] == "ok"}
     out = {}
-    for gap in sorted({int(float(r["gap"])) for r in long}):
+    for gap in sorted({r["gap"] for r in long}):
         pairs = [(index[k], r) for r in long
-                 if r["status"] == "ok" and (k := (r["seed"], int(float(r["gap"])), float(r["D"]))) in index
+                 if r["status"] == "ok" and (k := (r["seed"], r["gap"], float(r["D"]))) in index
                  and k[1] == gap]
-        ends = {70: [s for s, _ in pairs], float(pairs[0][1]["t_end"]): [lg for _, lg in pairs]}
+        ends = {70: [s for s, _ in pairs], float(pairs[0][1]["t_last"]): [lg for _, lg in pairs]}
         g = dict(runs=len(pairs), t_end=max(ends),
                  diverged=sum(_first_break_before(s, 70) != _first_break_before(lg, 70) for s, lg in pairs))
         for outcome in ("cracked", "broke-through"):
@@ -337,7 +316,7 @@ def size_exponent(rows, outcome="cracked"):
         x, y = [], []
         for a in sorted({float(r["a"]) for r in rs}):
             sub = [{**r, "D": float(r["D"]) / a ** 2} for r in rs if float(r["a"]) == a]
-            x.append(math.log(float(sub[0]["H"]) / a))
+            x.append(math.log(float(sub[0]["layer_thickness"]) / a))
             y.append(math.log(d50(sub, outcome)))
         if len(x) < 2:
             raise ValueError("size_exponent: one grain size")
@@ -352,8 +331,8 @@ def scaled_d50(rows, outcome="cracked"):
     for a in sorted({float(r["a"]) for r in rows}):
         rs = [{**r, "D": float(r["D"]) / a ** 2} for r in rows if float(r["a"]) == a]
         try:
-            out[a] = dict(interval(rs, lambda x: d50(x, outcome)), H_over_a=float(rs[0]["H"]) / a,
+            out[a] = dict(interval(rs, lambda x: d50(x, outcome)), H_over_a=float(rs[0]["layer_thickness"]) / a,
                           runs=len(rs))
         except ValueError as err:
-            out[a] = dict(error=str(err), H_over_a=float(rs[0]["H"]) / a, runs=len(rs))
+            out[a] = dict(error=str(err), H_over_a=float(rs[0]["layer_thickness"]) / a, runs=len(rs))
     return out

@@ -1,7 +1,9 @@
-"""What the benchmark tests share: running a bench script and judging its check file
-(bench/benchlib.py's ``report_check``)."""
+"""What the benchmark and study tests share: running a script of bench/ or studies/ and
+judging its check file (:func:`ljbreak.lab.common.report_check`), and importing a study's
+own module."""
 
 import glob
+import importlib.util
 import json
 import math
 import os
@@ -12,6 +14,7 @@ from ljbreak_testlib import child_env
 
 REPO = Path(__file__).resolve().parent.parent
 BENCH = REPO / "bench"
+STUDIES = REPO / "studies"
 HANG = 1800          # seconds: a guard against a hang, not a speed requirement
 
 
@@ -22,6 +25,20 @@ def run(cmd, **kwargs):
     kwargs.setdefault("env", child_env())
     return subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=HANG,
                           stdin=subprocess.DEVNULL, **kwargs)
+
+
+def study_module(name):
+    """The module ``studies/NAME.py`` (a study's own code: regime_table, ensemble), imported
+    as the study imports it, with studies/ on ``sys.path`` for the duration of the import."""
+    import sys
+    sys.path.insert(0, str(STUDIES))
+    try:
+        spec = importlib.util.spec_from_file_location(name, STUDIES / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(STUDIES))
+    return module
 
 
 def assert_check(folder, script, proc, name="check.json"):

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from ljbreak.boundary import (baselines, best_threshold, cluster_bootstrap, fit_logistic, mcnemar,
-                              scores)
+from ljbreak.boundary import (baseline_prediction, baselines, best_threshold, cluster_bootstrap, crossing_d50,
+                              fit_logistic, fmt_interval, mcnemar, scores)
 
 pytestmark = pytest.mark.python_only
 
@@ -42,17 +42,14 @@ def test_separated_outcomes_give_the_gap_not_a_divergent_fit():
 def test_outcomes_overlapping_at_one_d_give_that_d():
     """Cracked below 0.5, intact above, both at 0.5: the likelihood's supremum is a step at
     0.5 (plain Newton diverges there); a few overlapping runs at the grid's edge do not
-    cross 1/2 and give no D50 within the runs (ljbreak.regime_table.d50 refuses it)."""
+    cross 1/2 and give no D50 within the runs (crossing_d50 refuses it)."""
     D = [0.3, 0.3, 0.5, 0.5, 0.7, 0.7]
     fit = fit_logistic(D, [1, 1, 1, 0, 0, 0])
     assert fit["separated"] and fit["D50"] == pytest.approx(0.5) and fit["width"] == 0.0
     skewed = fit_logistic([0.2] * 10 + [0.3] * 10, [1] + [0] * 19)
     assert skewed["D50"] == pytest.approx(0.2)          # the step, not a P = 1/2 point
-    from ljbreak.regime_table import d50
-    rows = [dict(D=str(d), crack_outcome="cracked" if k == 0 else "intact")
-            for k, d in enumerate([0.2] * 10 + [0.3] * 10)]
-    with pytest.raises(ValueError, match="never crosses 1/2"):
-        d50(rows, "cracked")
+    with pytest.raises(ValueError, match="the fraction cracked never crosses 1/2"):
+        crossing_d50([0.2] * 10 + [0.3] * 10, [1] + [0] * 19, what="cracked")
 
 
 def test_nearly_separated_outcomes_converge():
@@ -120,3 +117,24 @@ def test_mcnemar_exact_p_values():
     assert p == pytest.approx(2 * (1 + 9 + 36 + 84) / 2 ** 9)     # 0.508
     assert mcnemar([True] * 5, [True] * 5) == (0, 0, 1.0)
     assert mcnemar([True] * 10, [False] * 10)[2] == pytest.approx(2 / 2 ** 10)
+
+
+def test_baseline_prediction_is_the_scored_baseline():
+    """Each baseline's predictions, by its name, score what baselines() says they score."""
+    rng = np.random.default_rng(5)
+    table = [dict(D=float(d), gap_over_H=float(g), y=bool(d < 0.5 + 0.1 * rng.standard_normal()))
+             for d, g in zip(rng.uniform(0.1, 1.0, 200), rng.uniform(1.0, 4.0, 200))]
+    observed = [t["y"] for t in table]
+    for name, s in baselines(table, "y").items():
+        assert scores(baseline_prediction(table, name), observed)["balanced_accuracy"] == pytest.approx(
+            s["balanced_accuracy"]), name
+    with pytest.raises(ValueError):
+        baseline_prediction(table, "a rule nobody named")
+
+
+def test_crossing_d50_and_fmt_interval():
+    D = [0.2] * 10 + [0.4] * 10 + [0.8] * 10
+    y = [1] * 10 + [1] * 5 + [0] * 5 + [0] * 10
+    assert crossing_d50(D, y) == pytest.approx(0.4, rel=0.05)
+    assert fmt_interval(dict(estimate=0.41234, low=0.3, high=0.5)) == "0.412 [0.3, 0.5]"
+    assert fmt_interval(dict(error="none")) == "no boundary"

@@ -1,4 +1,4 @@
-"""ljbreak.regime_table on seeded synthetic ensembles whose boundary is known.
+"""studies/regime_table.py on seeded synthetic ensembles whose boundary is known.
 
 Each synthetic packing k cracks exactly below its own bond energy D_k = D50 exp(0.2 z_k)
 (z_k standard normal, seeded), so the true D50 of the ensemble is the median of the D_k, an
@@ -9,8 +9,10 @@ better than chance.
 import numpy as np
 import pytest
 
-from ljbreak import regime_table
-from ljbreak.regime_table import analyse, flag, markdown
+from ljbreak_benchlib import study_module
+
+regime_table = study_module("regime_table")
+analyse, flag, markdown = regime_table.analyse, regime_table.flag, regime_table.markdown
 
 python_only = pytest.mark.python_only
 D_GRID = np.geomspace(0.1, 2.0, 12)
@@ -33,12 +35,12 @@ def ensemble(d50=(0.4, 0.9), packings=20, seed=3):
         z = rng.standard_normal()
         for gap, centre in zip((12, 24), d50):
             dk = centre * np.exp(0.2 * z)
-            preds.append(dict(seed=str(k), gap=str(gap), gap_over_H=str(gap / H), D_static=str(dk),
+            preds.append(dict(seed=str(k), gap=gap, gap_over_H=str(gap / H), D_static=str(dk),
                               D_dynamic=str(1e-3), D_static_self=str(dk), D_dynamic_self=str(1e-3),
                               D_tearoff=str(dk / 2)))
             for D in D_GRID:
                 cracked, through = D < dk, D < dk / 2
-                runs.append(dict(seed=str(k), gap=str(gap), D=str(D), H=str(H), status="ok",
+                runs.append(dict(seed=str(k), gap=gap, D=str(D), layer_thickness=str(H), status="ok",
                                  crack_outcome="broke-through" if through else
                                  ("cracked" if cracked else "intact"),
                                  broken_soil="5" if cracked else "1",
@@ -55,8 +57,8 @@ def ensemble(d50=(0.4, 0.9), packings=20, seed=3):
 def test_d50_recovered_within_its_interval():
     runs, preds = ensemble()
     res = analyse(runs, preds)
-    truth = {12: np.median([float(p["D_static"]) for p in preds if p["gap"] == "12"]),
-             24: np.median([float(p["D_static"]) for p in preds if p["gap"] == "24"])}
+    truth = {12: np.median([float(p["D_static"]) for p in preds if p["gap"] == 12]),
+             24: np.median([float(p["D_static"]) for p in preds if p["gap"] == 24])}
     for gap, g in res["gaps"].items():
         v = g["D50 cracked"]
         assert v["low"] <= truth[gap] <= v["high"], (gap, v, truth[gap])
@@ -101,7 +103,7 @@ def test_threshold_and_formed_network_move_d50():
 @python_only
 def test_flag_reads_the_columns():
     row = dict(crack_outcome="cracked", broken_soil="2", longest_crack="2.0", longest_crack_formed="1.0",
-               H="10")
+               layer_thickness="10")
     assert flag(row, "cracked") and not flag(row, "broke-through")
     assert flag(row, "cracked", threshold=0.2) and not flag(row, "cracked", threshold=0.25)
     assert not flag(row, "cracked", threshold=0.125, formed=True)
@@ -111,7 +113,7 @@ def test_flag_reads_the_columns():
 @python_only
 def test_paired_ratio_and_scaled_d50_recover_known_factors():
     runs, _ = ensemble(d50=(0.4, 0.9))
-    sudden = [r for r in runs if r["gap"] == "12"]
+    sudden = [r for r in runs if r["gap"] == 12]
     # the same packings with every threshold 0.6 times as high: a D50 ratio of 1/0.6... built
     # by scaling the D of each run instead (cracked iff D / 0.6 < D_k)
     quasi = [{**r, "D": str(float(r["D"]) * 0.6)} for r in sudden]
@@ -132,27 +134,27 @@ def test_t_end_dependence_counts_the_labels_a_longer_run_changes():
     changed labels are exactly those runs, D50 at 110 moves by 1.5, gap 12 moves not at all,
     and a first break that moved before t = 70 is counted as a diverged trajectory."""
     short, preds = ensemble()
-    dk = {(p["seed"], int(p["gap"])): float(p["D_static"]) for p in preds}
+    dk = {(p["seed"], p["gap"]): float(p["D_static"]) for p in preds}
     for r in short:
-        r.update(t_end="70", first_break_time="25" if r["crack_outcome"] != "intact" else "")
+        r.update(t_last="70", first_break_time="25" if r["crack_outcome"] != "intact" else "")
     long = []
     for r in short[:]:
-        lg = {**r, "t_end": "110"}
-        k, gap, D = r["seed"], int(r["gap"]), float(r["D"])
+        lg = {**r, "t_last": "110"}
+        k, gap, D = r["seed"], r["gap"], float(r["D"])
         if gap == 24 and dk[k, gap] <= D < 1.5 * dk[k, gap]:
             lg.update(crack_outcome="cracked", longest_crack=str(0.375 * H), first_crack_time="90",
                       first_break_time="80")
         long.append(lg)
     long[0]["first_break_time"] = "26"          # gap 12, the weakest run of packing 0: it broke at 25
     dep = regime_table.t_end_dependence(short, long)
-    late = sum(int(r["gap"]) == 24 and dk[r["seed"], 24] <= float(r["D"]) < 1.5 * dk[r["seed"], 24] for r in short)
+    late = sum(r["gap"] == 24 and dk[r["seed"], 24] <= float(r["D"]) < 1.5 * dk[r["seed"], 24] for r in short)
     assert late > 0
     assert dep[24]["cracked: labels changed"] == late
     assert dep[12]["cracked: labels changed"] == 0
     assert dep[24]["broke-through: labels changed"] == 0
     assert (dep[12]["diverged"], dep[24]["diverged"]) == (1, 0)
     for gap, factor in ((12, 1.0), (24, 1.5)):
-        truth = factor * np.median([dk[p["seed"], gap] for p in preds if p["gap"] == str(gap)])
+        truth = factor * np.median([dk[p["seed"], gap] for p in preds if p["gap"] == gap])
         v = dep[gap]["D50 cracked at t_end 110"]
         assert v["low"] <= truth <= v["high"] and v["high"] / v["low"] < 1.6, (gap, v, truth)
     assert dep[24]["D50 cracked at t_end 70"]["high"] < dep[24]["D50 cracked at t_end 110"]["estimate"]
@@ -169,7 +171,7 @@ def test_size_exponent_recovers_a_known_power():
     """Grains a = 0.5, 1, 2 with D50/a^2 = c (H/a)^p built in: p recovered within its
     interval for p = 1/2 (an energy criterion) and p = 0 (a strength one), and the two told
     apart."""
-    base = [r for r in ensemble(d50=(0.4, 0.9))[0] if r["gap"] == "12"]
+    base = [r for r in ensemble(d50=(0.4, 0.9))[0] if r["gap"] == 12]
     for p in (0.5, 0.0):
         rows = []
         for a in (0.5, 1.0, 2.0):
@@ -193,3 +195,18 @@ def test_ceiling_between_the_baselines_and_the_oracle():
     assert on_d["balanced_accuracy"]["estimate"] < ceiling < 1.0
     assert res["rules"]["static bending → cracked"]["balanced_accuracy"]["estimate"] == 1.0
     assert "reference, in sample (cracked)" in markdown(res)
+
+
+@python_only
+def test_typed_rows_read_numbers_as_numbers(tmp_path):
+    """ljbreak.table.read_typed_rows: integers as int, decimals as float, empty as None,
+    text as text, so a study compares gap == 18 instead of int(float(r["gap"]))."""
+    from ljbreak.table import read_typed_rows
+    path = tmp_path / "t.csv"
+    path.write_text("seed,gap,D,first_crack_time,status,plugin_version\n1001,18,0.15,,ok,0.1.0 (git 1)\n")
+    row, = read_typed_rows(path)
+    assert row["seed"] == 1001 and isinstance(row["seed"], int) and row["gap"] == 18
+    assert row["D"] == 0.15 and row["first_crack_time"] is None
+    assert row["status"] == "ok" and row["plugin_version"] == "0.1.0 (git 1)"
+    plain, = read_typed_rows(path, upgrade=False)
+    assert plain == row

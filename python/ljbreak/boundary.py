@@ -12,6 +12,11 @@ referee asks for, with numpy alone:
   predictions, and :func:`baselines`: the rules a prediction must beat (always the
   majority; the best single threshold on D; the best single threshold on gap/H), with
   :func:`mcnemar` for two rules on the same runs.
+* :func:`crossing_d50`: D50 only where the measured fraction crosses 1/2 within the grid;
+  :func:`baseline_prediction`, a baseline's predictions by its name; :func:`fmt_interval`.
+
+A study's own choices (its gaps, its outcomes, its tables' columns) live with the study
+(studies/regime_table.py).
 
 Everything is tested on synthetic tables with a known answer (tests/test_boundary.py).
 """
@@ -162,3 +167,42 @@ def mcnemar(correct_a, correct_b):
         return only_a, only_b, 1.0
     tail = sum(math.comb(n, i) for i in range(k + 1)) / 2 ** n
     return only_a, only_b, min(1.0, 2 * tail)
+
+
+def crossing_d50(D, y, what="outcome"):
+    """D50 of :func:`fit_logistic` where the fraction of ``y`` at each D crosses 1/2 within
+    the D given.
+
+    Raises
+    ------
+    ValueError
+        The fraction never crosses 1/2 within the D (no boundary, or one outside the grid,
+        which the grid does not resolve); ``what`` names the outcome in the message.
+    """
+    D, y = np.asarray(D, dtype=float), np.asarray(y, dtype=float)
+    fractions = [y[D == d].mean() for d in np.unique(D)]
+    if not min(fractions) <= 0.5 <= max(fractions):
+        raise ValueError(f"the fraction {what} never crosses 1/2 within the runs' D "
+                         f"({D.min():g} to {D.max():g}: {min(fractions):.2f} to {max(fractions):.2f})")
+    return fit_logistic(D, y)["D50"]
+
+
+def baseline_prediction(table, name, outcome="y"):
+    """The predictions of the baseline called ``name`` (one of :func:`baselines`' names) on
+    ``table`` (rows with ``D``, ``gap_over_H`` and the outcome)."""
+    y = np.array([t[outcome] for t in table])
+    if name == "always the majority":
+        return np.full(len(table), y.mean() >= 0.5)
+    for key in ("D", "gap_over_H"):
+        if name.startswith(f"threshold on {key} "):
+            t, direction, _ = best_threshold([r[key] for r in table], y)
+            x = np.array([r[key] for r in table])
+            return x > t if direction == ">" else x < t
+    raise ValueError(name)
+
+
+def fmt_interval(v, digits=3):
+    """An interval (``estimate``, ``low``, ``high``; or ``error``) as ``est [low, high]``."""
+    if "error" in v:
+        return "no boundary"
+    return f"{v['estimate']:.{digits}g} [{v['low']:.{digits}g}, {v['high']:.{digits}g}]"

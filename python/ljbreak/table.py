@@ -100,6 +100,35 @@ def read_rows(path):
         return [upgrade_row(r) for r in csv.DictReader(f)]
 
 
+def read_typed_rows(path, upgrade=True):
+    """Every row of a table with its numbers as numbers: a cell that reads as an integer is
+    an int, as a decimal number a float, an empty one None, any other text stays text.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    upgrade : bool
+        A run table: its rows :func:`upgrade_row`-ed (:func:`read_rows`). False for any
+        other table (docs/data/packings.csv), read as it is.
+    """
+    def typed(text):
+        if text in ("", None):
+            return None
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    if upgrade:
+        table = read_rows(path)
+    else:
+        with open(path, newline="") as f:
+            table = list(csv.DictReader(f))
+    return [{k: typed(v) for k, v in r.items()} for r in table]
+
+
 def rows(runs, summaries):
     """Rows of the table (dicts), one per run in sweep order.
 
