@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Run time against error for the soil-layer scenario (issue 5, "Run time against error").
+"""Run time against error for the soil-layer scenario (docs/cost_error.md).
 
     scripts/with-lammps current python bench/cost_error.py [--quick | --fewer] [--out DIR]
         [--seeds N] [--D D] [--size small|default]
@@ -351,7 +351,7 @@ def main():
 
 
 def expected(table, stage1, deckmsg):
-    """The numbers that must hold and the runs that must not fail (benchlib.report_check).
+    """The numbers that must hold and the runs that must not fail (ljbreak.lab.common.report_check).
 
     Below half the velocity-Verlet bound every run ends, with a finite sag whose error
     against dt/16 is below 1e-3 (measured 7e-6 to 9e-4 up to dt/T0 = 0.075, docs/cost_error.md)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The GPU benchmark on a lent machine with an NVIDIA GPU and no network (issues 13, 17):
+# The GPU benchmark on a lent machine with an NVIDIA GPU and no network:
 # lj/break/gpu against CPU lj/break and stock lj/cut/gpu (bench/gpu_bench.py), from a pack
 # built here.
 #

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""MPI scaling of lj/break: measured 1 -> 2 ranks, and a model for a cluster (issue 5, "Scaling").
+"""MPI scaling of lj/break: measured 1 -> 2 ranks, and a model for a cluster (docs/scaling.md).
 
     scripts/with-lammps current python bench/scaling.py [--quick] [--out DIR] [--cache DIR]
     scripts/with-lammps debian  python bench/scaling.py --large --cache DIR   # size large only

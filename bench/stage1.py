@@ -21,7 +21,7 @@ into a fresh cache, with the variant's -var), the variants interleaved within ea
 
 Each packing is measured: relative density (the deck's line), the obstacle's reaction
 against the weight, mean soil-soil coordination of the lj/break network it forms, and its
-tensile strength (bench/tension.py). For the old and the shipped step, stage 2 of the three
+tensile strength (studies/tension.py). For the old and the shipped step, stage 2 of the three
 presets runs on every packing: broken fraction and sag at t_end, and stage 2's own loop
 time (strong preset: no stage 2a) for the ratio stage 1 / stage 2.
 

@@ -10,7 +10,7 @@ sends SIGTERM and waits for the sweep to end. Prints the seconds to the first ru
 sweep process's peak memory (VmHWM; its runs and checks not counted), the size of
 ``sweep.json`` and the seconds SIGTERM took. ``--limit S``: give up (SIGTERM) after S s
 without a run. No timing here is a pass/fail: docs/python.md records what it printed.
-``--quick``: 100 runs, and ``OUT/check.json`` (benchlib.report_check) on what does not depend
+``--quick``: 100 runs, and ``OUT/check.json`` (ljbreak.lab.common.report_check) on what does not depend
 on speed: a run started, the manifest lists every run of the grid in a line of its own
 (bytes per run), and SIGTERM ended the sweep as an interrupt (exit status 130).
 """

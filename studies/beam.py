@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Beam under self-weight against Euler-Bernoulli and Timoshenko theory (issue 5).
+"""Beam under self-weight against Euler-Bernoulli and Timoshenko theory.
 
-    scripts/with-lammps debian  python bench/beam.py [--quick] [--out DIR]
-    scripts/with-lammps current python bench/beam.py [--quick] [--out DIR]
+    scripts/with-lammps debian  python studies/beam.py [--quick] [--out DIR]
+    scripts/with-lammps current python studies/beam.py [--quick] [--out DIR]
 
 A layer of n rows of the triangular lattice (spacing a, row spacing s = sqrt(3)/2 a,
 nearest-neighbour lj/break bonds) spans a gap of width L and carries its own weight
@@ -263,7 +263,7 @@ def main():
 
 
 def expected(res):
-    """What every run must show (benchlib.report_check): each relaxation converged; the
+    """What every run must show (ljbreak.lab.common.report_check): each relaxation converged; the
     lattice broke nothing, a packing at most one bond per 100 particles; the lattice sags
     within 25 % of the fitted clamped-Timoshenko line (docs/beam.md: within 2 % beyond the
     shortest spans, 15 % at the bonded L/h = 3); the packing's sag is 0.3-3 times clamped

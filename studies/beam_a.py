@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""The stacked layer's static sag as a -> 0 with D = m = a^2 (issue 12, section 1).
+"""The stacked layer's static sag as a -> 0 with D = m = a^2.
 
-    scripts/with-lammps debian python bench/beam_a.py [--a 0.5,0.7,1,1.4] [--seeds 6]
+    scripts/with-lammps debian python studies/beam_a.py [--a 0.5,0.7,1,1.4] [--seeds 6]
                                                        [-j 2] [--docs] [--out DIR] [--quick]
 
 --quick (the suite's smoke test): a = 1 and 1.4, one seed, W 100, gap 40.
@@ -12,14 +12,14 @@ length units the elastic sag under self-weight must converge as a -> 0. For each
 stage-1 seed (tension.SEEDS) this stacks the deck's packing (inputs/soil_layer.in, stage 1
 at the small size's g, default W 200, H 12.12 (a whole number of rows at every a), with a,
 m = D_stack = a^2 and ke_rest = 1e-12 a^2, as inputs/sweeps/a_scaled_small.toml) and
-measures, as bench/beam.py's packing series does, statically (FIRE): the weight's share of the midspan drop when the obstacle under the gap
+measures, as studies/beam.py's packing series does, statically (FIRE): the weight's share of the midspan drop when the obstacle under the gap
 goes (drop at g minus drop at 0, which removes the self-stress release), the layer's own
 axial stiffness E_layer and its thickness, and compares with clamped Timoshenko theory with
 the lattice's E and with E_layer. g is fixed (a bending strain of 1e-3 at the clamps for the
 nominal H, gap 80 by default), so the sags of all a are comparable in absolute terms.
 
 Writes DIR/beam_a-<version>.{json,md} and DIR/beam_a.png (default DIR = build/beam_a;
---docs: the figure into docs/beam_a.png); results in docs/regime_issue12.md ("What a means").
+--docs: the figure into docs/beam_a.png); results in docs/regime_map.md ("What a means").
 """
 
 import argparse
@@ -242,7 +242,7 @@ def expected(res):
     born within a few per cent of b break under any load: docs/regime.md); the sag is
     positive, below the
     thickness (an elastic sag), and 0.3-3
-    times clamped Timoshenko with the layer's own E (docs/regime_issue12.md: 1.49 at a = 0.5), whose
+    times clamped Timoshenko with the layer's own E (docs/regime_map.md: 1.49 at a = 0.5), whose
     E is at most the lattice's, whatever a (the same material at every a)."""
     failed = [f"a {u['a']:g} seed {u['seed']}: {len(u['f_over_tol'])} relaxations stopped above their "
               f"tolerance (|F| up to {max(u['f_over_tol']):.3g} x tolerance)" for u in res["unconverged"]]

@@ -1,15 +1,15 @@
 #!/usr/bin/env python3
-"""Why bench/beam.py's FIRE relaxation stalled on the stage-1 packings of issue 12's dt_stack.
+"""Why studies/beam.py's FIRE relaxation stalled on the stage-1 packings at the deck's dt_stack.
 
-    scripts/with-lammps debian python bench/fire_step.py [--out DIR] [--quick]
+    scripts/with-lammps debian python studies/fire_step.py [--out DIR] [--quick]
 
-On the deck's stage-1 packing (W 400, H 8, seed 1: bench/beam.py's first packing, from the
+On the deck's stage-1 packing (W 400, H 8, seed 1: studies/beam.py's first packing, from the
 same cache), the obstacle under a gap of 96 a goes and FIRE relaxes the layer under its
-weight, as bench/beam.py does, once for each timestep below (FIRE's step grows up to
+weight, as studies/beam.py does, once for each timestep below (FIRE's step grows up to
 tmax x timestep, tmax = 10), at most 2e5 iterations each:
 
 * the timestep that read_restart restores (the stage-1 dt_stack = 0.02), 0.01, 0.005
-  (bench/beam.py's), 0.0025, and the restored one with tmax 2.5;
+  (studies/beam.py's), 0.0025, and the restored one with tmax 2.5;
 
 then, with the restored timestep, it looks at the stalled state: the residual force on
 the midspan atoms against their weight, the share of |F|^2 on the 12 largest, and, over
@@ -18,7 +18,7 @@ F.v < 0) and how far |F| spikes. The velocity-Verlet bound of the lattice is
 2/sqrt(6 C/m) = 0.096 (C = 72 D/a^2); last, a clamped perfect-lattice layer (4 rows, L/h = 20)
 is relaxed with FIRE's largest step from 0.05 to 0.2, to find where FIRE stops converging.
 Results in docs/beam.md ("Why FIRE stalled"). --quick (the suite's smoke test): the packing
-W 200, the restored and bench/beam.py's timesteps, at most 2e4 iterations, the lattice at
+W 200, the restored and studies/beam.py's timesteps, at most 2e4 iterations, the lattice at
 FIRE's largest steps 0.05 and 0.2 only.
 """
 
@@ -38,7 +38,7 @@ from ljbreak.lab.common import REPO, new_lmp, report_check
 GAP = 96
 LATTICE_STEPS = (0.05, 0.06, 0.07, 0.08, 0.1, 0.2)    # FIRE's largest step on the perfect lattice
 MAXIT = 200000
-VARIANTS = [("restored (dt_stack)", ""), ("set", "timestep 0.01"), ("set (bench/beam.py)", "timestep 0.005"),
+VARIANTS = [("restored (dt_stack)", ""), ("set", "timestep 0.01"), ("set (studies/beam.py)", "timestep 0.005"),
             ("set", "timestep 0.0025"), ("restored, tmax 2.5", "min_modify tmax 2.5")]
 
 
@@ -115,7 +115,7 @@ def main():
         lmp.close()
         tmax = 2.5 if "tmax" in extra else 10
         if "beam.py" in name:
-            checks["bench/beam.py's timestep: |F| / tolerance"] = (r["f_over_tol"], 0.0, 1.0)
+            checks["studies/beam.py's timestep: |F| / tolerance"] = (r["f_over_tol"], 0.0, 1.0)
         md.append(f"| {name}: {r['dt']:g} | {tmax * r['dt']:.3g} | {r['iterations']} | {r['f_over_tol']:.3g} | "
                   f"{r['drop']:.6f} |\n")
         progress(t0, md[-1].strip())
@@ -141,7 +141,7 @@ def main():
     text = "".join(md)
     (out / "fire_step.md").write_text(text)
     print(text)
-    # what docs/beam.md concludes: bench/beam.py's timestep converges, and FIRE converges on
+    # what docs/beam.md concludes: studies/beam.py's timestep converges, and FIRE converges on
     # the lattice at its largest step 0.05 but not at 0.2
     return report_check(out, "fire_step", checks)
 

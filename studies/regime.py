@@ -1,6 +1,6 @@
 """Issue 12's studies: the regime map over D and gap/H against strength theory, and what a means.
 
-    scripts/with-lammps debian python bench/regime.py map|map-a1.4|map-default|a-paper|a-scaled|all|map-quick [-j 2]
+    scripts/with-lammps debian python studies/regime.py map|map-a1.4|map-default|a-paper|a-scaled|all|map-quick [-j 2]
                                                       [--out DIR]
                                                       [--docs]
 
@@ -14,7 +14,7 @@ map (regime_map_small.toml): outcome by single bonds (intact: no bond broke, cra
   support acts as a clamp 0.39 H beyond the gap edge, L = gap + 0.78 H), carries its weight
   per length w = N m g / W with the largest bending stress sigma = w L^2 / (2 H^2) at the
   supports; it breaks when sigma reaches the packing's tensile strength, D times the
-  strength at D = 1 measured by bench/tension.py on the sweep's own packings (stress scales
+  strength at D = 1 measured by studies/tension.py on the sweep's own packings (stress scales
   with D at fixed packing geometry). So D_crit = w L^2 a^2 / (2 H^2 s_1) (s_1 in D/a^2); the sudden removal
   loads it dynamically, up to twice the static stress: 2 D_crit. H is the stacked thickness.
 map-a1.4 (regime_map_a1.4_small.toml): the same map at a = 1.4 with D ~ a^2, m ~ a^2, drawn
@@ -236,7 +236,7 @@ def expected(folder, study, res, values, failed):
     """Every run of the sweep ended (exit 0, each row ok) with an outcome of the three; for a
     map, each packing's tensile strength is below the ideal lattice's 4.05 D/a^2, the stacked
     layer at least as thick as a perfect one of its rows and at most 1.5 times it, the
-    critical D positive, and each agreement a fraction (benchlib.report_check)."""
+    critical D positive, and each agreement a fraction (ljbreak.lab.common.report_check)."""
     rows = table(folder)
     if res["rc"] != 0:
         failed.append(f"{study}: the sweep exited {res['rc']}")

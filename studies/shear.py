@@ -1,30 +1,30 @@
 """Direct shear (tear-off) strength of the deck's stacked packing, across vertical planes.
 
-    scripts/with-lammps FLAVOR python bench/shear.py [--size small|default] [--seeds 3]
+    scripts/with-lammps FLAVOR python studies/shear.py [--size small|default] [--seeds 3]
                                                       [--seed-list 1001-1020] [--rate 3e-3]
                                                       [--band 2] [--D 1] [--out DIR] [--quick]
 
 For the trapdoor criterion of breaking through: the span over the gap tears off when its
 weight per support, w gap / 2, exceeds tau H. The packing is the deck's stage-1 restart
-(bench/tension.py's ``stacked_packing``); the obstacle is deleted and gravity is off;
+(studies/tension.py's ``stacked_packing``); the obstacle is deleted and gravity is off;
 lj/break (D, a = 1) bonds every pair within b, with the pair damping gamma 0.5 as in
-bench/tension.py. The periodic window (x) is cut by two vertical shear planes at
+studies/tension.py. The periodic window (x) is cut by two vertical shear planes at
 x = W/2 -+ (W/5 + band): the slab between them, |x - W/2| < W/5, moves down at a constant
 speed v (fix move: rigid, its velocity seen by the damping), the rest beyond the planes,
 |x - W/2| > W/5 + 2 band, is held still, and a free band of ``--band`` (default 2a) either
 side of each plane deforms. Nothing is tilted (LAMMPS cannot tilt a box that is not
 periodic in y): the shear is imposed by the slabs. The nominal shear strain rate of the
 bands is v / (2 band); ``--rate`` gives it (the deck's supports load at a few 1e-3,
-bench/support.py). The rigid slabs confine the failure to the band, so tau depends on its
+studies/support.py). The rigid slabs confine the failure to the band, so tau depends on its
 width (docs/data/packings.md: 1.21 +- 0.28 D/a^2 for 2a, 0.76 +- 0.12 for 4a either side).
 
 tau = (the y-force the two bands transmit) / (2 H), with H the height of the highest particle
-above the obstacle's top row (bench/tension.py's thickness); the force is the mean of the one
+above the obstacle's top row (studies/tension.py's thickness); the force is the mean of the one
 on the moving slab and the one on the held part (opposite sign), which cancels the bands'
 own vertical ringing between the two (it swaps force between the sides at a period of about
 1.3), each averaged over 0.2 % of strain. Its peak is the strength (D/a^2).
 
-Expectation: of the order of the tensile strength s_1 (bench/tension.py, 0.6-1.0 D/a^2 at
+Expectation: of the order of the tensile strength s_1 (studies/tension.py, 0.6-1.0 D/a^2 at
 3e-3). Shear loads the bonds through the principal tension at 45 degrees, equal to tau, so
 a packing that fails in tension along free inclined cracks has tau near s_1; the rigid slabs
 forbid those cracks from running out of the band, so a narrow band is stronger (up to about
@@ -142,7 +142,7 @@ def main():
           "| H (a) |", "|---|---|---|---|---|---|---|"]
     md += [f"| {r['seed']} | {r['tau']:.4f} | {r['strain_peak']:.4f} | {r['tau_moving_peak']:.4f} | "
            f"{r['tau_held_peak']:.4f} | {r['broken_at_peak']:.0f} | {r['height']:.4f} |" for r in rows]
-    md += ["", f"mean {mean:.4f} ± {sd:.4f} (sd); tau / s_1 (bench/tension.py, the same seeds and rate): "
+    md += ["", f"mean {mean:.4f} ± {sd:.4f} (sd); tau / s_1 (studies/tension.py, the same seeds and rate): "
            "docs/data/packings.csv"]
     write_results(out, "shear", res, md)
     # tau of the order of the tensile strength (0.6-1.0 D/a^2 at D = 1), well below the ideal

@@ -1,10 +1,10 @@
 """Bending stress at the supports, measured on the deck's own stacked layer.
 
-    scripts/with-lammps FLAVOR python bench/support.py [--size small] [--seed-list 1001-1020]
+    scripts/with-lammps FLAVOR python studies/support.py [--size small] [--seed-list 1001-1020]
                                                          [--gaps 12,18,24,36] [--window 90]
                                                          [--split N] [--check-D4 3] [--out DIR]
                                                          [--quick]
-    scripts/with-lammps FLAVOR python bench/support.py --table docs/data/packings.csv
+    scripts/with-lammps FLAVOR python studies/support.py --table docs/data/packings.csv
                                                          --tension T.json [--tension-slow T2.json]
                                                          --shear S.json [--shear-slow S2.json]
                                                          [--shear-wide S3.json] --support P.json
@@ -21,7 +21,7 @@ with T the pair's force on its support-side atom along the direction of the span
 tension), y_x the height where the pair crosses the plane and y_c the mean of those heights
 (the section's centroid); a hogging moment (top in tension) is positive. The largest
 bending stress of a beam of thickness H is sigma = 6 M / H^2, with H the height of the
-highest soil particle above the obstacle's top row (bench/tension.py's thickness); the
+highest soil particle above the obstacle's top row (studies/tension.py's thickness); the
 per-pair forces come from ``compute pair/local``, the positions through the ``lammps``
 module. The two edges are averaged.
 
@@ -43,7 +43,7 @@ eps = D under g and forms the network on it, so every force is, to first order, 
 pattern plus D times the packing's self-stress at no load: sigma(D) = sigma_load +
 D sigma_self. The runs at D = 1 and 2 (``--split``, default every seed) give both parts,
 those at D = 4 (``--check-D4`` seeds) test the straight line. A packing of strength D s_1
-(s_1 from bench/tension.py at D = 1, which holds the same self-stress at zero strain) then
+(s_1 from studies/tension.py at D = 1, which holds the same self-stress at zero strain) then
 cracks at the support for D < sigma_load / (s_1 - sigma_self). Equilibrium check: the
 vertical forces through the two sections (all pairs, soil-obstacle ones too) carry the
 span's weight. Writes DIR/support-<lammps version>.{json,md} (and support-partial.json
@@ -76,7 +76,7 @@ def removal_state(work, size, seed, D=1.0):
     record's: the -var values as given, and ``box_width``, the periodic window).
 
     Computed once into work/deck-<size>-seed<seed>[-D<D>]; the stage-1 cache is
-    bench/tension.py's (work/cache/<size>-seed<seed>), so both scripts stack each packing once.
+    studies/tension.py's (work/cache/<size>-seed<seed>), so both scripts stack each packing once.
     """
     tag = f"{size}-seed{seed}"
     outdir = work / (f"deck-{tag}" + (f"-D{D:g}" if D != 1 else ""))
@@ -196,7 +196,7 @@ def mean_moment(sections):
 
 
 def layer_height(lmp):
-    """The highest soil particle above the obstacle's top row (y = 0): bench/tension.py's H."""
+    """The highest soil particle above the obstacle's top row (y = 0): studies/tension.py's H."""
     lmp.command("variable hsoil equal bound(soil,ymax)")
     return lmp.extract_variable("hsoil", None, 0)
 
@@ -402,11 +402,11 @@ def main():
     ap.add_argument("--check-D4", type=int, default=3, help="the D = 4 runs (the straight line's test) on the first N seeds")
     ap.add_argument("--quick", action="store_true", help="one seed, gap 24, window 30, at D = 1, 2 and 4")
     ap.add_argument("--table", help="write the per-packing CSV here from --tension, --shear, --support")
-    ap.add_argument("--tension", help="bench/tension.py's JSON at the deck's rate (for --table)")
-    ap.add_argument("--tension-slow", help="bench/tension.py's JSON at the slow rate (for --table)")
-    ap.add_argument("--shear", help="bench/shear.py's JSON at the deck's rate, band 2a (for --table)")
-    ap.add_argument("--shear-slow", help="bench/shear.py's JSON at the slow rate (for --table)")
-    ap.add_argument("--shear-wide", help="bench/shear.py's JSON with the band 4a (for --table)")
+    ap.add_argument("--tension", help="studies/tension.py's JSON at the deck's rate (for --table)")
+    ap.add_argument("--tension-slow", help="studies/tension.py's JSON at the slow rate (for --table)")
+    ap.add_argument("--shear", help="studies/shear.py's JSON at the deck's rate, band 2a (for --table)")
+    ap.add_argument("--shear-slow", help="studies/shear.py's JSON at the slow rate (for --table)")
+    ap.add_argument("--shear-wide", help="studies/shear.py's JSON with the band 4a (for --table)")
     ap.add_argument("--support", help="this script's JSON (for --table)")
     args = ap.parse_args()
     if args.table:

@@ -1,6 +1,6 @@
 """Direct tension test of the deck's stacked packing, against the ideal lattice.
 
-    scripts/with-lammps FLAVOR python bench/tension.py [--size small|default] [--seeds 3]
+    scripts/with-lammps FLAVOR python studies/tension.py [--size small|default] [--seeds 3]
                                                         [--seed-list 1001-1020] [--D 1]
                                                         [--rate 3e-4] [--out DIR] [--quick]
 

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Validation of lj/break against lattice theory, and numerical stability stress tests.
 
-    scripts/with-lammps debian  python bench/validate.py [--quick] [--out DIR]
-    scripts/with-lammps current python bench/validate.py [--quick] [--out DIR]
+    scripts/with-lammps debian  python studies/validate.py [--quick] [--out DIR]
+    scripts/with-lammps current python studies/validate.py [--quick] [--out DIR]
 
 Writes DIR/validation-<lammps version>.{json,md} and PNG plots (default DIR =
-build/validation). Sections (issue 5): lattice elasticity (C11, C12, C66, E, nu, K,
+build/validation). Sections: lattice elasticity (C11, C12, C66, E, nu, K,
 wave speeds), ideal strength, energy drift against dt, largest stable dt, hostile runs.
 
 Every LAMMPS run that may fail (stability, hostile runs) runs in a child process
@@ -720,7 +720,7 @@ def main():
 
 
 def expected(res):
-    """Each section against its theory (benchlib.report_check), with margins far wider than
+    """Each section against its theory (ljbreak.lab.common.report_check), with margins far wider than
     docs/validation.md's measured errors (1e-7 to 1e-4) and far narrower than a wrong force or
     stiffness: elastic constants within 1e-3, long waves within 1 % of the lattice dispersion,
     the ideal strength within 1e-3, energy within 1 % of KE0 at dt/T0 = 0.005, the measured

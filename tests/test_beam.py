@@ -1,4 +1,4 @@
-"""Regression tests of the beam-under-self-weight validation (docs/beam.md, bench/beam.py).
+"""Regression tests of the beam-under-self-weight validation (docs/beam.md, studies/beam.py).
 
 A layer of n rows of the triangular lattice (row spacing s = sqrt(3)/2 a) is a plate of
 thickness h = n s with the lattice's E = 2C/sqrt(3) and G = sqrt(3)/4 C (C = 72 D/a^2).
@@ -12,7 +12,7 @@ both ends over a span L_c, under its weight q per length, the midspan sag is
 The clamp is the row-ends of the held atoms: with the held region starting a/4 beyond the
 span's last free atom of the even rows and 3a/4 of the odd rows, the mean last held atom
 lies a/2 beyond the nominal span on each side, L_c = L + a. Expected values come from these
-formulas only; the tolerances are about twice what bench/beam.py measured.
+formulas only; the tolerances are about twice what studies/beam.py measured.
 """
 
 import math
@@ -99,7 +99,7 @@ def test_fire_relaxes_only_below_the_stability_bound(make_lmp, dt, converges):
     is 2/sqrt(6 C/m) = 0.096: at tmax dt = 0.05 a long clamped span (4 rows, L/h = 20)
     relaxes in a few thousand iterations (measured 2,688); at 0.2, twice the bound, the
     stiffest modes blow up, each blow-up resets FIRE's velocities, and the span only creeps.
-    0.02 is the deck's stage-1 dt_stack, which read_restart restores: why bench/beam.py sets
+    0.02 is the deck's stage-1 dt_stack, which read_restart restores: why studies/beam.py sets
     the timestep itself (docs/beam.md)."""
     lmp, g, nfree, _ = clamped_layer(make_lmp, 4, 69)
     lmp.command(f"timestep {dt}")

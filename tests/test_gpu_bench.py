@@ -4,7 +4,7 @@ a sandbox that hides this machine's Open MPI, PMIx and LAMMPS.
 
 A GPU machine is lent for a few minutes at most, so the device run must not fail there for
 a reason this machine could have shown: both are judged by gpu_bench.py's own check
-(benchlib.report_check), as tests/test_bench.py judges the CPU benchmarks.
+(ljbreak.lab.common.report_check), as tests/test_bench.py judges the CPU benchmarks.
 """
 
 import os

@@ -84,9 +84,9 @@ def test_committed_run_tables_read_with_todays_names():
 
 @python_only
 def test_the_issue12_map_keeps_its_bond_label():
-    """bench/regime.py's map labels by single bonds, from old and new tables alike."""
+    """studies/regime.py's map labels by single bonds, from old and new tables alike."""
     import sys
-    sys.path.insert(0, str(REPO / "bench"))
+    sys.path.insert(0, str(REPO / "studies"))
     from regime import bond_outcome
     assert bond_outcome({"any_bond_broken": "no", "crack_outcome": "intact"}) == "intact"
     assert bond_outcome({"any_bond_broken": "yes", "crack_outcome": "intact"}) == "cracked"

@@ -1,4 +1,4 @@
-"""Regression tests of the validation claims (docs/validation.md, bench/validate.py).
+"""Regression tests of the validation claims (docs/validation.md, studies/validate.py).
 
 A 2D triangular lattice of spacing a with nearest-neighbour lj/break bonds
 (stiffness C = Pi''(a) = 72 D/a^2, area per atom A0 = sqrt(3)/2 a^2) is a
@@ -9,7 +9,7 @@ and, for a wave vector k along a bond, the lattice dispersion
     omega_L^2 = C/m [2(1 - cos ka) + 1 - cos(ka/2)],  omega_T^2 = 3 C/m (1 - cos(ka/2)).
 Velocity Verlet is stable for dt < 2/omega_max, omega_max = sqrt(6 C/m).
 All expected values are computed here from these formulas, never from LAMMPS.
-The tolerances are a few times the errors measured by bench/validate.py.
+The tolerances are a few times the errors measured by studies/validate.py.
 """
 
 import math

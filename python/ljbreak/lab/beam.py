@@ -154,7 +154,7 @@ def minimize(lmp, load):
 def lattice_beam(n, L, support, load_factor=1.0, extra=""):
     """Sag of an n-row lattice layer over a gap L (integer, in a) for a support.
 
-    ``extra``: commands after the common ones (bench/fire_step.py: other FIRE steps)."""
+    ``extra``: commands after the common ones (studies/fire_step.py: other FIRE steps)."""
     h = n * S_ROW
     g = gravity_for(L, h, n) * load_factor
     lmp = new_lmp()
