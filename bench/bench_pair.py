@@ -229,6 +229,69 @@ def broken_str(s):
     return f"{lo}" if lo == hi else f"{lo}-{hi}"
 
 
+def variant_table(sc):
+    """A scene's table of variants (its summary), as markdown lines."""
+    out = ["| variant | steps/s median (min-max) | Matom-step/s | ns/atom-step "
+           "| CPU % median (min) | steps per CPU-s median (min-max) | Pair % "
+           "| Bond % | Neigh % | neigh builds | MB/rank | bytes/atom | bonds broken in timed run |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for v in VARIANTS:
+        s = sc["summary"].get(v)
+        if s is None:
+            why = sc.get("skipped", {}).get(v)
+            if why:
+                out.append(f"| {LABELS[v]} | skipped: {why} | | | | | | | | | | | |")
+            continue
+        st = s["steps_per_s"]
+        sc_ = s.get("steps_per_cpu_s")
+        cpu = s.get("cpu_percent") or {}
+        cpus = (f"{fmt(cpu.get('median'), '.0f')} ({fmt(cpu.get('min'), '.0f')})")
+        spcs = (f"{sc_['median']:.0f} ({sc_['min']:.0f}-{sc_['max']:.0f})" if sc_ else "n/a")
+        out.append(
+            f"| {LABELS[v]} | {st['median']:.0f} ({st['min']:.0f}-{st['max']:.0f}) "
+            f"| {s['matom_steps_per_s']:.2f} | {s['ns_per_atom_step']:.1f} | {cpus} | {spcs} "
+            f"| {fmt(s['pair_percent'], '.1f')} | {fmt(s['bond_percent'], '.1f')} "
+            f"| {fmt(s['neigh_percent'], '.1f')} | {fmt(s['neigh_builds'], '.0f')} "
+            f"| {fmt(s['mem_mb'], '.2f')} | {fmt(s['mem_bytes_per_atom'], '.0f')} "
+            f"| {broken_str(s)} |")
+    return out + [""]
+
+
+def ratio_table(sc):
+    """A scene's RATIOS (of medians, paired, per CPU second) against their goals, as markdown lines."""
+    if not any(sc["ratios"].values()):
+        return []
+    out = ["| ratio of steps/s | of medians | paired per repeat: median (min-max) "
+           "| per CPU-s: of medians | per CPU-s: paired median (min-max) | goal |",
+           "|---|---|---|---|---|---|"]
+    for k, num, den, goal in RATIOS:
+        r = sc["ratios"].get(k)
+        if not r:
+            continue
+        p = r["paired"]
+        pc = r.get("per_cpu_s")
+        ok = "" if goal is None else (" met" if r["of_medians"] >= goal else " NOT met")
+        cpus = [((sc["summary"][x].get("cpu_percent") or {}).get("median") or 100)
+                for x in (num, den)]
+        if goal is not None and min(cpus) < 90:
+            ok += " (CPU use < 90 %: contended, see per CPU-s)"
+        pcs = (f"| {pc['of_medians']:.3f} | {pc['paired']['median']:.2f} "
+               f"({pc['paired']['min']:.2f}-{pc['paired']['max']:.2f}) "
+               if pc and pc.get("paired") else "| n/a | n/a ")
+        out.append(f"| {SHORT[num]} / {SHORT[den]} "
+                   f"| {r['of_medians']:.3f} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) "
+                   + pcs + f"| {'-' if goal is None else '>= ' + str(goal)}{ok} |")
+    return out + [""]
+
+
+def memory_lines(sc):
+    mem = {v: sc["summary"][v].get("mem_bytes_per_atom") for v in sc["summary"]}
+    if not (mem.get("ljcut") and any(mem.get(v) for v in ("ljbreak", "emulation", "bpm"))):
+        return []
+    parts = [f"{SHORT[v]} {mem[v] - mem['ljcut']:+.0f}" for v in ("ljbreak", "emulation", "bpm") if mem.get(v)]
+    return ["Memory per atom over lj/cut (bytes, from the log's MB per rank / atoms): " + ", ".join(parts) + ".", ""]
+
+
 def markdown_build(res):
     """Markdown tables of one build's results."""
     meta = res["meta"]
@@ -251,62 +314,8 @@ def markdown_build(res):
         first = next(iter(sc["summary"].values()), None)
         natoms = first["atoms"] if first else "?"
         steps = first["steps"] if first else "?"
-        out.append(f"**{scene}** ({natoms} atoms, {steps} timed steps)")
-        out.append("")
-        out.append("| variant | steps/s median (min-max) | Matom-step/s | ns/atom-step "
-                   "| CPU % median (min) | steps per CPU-s median (min-max) | Pair % "
-                   "| Bond % | Neigh % | neigh builds | MB/rank | bytes/atom | bonds broken in timed run |")
-        out.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-        for v in VARIANTS:
-            s = sc["summary"].get(v)
-            if s is None:
-                why = sc.get("skipped", {}).get(v)
-                if why:
-                    out.append(f"| {LABELS[v]} | skipped: {why} | | | | | | | | | | | |")
-                continue
-            st = s["steps_per_s"]
-            sc_ = s.get("steps_per_cpu_s")
-            cpu = s.get("cpu_percent") or {}
-            cpus = (f"{fmt(cpu.get('median'), '.0f')} ({fmt(cpu.get('min'), '.0f')})")
-            spcs = (f"{sc_['median']:.0f} ({sc_['min']:.0f}-{sc_['max']:.0f})" if sc_ else "n/a")
-            out.append(
-                f"| {LABELS[v]} | {st['median']:.0f} ({st['min']:.0f}-{st['max']:.0f}) "
-                f"| {s['matom_steps_per_s']:.2f} | {s['ns_per_atom_step']:.1f} | {cpus} | {spcs} "
-                f"| {fmt(s['pair_percent'], '.1f')} | {fmt(s['bond_percent'], '.1f')} "
-                f"| {fmt(s['neigh_percent'], '.1f')} | {fmt(s['neigh_builds'], '.0f')} "
-                f"| {fmt(s['mem_mb'], '.2f')} | {fmt(s['mem_bytes_per_atom'], '.0f')} "
-                f"| {broken_str(s)} |")
-        out.append("")
-        rr = [(k, r) for k, r in sc["ratios"].items() if r]
-        if rr:
-            out.append("| ratio of steps/s | of medians | paired per repeat: median (min-max) "
-                       "| per CPU-s: of medians | per CPU-s: paired median (min-max) | goal |")
-            out.append("|---|---|---|---|---|---|")
-            for k, num, den, goal in RATIOS:
-                r = sc["ratios"].get(k)
-                if not r:
-                    continue
-                p = r["paired"]
-                pc = r.get("per_cpu_s")
-                ok = "" if goal is None else (" met" if r["of_medians"] >= goal else " NOT met")
-                cpus = [((sc["summary"][x].get("cpu_percent") or {}).get("median") or 100)
-                        for x in (num, den)]
-                if goal is not None and min(cpus) < 90:
-                    ok += " (CPU use < 90 %: contended, see per CPU-s)"
-                pcs = (f"| {pc['of_medians']:.3f} | {pc['paired']['median']:.2f} "
-                       f"({pc['paired']['min']:.2f}-{pc['paired']['max']:.2f}) "
-                       if pc and pc.get("paired") else "| n/a | n/a ")
-                out.append(f"| {SHORT[num]} / {SHORT[den]} "
-                           f"| {r['of_medians']:.3f} | {p['median']:.2f} ({p['min']:.2f}-{p['max']:.2f}) "
-                           + pcs + f"| {'-' if goal is None else '>= ' + str(goal)}{ok} |")
-            out.append("")
-        mem = {v: sc["summary"][v].get("mem_bytes_per_atom") for v in sc["summary"]}
-        if mem.get("ljcut") and any(mem.get(v) for v in ("ljbreak", "emulation", "bpm")):
-            parts = [f"{SHORT[v]} {mem[v] - mem['ljcut']:+.0f}" for v in ("ljbreak", "emulation", "bpm")
-                     if mem.get(v)]
-            out.append("Memory per atom over lj/cut (bytes, from the log's MB per rank / atoms): "
-                       + ", ".join(parts) + ".")
-            out.append("")
+        out += [f"**{scene}** ({natoms} atoms, {steps} timed steps)", ""]
+        out += variant_table(sc) + ratio_table(sc) + memory_lines(sc)
     if meta.get("tagint_bytes"):
         out.append(f"tagint is {meta['tagint_bytes']} bytes in this build. The log's memory counts "
                    "what the styles report (lj/break: its bond-list fix, atom->nmax slots); see "

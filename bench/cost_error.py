@@ -216,6 +216,81 @@ def deck_run(work, name, timeout=300, **extra):
     return r, d
 
 
+def settings_for(a, D):
+    """The settings to compare (name -> dict) for the command line ``a``, from the defaults
+    ``D``, and the dt/T0 ratios among them."""
+    settings = {"default": dict(D, group="default")}
+    ratios = ([0.005, 0.02, 0.05, 0.13] if a.quick else [0.005, 0.01, 0.02, 0.05, 0.075, 0.1, 0.13, 0.2]
+              if a.fewer else [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.12, 0.13, 0.15, 0.2])
+    for r in ratios:
+        settings[f"dt/T0={r}"] = dict(D, dt=dt_for(r), group="dt")
+    for sk in ([0.1] if a.quick else [0.1, 0.6] if a.fewer else [0.1, 0.2, 0.5, 0.8]):
+        settings[f"skin={sk}"] = dict(D, skin=sk, group="skin")
+    for ev, ch in ([(5, "yes")] if a.quick else [(5, "yes"), (20, "no")] if a.fewer
+                   else [(5, "yes"), (10, "yes"), (10, "no"), (20, "no")]):
+        settings[f"every={ev},check={ch}"] = dict(D, every=ev, check=ch, group="rebuild")
+    if not a.quick:
+        for rc_ in ([1.5] if a.fewer else [1.25, 1.5]):
+            settings[f"cutoff={rc_}"] = dict(D, cutoff=rc_, group="cutoff")
+        # the shipped skin at the largest stable dt fraction and a cheaper combination
+        settings["dt/T0=0.05,skin=0.1"] = dict(D, dt=dt_for(0.05), skin=0.1, group="combo")
+    return settings, ratios
+
+
+def setting_row(name, s, results, sag_ref, fref):
+    """One setting's row of the table: its runs' medians, the sag error against the dt/16
+    reference, the broken fraction against the smallest dt's."""
+    rs = [r for r in results if r["setting"] == name]
+    ok = [r for r in rs if r["rc"] == 0 and not r.get("nan") and r.get("fbroken") is not None]
+    row = dict(setting=name, group=s["group"], dt=s["dt"], dt_T0=s["dt"] / T0,
+               skin=s["skin"], every=s["every"], check=s["check"],
+               cutoff=s["cutoff"] or B_OVER_A, n_ok=len(ok), n=len(rs),
+               errors=sorted({r["error"] for r in rs if r.get("error")}),
+               nan=any(r.get("nan") for r in rs),
+               dangerous=max([r["dangerous"] or 0 for r in ok], default=None))
+    for key in ("wall_per_T0", "cpu_per_T0", "ns_atom_step", "steps_per_cpu_s", "cpu"):
+        row[key] = med([r.get(key) for r in ok])
+    s0 = [r for r in ok if r["seed"] == 0]
+    if s0 and sag_ref:
+        row["sag_beam"] = s0[0]["sag_beam"]
+        row["sag_err_rel"] = abs(s0[0]["sag_beam"] - sag_ref) / abs(sag_ref)
+    f = [r["fbroken"] for r in ok]
+    if len(f) >= 2 and len(fref) >= 2:
+        row["fbroken_mean"] = statistics.mean(f)
+        row["fbroken_sd"] = statistics.stdev(f)
+        se = math.sqrt(statistics.variance(f) / len(f) + statistics.variance(fref) / len(fref))
+        row["fbroken_diff"] = statistics.mean(f) - statistics.mean(fref)
+        row["fbroken_diff_se"] = se
+    return row
+
+
+def mark_pareto(table):
+    """Mark the Pareto front on (CPU s per T0 median, relative sag error), and the points
+    within timing noise of it: dominated only by points whose cost is within the min-max
+    spread of their own."""
+    pts = [r for r in table if r.get("sag_err_rel") is not None and r["cpu_per_T0"]]
+    for r in pts:
+        c, e = r["cpu_per_T0"]["median"], max(r["sag_err_rel"], 1e-12)
+        r["pareto"] = not any((q["cpu_per_T0"]["median"] <= c and max(q["sag_err_rel"], 1e-12) <= e
+                               and (q["cpu_per_T0"]["median"] < c or max(q["sag_err_rel"], 1e-12) < e))
+                              for q in pts)
+        lo = r["cpu_per_T0"]["min"]
+        r["near_front"] = r["pareto"] or not any(
+            q["cpu_per_T0"]["max"] < lo and max(q["sag_err_rel"], 1e-12) <= e for q in pts)
+
+
+def stage1_strategies(a, few):
+    """(name, the deck's -var values) of the stage-1 strategies to compare with the shipped one."""
+    s1list = [("ke_rest=1e-6", dict(ke_rest="1e-6"))]
+    if not a.quick:
+        s1list[:0] = [("ke_rest=1e-9", dict(ke_rest="1e-9"))]
+        s1list.append(("stack_factor=3", dict(stack_factor=3)))
+    if not few:
+        s1list.insert(1, ("ke_rest=1e-10", dict(ke_rest="1e-10")))
+        s1list.append(("stack_factor=1", dict(stack_factor=1)))
+    return s1list
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fewer", action="store_true", help="5 seeds, fewer settings (~1 min)")
@@ -241,22 +316,7 @@ def main():
     restart = refdir / "t_remove.restart"
 
     D = dict(dt=DT_DEFAULT, skin=0.3, every=1, check="yes", cutoff=None)
-    settings = {}
-    settings["default"] = dict(D, group="default")
-    ratios = ([0.005, 0.02, 0.05, 0.13] if a.quick else [0.005, 0.01, 0.02, 0.05, 0.075, 0.1, 0.13, 0.2]
-              if a.fewer else [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.12, 0.13, 0.15, 0.2])
-    for r in ratios:
-        settings[f"dt/T0={r}"] = dict(D, dt=dt_for(r), group="dt")
-    for sk in ([0.1] if a.quick else [0.1, 0.6] if a.fewer else [0.1, 0.2, 0.5, 0.8]):
-        settings[f"skin={sk}"] = dict(D, skin=sk, group="skin")
-    for ev, ch in ([(5, "yes")] if a.quick else [(5, "yes"), (20, "no")] if a.fewer
-                   else [(5, "yes"), (10, "yes"), (10, "no"), (20, "no")]):
-        settings[f"every={ev},check={ch}"] = dict(D, every=ev, check=ch, group="rebuild")
-    if not a.quick:
-        for rc_ in ([1.5] if a.fewer else [1.25, 1.5]):
-            settings[f"cutoff={rc_}"] = dict(D, cutoff=rc_, group="cutoff")
-        # the shipped skin at the largest stable dt fraction and a cheaper combination
-        settings["dt/T0=0.05,skin=0.1"] = dict(D, dt=dt_for(0.05), skin=0.1, group="combo")
+    settings, ratios = settings_for(a, D)
 
     print("cost_error: dt/16 reference for the beam ...", flush=True)
     refbeam = run_setting(work, "ref-dt16", dict(D, dt=DT_REF, fracture=False), 0, restart, 600)
@@ -281,54 +341,12 @@ def main():
              and not r.get("nan")]
         return v
     fref = ens(refname)
-    table = []
-    for name, s in settings.items():
-        rs = [r for r in results if r["setting"] == name]
-        ok = [r for r in rs if r["rc"] == 0 and not r.get("nan") and r.get("fbroken") is not None]
-        row = dict(setting=name, group=s["group"], dt=s["dt"], dt_T0=s["dt"] / T0,
-                   skin=s["skin"], every=s["every"], check=s["check"],
-                   cutoff=s["cutoff"] or B_OVER_A, n_ok=len(ok), n=len(rs),
-                   errors=sorted({r["error"] for r in rs if r.get("error")}),
-                   nan=any(r.get("nan") for r in rs),
-                   dangerous=max([r["dangerous"] or 0 for r in ok], default=None))
-        for key in ("wall_per_T0", "cpu_per_T0", "ns_atom_step", "steps_per_cpu_s", "cpu"):
-            row[key] = med([r.get(key) for r in ok])
-        s0 = [r for r in ok if r["seed"] == 0]
-        if s0 and sag_ref:
-            row["sag_beam"] = s0[0]["sag_beam"]
-            row["sag_err_rel"] = abs(s0[0]["sag_beam"] - sag_ref) / abs(sag_ref)
-        f = [r["fbroken"] for r in ok]
-        if len(f) >= 2 and len(fref) >= 2:
-            row["fbroken_mean"] = statistics.mean(f)
-            row["fbroken_sd"] = statistics.stdev(f)
-            se = math.sqrt(statistics.variance(f) / len(f) + statistics.variance(fref) / len(fref))
-            row["fbroken_diff"] = statistics.mean(f) - statistics.mean(fref)
-            row["fbroken_diff_se"] = se
-        table.append(row)
-
-    # Pareto front on (CPU s per T0 median, relative sag error)
-    pts = [r for r in table if r.get("sag_err_rel") is not None and r["cpu_per_T0"]]
-    for r in pts:
-        c, e = r["cpu_per_T0"]["median"], max(r["sag_err_rel"], 1e-12)
-        r["pareto"] = not any((q["cpu_per_T0"]["median"] <= c and max(q["sag_err_rel"], 1e-12) <= e
-                               and (q["cpu_per_T0"]["median"] < c or max(q["sag_err_rel"], 1e-12) < e))
-                              for q in pts)
-        # within timing noise of the front: a point that is dominated only by points whose cost is
-        # within the min-max spread of its own
-        lo = r["cpu_per_T0"]["min"]
-        r["near_front"] = r["pareto"] or not any(
-            q["cpu_per_T0"]["max"] < lo and max(q["sag_err_rel"], 1e-12) <= e for q in pts)
+    table = [setting_row(name, st, results, sag_ref, fref) for name, st in settings.items()]
+    mark_pareto(table)
 
     print("cost_error: stage-1 strategy (full deck runs) ...", flush=True)
     stage1 = [dict(ref, name="ke_rest=1e-12,stack_factor=10 (shipped)")]
-    s1list = [("ke_rest=1e-6", dict(ke_rest="1e-6"))]
-    if not a.quick:
-        s1list[:0] = [("ke_rest=1e-9", dict(ke_rest="1e-9"))]
-        s1list.append(("stack_factor=3", dict(stack_factor=3)))
-    if not few:
-        s1list.insert(1, ("ke_rest=1e-10", dict(ke_rest="1e-10")))
-        s1list.append(("stack_factor=1", dict(stack_factor=1)))
-    for name, extra in s1list:
+    for name, extra in stage1_strategies(a, few):
         r, d = deck_run(work, name.replace("=", ""), **extra)
         r["name"] = name
         stage1.append(r)
@@ -357,6 +375,7 @@ def expected(table, stage1, deckmsg):
     against dt/16 is below 1e-3 (measured 7e-6 to 9e-4 up to dt/T0 = 0.075, docs/cost_error.md)
     and a broken fraction in [0, 1]; the shipped stage 1 takes steps; the deck speaks up (a
     warning or an error naming dt) at and beyond the bound, and stays silent at dt/T0 = 0.01.
+    The stage-1 loop time is not bounded (a wall clock), only reported with the results.
     """
     values, failed = {}, []
     for r in table:
@@ -371,7 +390,6 @@ def expected(table, stage1, deckmsg):
     if shipped["rc"] != 0:
         failed.append(f"stage 1 {shipped['name']}: rc {shipped['rc']}")
     values["shipped stage-1 steps"] = (shipped.get("stage1_steps"), 1, 1e8)
-    values["shipped stage-1 loop s"] = (shipped.get("stage1_loop"), 0.0, 1e5)
     for m in deckmsg:
         beyond = m["dt"] >= DT_STAB
         if beyond != bool(m["messages"]):

@@ -293,22 +293,23 @@ def main(argv=None):
               f"lj/break on {results['device']} ({prec}): largest relative difference {worst:.2e} "
               f"(tolerance {tolerance:g}), broken-bond series "
               f"{'the same' if all(d['same_breaks'] for d in agree) else 'DIFFERENT'}, {len(failures)} failed runs")
-    return report_check(out, "gpu_bench", expected_ranges(results), failures)
+    values, smoke = expected_ranges(results)
+    return report_check(out, "gpu_bench", values, failures, smoke=smoke)
 
 
 def expected_ranges(results):
-    """Every run went at a finite positive speed; every ratio is within a factor 100 of one
-    (PoCL is a CPU device; a GPU is faster, not 100 times); lj/break/gpu on N ranks breaks as
-    many bonds as CPU lj/break on N (within 2 %: the same forces in another summation order);
-    with --compare, the energies and |F| agree to the tolerance, the break series exactly."""
-    values = {}
+    """What is checked: lj/break/gpu on N ranks breaks as many bonds as CPU lj/break on N
+    (within 2 %: the same forces in another summation order); with --compare, the energies
+    and |F| agree to the tolerance, the break series exactly. The speeds and their ratios
+    depend on the device and its load, with no bound to derive: a smoke run, reported."""
+    values, smoke = {}, {}
     for case in results["cases"]:
         s, tag = case["summary"], f"{case['atoms']} {case['scene']}"
         for label in case["runs"]:
-            values[f"{tag} {label} atom-steps/s"] = ((s[label]["atom_steps_per_s"] or {}).get("median"), 1.0, 1e12)
+            smoke[f"{tag} {label} atom-steps/s"] = (s[label]["atom_steps_per_s"] or {}).get("median")
         for key, ratio in s.items():
             if " / " in key:
-                values[f"{tag} {key}"] = ((ratio or {}).get("median"), 0.01, 100.0)
+                smoke[f"{tag} {key}"] = (ratio or {}).get("median")
         for n in results["ranks"]["gpu"]:
             gpu, cpu = (s.get(f"{v} np{n}", {}).get("broken_timed") for v in ("ljbreak-gpu", "ljbreak-cpu"))
             if gpu and cpu and cpu["median"]:
@@ -317,7 +318,7 @@ def expected_ranges(results):
             values[f"{tag} np{n} compare: rel. energy difference"] = (d["pe"], 0.0, results["tolerance"])
             values[f"{tag} np{n} compare: rel. abs(F) difference"] = (d["fnorm"], 0.0, results["tolerance"])
             values[f"{tag} np{n} compare: same broken-bond series"] = (float(d["same_breaks"]), 1, 1)
-    return values
+    return values, smoke
 
 
 if __name__ == "__main__":

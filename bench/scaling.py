@@ -232,25 +232,32 @@ def main():
     write_md(out, meta, S, eff, M)
     plot(out, M, meta)
     print(f"scaling: wrote {out}/scaling.md ({time.time() - t0:.0f} s)")
-    return report_check(out, "scaling", *expected(S, eff, M, t_a, deck + strong + weak))
+    values, failed, smoke = expected(S, eff, M, t_a, deck + strong + weak)
+    return report_check(out, "scaling", values, failed, smoke=smoke)
 
 
 def expected(S, eff, M, t_a, cases):
-    """Every case ran on 1 and 2 ranks; the serial cost per atom-step is 1 ns-10 us (35-50 ns
-    measured: docs/scaling.md; a busy machine slows it, never by 200x) and the 1 -> 2 rank
-    efficiencies are positive and below 1.5 (wall clock on a shared machine: no tighter);
-    the model's efficiencies lie in (0, 1] and fall with P."""
+    """What is checked (:func:`ljbreak.lab.common.report_check`) and what is only reported.
+
+    Checked: every case ran on 1 and 2 ranks; the lattices hold their 2 nx ny atoms on every
+    rank count (the strong case 2 x 1000 x 50, the weak one 2 x 500 n x 50 on n ranks); the
+    model's efficiencies lie in (0, 1] and fall with P. The serial cost per atom-step and the
+    measured 1 -> 2 rank efficiencies are wall-clock numbers of a shared machine, with no
+    bound to derive: a smoke run, reported (docs/scaling.md has the measured ones)."""
     failed = [f"{c['tag']}: rc {c['rc']} {c.get('error', '')}" for c in cases if c["rc"] != 0]
     failed += [f"{k}: no runs on {n} rank(s)" for k, by_n in S.items() for n in (1, 2) if n not in by_n]
-    values = {"t_a (s per atom-step)": (t_a, 1e-9, 1e-5)}
-    for k, e in eff.items():
-        values[f"{k}: efficiency 1 -> 2 (wall)"] = (e["eff"], 0.01, 1.5)
+    smoke = {"t_a (s per atom-step)": t_a, **{f"{k}: efficiency 1 -> 2 (wall)": e["eff"] for k, e in eff.items()}}
+    values = {}
+    for n, s in S["lattice_strong"].items():
+        values[f"lattice_strong np{n}: atoms"] = (s["atoms"], 2 * 1000 * 50, 2 * 1000 * 50)
+    for n, s in S["lattice_weak"].items():
+        values[f"lattice_weak np{n}: atoms"] = (s["atoms"], 2 * 500 * n * 50, 2 * 500 * n * 50)
     for m in M:
         effs = [r["eff"] for r in m["rows"]]
         values[f"model {m['layer']} {m['grid']}: min efficiency"] = (min(effs), 1e-6, 1.0)
         values[f"model {m['layer']} {m['grid']}: efficiency falls with P"] = (
             float(all(x >= y - 1e-12 for x, y in zip(effs, effs[1:]))), 1, 1)
-    return values, failed
+    return values, failed, smoke
 
 
 def case_table(S, titles):

@@ -2,7 +2,7 @@
 
     python3 scripts/arch_counts.py [REV]        # default: the working tree
 
-Thermo-log parsers: files under python/, tests/ and bench/ that match the
+Thermo-log parsers: files under python/, tests/, bench/ and studies/ that match the
 thermo layout themselves (a ``Loop time`` line). Dump parsers: files that
 match a dump frame header (``ITEM: TIMESTEP``/``ATOMS``/``ENTRIES``).
 runner.json readers: files that name ``runner.json`` in code, the runner
@@ -22,10 +22,10 @@ REPO = Path(__file__).resolve().parents[1]
 def files(rev):
     if rev is None:
         out = subprocess.run(["git", "ls-files", "-co", "--exclude-standard", "python", "tests",
-                              "bench"], cwd=REPO, capture_output=True, text=True, check=True).stdout
+                              "bench", "studies"], cwd=REPO, capture_output=True, text=True, check=True).stdout
         return {p: (REPO / p).read_text(errors="replace") for p in out.split()
                 if p.endswith(".py") and (REPO / p).is_file()}
-    out = subprocess.run(["git", "ls-tree", "-r", "--name-only", rev, "python", "tests", "bench"],
+    out = subprocess.run(["git", "ls-tree", "-r", "--name-only", rev, "python", "tests", "bench", "studies"],
                          cwd=REPO, capture_output=True, text=True, check=True).stdout
     return {p: subprocess.run(["git", "show", f"{rev}:{p}"], cwd=REPO, capture_output=True,
                               text=True).stdout for p in out.split() if p.endswith(".py")}

@@ -138,6 +138,37 @@ def ceiling_scores(rows, outcome):
     return {what: interval(rows, lambda rs, w=what: s(rs, w)) for what in ("balanced_accuracy", "mcc")}
 
 
+def d50_or_none(rows, outcome, **kw):
+    """:func:`d50`, None where the runs give no boundary."""
+    try:
+        return d50(rows, outcome, **kw)
+    except ValueError:
+        return None
+
+
+def gap_summary(rs):
+    """One gap's runs (joined with their predictions): D50 of each outcome with its interval,
+    each rule's predicted D50, D50 at each crack threshold and label time, the mean energies."""
+    g = dict(runs=len(rs), gap_over_H=statistics.mean(float(r["gap_over_H"]) for r in rs))
+    for outcome in ("cracked", "broke-through"):
+        try:
+            g[f"D50 {outcome}"] = interval(rs, lambda x, o=outcome: d50(x, o))
+        except ValueError as err:
+            g[f"D50 {outcome}"] = dict(error=str(err))
+    for name, col in {**RULES, **TEAROFF}.items():
+        g[f"predicted D50 {name}"] = statistics.median(float(r[col]) for r in rs)
+    for t in THRESHOLDS:
+        for formed in (False, True):
+            g[f"D50 threshold {t:g}{' formed' if formed else ''}"] = d50_or_none(rs, "cracked", threshold=t,
+                                                                                formed=formed)
+    for t in LABEL_TIMES:
+        g[f"D50 by t {t:g}"] = d50_or_none(rs, "cracked", by=t)
+    for k in ("work_gravity", "elastic_change", "kinetic_end", "released_after_removal", "fracture_work"):
+        vals = [float(r[k]) for r in rs if r.get(k) not in (None, "")]
+        g[f"mean {k}"] = statistics.mean(vals) if vals else None
+    return g
+
+
 def analyse(runs, preds):
     """Everything analyse reports, from the two tables."""
     key = {(p["seed"], p["gap"]): p for p in preds}
@@ -150,31 +181,7 @@ def analyse(runs, preds):
     res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
                gaps={}, rules={}, baselines={}, ceiling={}, mcnemar={})
     for gap in sorted({r["gap"] for r in rows}):
-        rs = [r for r in rows if r["gap"] == gap]
-        g = dict(runs=len(rs), gap_over_H=statistics.mean(float(r["gap_over_H"]) for r in rs))
-        for outcome in ("cracked", "broke-through"):
-            try:
-                g[f"D50 {outcome}"] = interval(rs, lambda x, o=outcome: d50(x, o))
-            except ValueError as err:
-                g[f"D50 {outcome}"] = dict(error=str(err))
-        for name, col in {**RULES, **TEAROFF}.items():
-            g[f"predicted D50 {name}"] = statistics.median(float(r[col]) for r in rs)
-        for t in THRESHOLDS:
-            for formed in (False, True):
-                try:
-                    g[f"D50 threshold {t:g}{' formed' if formed else ''}"] = d50(rs, "cracked", threshold=t,
-                                                                                 formed=formed)
-                except ValueError:
-                    g[f"D50 threshold {t:g}{' formed' if formed else ''}"] = None
-        for t in LABEL_TIMES:
-            try:
-                g[f"D50 by t {t:g}"] = d50(rs, "cracked", by=t)
-            except ValueError:
-                g[f"D50 by t {t:g}"] = None
-        for k in ("work_gravity", "elastic_change", "kinetic_end", "released_after_removal", "fracture_work"):
-            vals = [float(r[k]) for r in rs if r.get(k) not in (None, "")]
-            g[f"mean {k}"] = statistics.mean(vals) if vals else None
-        res["gaps"][gap] = g
+        res["gaps"][gap] = gap_summary([r for r in rows if r["gap"] == gap])
     for outcome, rules in (("cracked", RULES), ("broke-through", TEAROFF)):
         for name, col in rules.items():
             res["rules"][f"{name} → {outcome}"] = rule_scores(rows, col, outcome)
@@ -261,10 +268,7 @@ def t_end_dependence(short, long):
                 except ValueError as err:
                     g[f"D50 {outcome} at t_end {t:g}"] = dict(error=str(err))
         for t in (t for t in LONG_TIMES if t <= g["t_end"]):
-            try:
-                g[f"D50 by t {t:g}"] = d50(ends[g["t_end"]], "cracked", by=t)
-            except ValueError:
-                g[f"D50 by t {t:g}"] = None
+            g[f"D50 by t {t:g}"] = d50_or_none(ends[g["t_end"]], "cracked", by=t)
         out[gap] = g
     return out
 

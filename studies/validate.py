@@ -597,86 +597,113 @@ def fmt(x, p=4):
     return str(x)
 
 
+def markdown_elasticity(el):
+    """The elastic constants against theory, by strain amplitude and size."""
+    th = el["theory"]
+    L = ["## Elastic constants (affine strain, T = 0, periodic 6x4 cells)", "",
+          "| strain | C11 (central) | rel.err | C11 one-sided | rel.err | C11 energy | rel.err | C12 | rel.err | C66 | rel.err | K | rel.err | E | rel.err | nu | rel.err |",
+          "|---" * 17 + "|"]
+    for r in el["amplitude"]:
+        e = r["relerr"]
+        L.append(f"| {r['eps']:g} | {r['C11']:.8g} | {e['C11']:.2e} | {r['C11_oneside']:.8g} | {e['C11_oneside']:.2e} | "
+                 f"{r['C11_energy']:.8g} | {e['C11_energy']:.2e} | {r['C12']:.8g} | {e['C12']:.2e} | {r['C66']:.8g} | {e['C66']:.2e} | "
+                 f"{r['K']:.8g} | {e['K']:.2e} | {r['E']:.8g} | {e['E']:.2e} | {r['nu']:.8g} | {e['nu']:.2e} |")
+    L += ["", f"Theory: C11 = {th['C11']:.8g}, C12 = C66 = {th['C12']:.8g}, K = {th['K']:.8g}, E = {th['E']:.8g}, nu = 1/3.", "",
+          "Size (strain 1e-3, central): " + ", ".join(f"{r['atoms']} atoms: {r['relerr']:.2e}" for r in el["size"]), "",
+          "Uniaxial stress (box/relax y 0 + minimize, central): " +
+          "; ".join(f"eps {r['eps']:g}: E = {r['E']:.8g} ({r['relerr_E']:.2e}), nu = {r['nu']:.8g} ({r['relerr_nu']:.2e}), |sigma_yy| left {r['residual_syy']:.1e}"
+                    for r in el["uniaxial_stress"]), ""]
+    return L
+
+
+def markdown_waves(section):
+    """The wave speeds against the continuum and the lattice's dispersion."""
+    L = ["## Wave speeds (standing wave, periodic strip, NVE dt = T0/100, amplitude 1e-4 a)", "",
+          "| pol | wavelength/a | c measured | c theory | rel.err vs continuum | rel.err vs lattice dispersion |", "|---|---|---|---|---|---|"]
+    for r in section:
+        L.append(f"| {r['pol']} | {r['wavelength']:g} | {r['c']:.6g} | {r['c_theory']:.6g} | {r['relerr']:.2e} | {r['relerr_vs_lattice']:.2e} |")
+    L.append("")
+    return L
+
+
+def markdown_strength(st):
+    """The ideal strength along x and y against theory."""
+    L = ["## Ideal strength (uniaxial strain, lateral box fixed, affine, T = 0)", "",
+          "| direction | eps_fail theory | measured | rel.err | sigma at fail theory | measured | rel.err | peak theory (eps) | stress after fail |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for d in ("x", "y"):
+        s = st[d]; t = s["theory"]
+        L.append(f"| {d} | {t['eps_fail']:.6f} | {s['eps_fail']:.6f} | {s['relerr_eps_fail']:.1e} | {t['sigma_at_fail']:.6f} | "
+                 f"{s['sigma_at_fail']:.6f} | {s['relerr_sigma_at_fail']:.1e} | {t['sigma_peak']:.6f} ({t['eps_peak']:.4f}) | {s['sigma_after_fail']:.4g} |")
+    L.append("")
+    return L
+
+
+def markdown_energy(en):
+    """The energy error in NVE, intact and fracturing."""
+    L = ["## Energy error in NVE (E' = KE + PE - c_net[3]), 120 atoms", "",
+          "| case | dt/T0 | max abs(dE')/N | drift/N per T0 | broken | T0s |", "|---|---|---|---|---|---|"]
+    for k in ("intact", "fracturing"):
+        for r in en[k]:
+            if r.get("finished"):
+                L.append(f"| {k} | {r['spec']['dt_T0']} | {r['max_dev'] / r['natoms']:.3e} | {r['final_dev'] / r['natoms'] / r['t_end_T0']:.3e} | {r['broken']:g} | {r['t_end_T0']:.3g} |")
+            else:
+                L.append(f"| {k} | {r['spec']['dt_T0']} | FAILED: {r.get('error')} | | | |")
+        L.append(f"| {k} slopes | | {en[k + '_slope_maxdev']:.2f} | {en[k + '_slope_drift']:.2f} | | |")
+    L.append("")
+    return L
+
+
+def markdown_stability(sb):
+    """The largest stable dt (bisection) against 2/omega_max."""
+    L = ["## Largest stable dt (bisection)", "",
+          "| system | theory 2/omega_max / T0 | no blow-up (max abs(dE') < 10 KE0, no break) | energy (max abs(dE') < 1% KE0) |", "|---|---|---|---|"]
+    for k, v in sb.items():
+        L.append(f"| {k} | {v['theory_dt_T0']:.4f} | {v['blowup']['dt_T0_stable']:.4f} .. {v['blowup']['dt_T0_unstable']:.4f} | "
+                 f"{v['energy1pc']['dt_T0_stable']:.4f} .. {v['energy1pc']['dt_T0_unstable']:.4f} |")
+    L.append("")
+    return L
+
+
+def markdown_soil(so):
+    """The soil-layer deck's stage 1 against dt and the stacking factor."""
+    L = ["## Soil-layer deck, stage 1, size small, against dt and stacking factor", "",
+          "| dt | dt/T0 | stack_factor | rc | NaN in thermo | wall s | messages |", "|---|---|---|---|---|---|---|"]
+    for r in so["scan"] + so["bisection"] + so["stacking"]:
+        L.append(f"| {r['dt']:.5g} | {r['dt_T0']:.4f} | {r['stack_factor']} | {r['rc']} | {r['nan_in_log']} | {r['wall']:.1f} | {'<br>'.join(r['messages']) or '-'} |")
+    L += ["", f"Largest dt completing stage 1: {so['largest_dt']:.5g} (dt/T0 = {so['largest_dt'] / T0():.4f}); "
+          f"smallest failing: {so['smallest_failing_dt']:.5g} (dt/T0 = {so['smallest_failing_dt'] / T0():.4f}); "
+          f"bound 2/omega_max = {dt_bound():.5g} (dt/T0 = {dt_bound() / T0():.4f}).", ""]
+    return L
+
+
+def markdown_hostile(section):
+    """The hostile runs: what each did."""
+    L = ["## Hostile runs", "", "| case | outcome | warning | max abs(dE')/KE0 | max abs(dE')/N (D) | drift/N per T0 (D) | broken | steps | wall s |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in section:
+        if r["finished"]:
+            oc = "NaN" if r["nan"] else "finished"
+            rel = r["max_dev"] / r["ke0"] if r.get("ke0") else None
+        else:
+            oc = f"stopped: {r['error']}"
+            rel = None
+        pa = r["max_dev"] / r["natoms"] if r["finished"] else None
+        dr = r["drift_per_T0"] / r["natoms"] if r["finished"] else None
+        L.append(f"| {r['name']} | {oc} | {r.get('warning') or '-'} | {fmt(rel, 3)} | {fmt(pa, 3)} | {fmt(dr, 3)} | {fmt(r.get('broken'))} | {fmt(r.get('steps'))} | {fmt(r.get('wall_total'), 3)} |")
+    L.append("")
+    return L
+
+
 def markdown(res):
     L = [f"# lj/break validation ({res['lammps']}, {'quick' if res['quick'] else 'full'})", ""]
-    el = res.get("elasticity")
-    if el:
-        th = el["theory"]
-        L += ["## Elastic constants (affine strain, T = 0, periodic 6x4 cells)", "",
-              "| strain | C11 (central) | rel.err | C11 one-sided | rel.err | C11 energy | rel.err | C12 | rel.err | C66 | rel.err | K | rel.err | E | rel.err | nu | rel.err |",
-              "|---" * 17 + "|"]
-        for r in el["amplitude"]:
-            e = r["relerr"]
-            L.append(f"| {r['eps']:g} | {r['C11']:.8g} | {e['C11']:.2e} | {r['C11_oneside']:.8g} | {e['C11_oneside']:.2e} | "
-                     f"{r['C11_energy']:.8g} | {e['C11_energy']:.2e} | {r['C12']:.8g} | {e['C12']:.2e} | {r['C66']:.8g} | {e['C66']:.2e} | "
-                     f"{r['K']:.8g} | {e['K']:.2e} | {r['E']:.8g} | {e['E']:.2e} | {r['nu']:.8g} | {e['nu']:.2e} |")
-        L += ["", f"Theory: C11 = {th['C11']:.8g}, C12 = C66 = {th['C12']:.8g}, K = {th['K']:.8g}, E = {th['E']:.8g}, nu = 1/3.", "",
-              "Size (strain 1e-3, central): " + ", ".join(f"{r['atoms']} atoms: {r['relerr']:.2e}" for r in el["size"]), "",
-              "Uniaxial stress (box/relax y 0 + minimize, central): " +
-              "; ".join(f"eps {r['eps']:g}: E = {r['E']:.8g} ({r['relerr_E']:.2e}), nu = {r['nu']:.8g} ({r['relerr_nu']:.2e}), |sigma_yy| left {r['residual_syy']:.1e}"
-                        for r in el["uniaxial_stress"]), ""]
-    if res.get("waves"):
-        L += ["## Wave speeds (standing wave, periodic strip, NVE dt = T0/100, amplitude 1e-4 a)", "",
-              "| pol | wavelength/a | c measured | c theory | rel.err vs continuum | rel.err vs lattice dispersion |", "|---|---|---|---|---|---|"]
-        for r in res["waves"]:
-            L.append(f"| {r['pol']} | {r['wavelength']:g} | {r['c']:.6g} | {r['c_theory']:.6g} | {r['relerr']:.2e} | {r['relerr_vs_lattice']:.2e} |")
-        L.append("")
-    st = res.get("strength")
-    if st:
-        L += ["## Ideal strength (uniaxial strain, lateral box fixed, affine, T = 0)", "",
-              "| direction | eps_fail theory | measured | rel.err | sigma at fail theory | measured | rel.err | peak theory (eps) | stress after fail |",
-              "|---|---|---|---|---|---|---|---|---|"]
-        for d in ("x", "y"):
-            s = st[d]; t = s["theory"]
-            L.append(f"| {d} | {t['eps_fail']:.6f} | {s['eps_fail']:.6f} | {s['relerr_eps_fail']:.1e} | {t['sigma_at_fail']:.6f} | "
-                     f"{s['sigma_at_fail']:.6f} | {s['relerr_sigma_at_fail']:.1e} | {t['sigma_peak']:.6f} ({t['eps_peak']:.4f}) | {s['sigma_after_fail']:.4g} |")
-        L.append("")
-    en = res.get("energy")
-    if en:
-        L += ["## Energy error in NVE (E' = KE + PE - c_net[3]), 120 atoms", "",
-              "| case | dt/T0 | max abs(dE')/N | drift/N per T0 | broken | T0s |", "|---|---|---|---|---|---|"]
-        for k in ("intact", "fracturing"):
-            for r in en[k]:
-                if r.get("finished"):
-                    L.append(f"| {k} | {r['spec']['dt_T0']} | {r['max_dev'] / r['natoms']:.3e} | {r['final_dev'] / r['natoms'] / r['t_end_T0']:.3e} | {r['broken']:g} | {r['t_end_T0']:.3g} |")
-                else:
-                    L.append(f"| {k} | {r['spec']['dt_T0']} | FAILED: {r.get('error')} | | | |")
-            L.append(f"| {k} slopes | | {en[k + '_slope_maxdev']:.2f} | {en[k + '_slope_drift']:.2f} | | |")
-        L.append("")
-    sb = res.get("stability")
-    if sb:
-        L += ["## Largest stable dt (bisection)", "",
-              "| system | theory 2/omega_max / T0 | no blow-up (max abs(dE') < 10 KE0, no break) | energy (max abs(dE') < 1% KE0) |", "|---|---|---|---|"]
-        for k, v in sb.items():
-            L.append(f"| {k} | {v['theory_dt_T0']:.4f} | {v['blowup']['dt_T0_stable']:.4f} .. {v['blowup']['dt_T0_unstable']:.4f} | "
-                     f"{v['energy1pc']['dt_T0_stable']:.4f} .. {v['energy1pc']['dt_T0_unstable']:.4f} |")
-        L.append("")
-    if res.get("soil"):
-        so = res["soil"]
-        L += ["## Soil-layer deck, stage 1, size small, against dt and stacking factor", "",
-              "| dt | dt/T0 | stack_factor | rc | NaN in thermo | wall s | messages |", "|---|---|---|---|---|---|---|"]
-        for r in so["scan"] + so["bisection"] + so["stacking"]:
-            L.append(f"| {r['dt']:.5g} | {r['dt_T0']:.4f} | {r['stack_factor']} | {r['rc']} | {r['nan_in_log']} | {r['wall']:.1f} | {'<br>'.join(r['messages']) or '-'} |")
-        L += ["", f"Largest dt completing stage 1: {so['largest_dt']:.5g} (dt/T0 = {so['largest_dt'] / T0():.4f}); "
-              f"smallest failing: {so['smallest_failing_dt']:.5g} (dt/T0 = {so['smallest_failing_dt'] / T0():.4f}); "
-              f"bound 2/omega_max = {dt_bound():.5g} (dt/T0 = {dt_bound() / T0():.4f}).", ""]
-    if res.get("hostile"):
-        L += ["## Hostile runs", "", "| case | outcome | warning | max abs(dE')/KE0 | max abs(dE')/N (D) | drift/N per T0 (D) | broken | steps | wall s |", "|---|---|---|---|---|---|---|---|---|"]
-        for r in res["hostile"]:
-            if r["finished"]:
-                oc = "NaN" if r["nan"] else "finished"
-                rel = r["max_dev"] / r["ke0"] if r.get("ke0") else None
-            else:
-                oc = f"stopped: {r['error']}"
-                rel = None
-            pa = r["max_dev"] / r["natoms"] if r["finished"] else None
-            dr = r["drift_per_T0"] / r["natoms"] if r["finished"] else None
-            L.append(f"| {r['name']} | {oc} | {r.get('warning') or '-'} | {fmt(rel, 3)} | {fmt(pa, 3)} | {fmt(dr, 3)} | {fmt(r.get('broken'))} | {fmt(r.get('steps'))} | {fmt(r.get('wall_total'), 3)} |")
-        L.append("")
+    for name in SECTIONS:
+        if res.get(name):
+            L += MARKDOWN[name](res[name])
     return "\n".join(L)
 
 
 SECTIONS = ["elasticity", "waves", "strength", "energy", "stability", "soil", "hostile"]
+MARKDOWN = {name: globals()[f"markdown_{name}"] for name in SECTIONS}
 
 
 def main():
