@@ -239,8 +239,10 @@ def main():
 def expected(S, eff, M, t_a, cases):
     """What is checked (:func:`ljbreak.lab.common.report_check`) and what is only reported.
 
-    Checked: every case ran on 1 and 2 ranks; the lattices hold their 2 nx ny atoms on every
-    rank count (the strong case 2 x 1000 x 50, the weak one 2 x 500 n x 50 on n ranks); the
+    Checked: every case ran on 1 and 2 ranks; the lattices hold their nx (2 ny + 1) atoms on
+    every rank count (2 per cell of the hex lattice, and the plane at y = ny, which the
+    region includes across the non-periodic y: the strong case nx = 1000, the weak one
+    nx = 500 n on n ranks, ny = 50); the
     model's efficiencies lie in (0, 1] and fall with P. The serial cost per atom-step and the
     measured 1 -> 2 rank efficiencies are wall-clock numbers of a shared machine, with no
     bound to derive: a smoke run, reported (docs/scaling.md has the measured ones)."""
@@ -248,10 +250,10 @@ def expected(S, eff, M, t_a, cases):
     failed += [f"{k}: no runs on {n} rank(s)" for k, by_n in S.items() for n in (1, 2) if n not in by_n]
     smoke = {"t_a (s per atom-step)": t_a, **{f"{k}: efficiency 1 -> 2 (wall)": e["eff"] for k, e in eff.items()}}
     values = {}
-    for n, s in S["lattice_strong"].items():
-        values[f"lattice_strong np{n}: atoms"] = (s["atoms"], 2 * 1000 * 50, 2 * 1000 * 50)
-    for n, s in S["lattice_weak"].items():
-        values[f"lattice_weak np{n}: atoms"] = (s["atoms"], 2 * 500 * n * 50, 2 * 500 * n * 50)
+    for case, nx in (("lattice_strong", lambda n: 1000), ("lattice_weak", lambda n: 500 * n)):
+        for n, s in S[case].items():
+            atoms = nx(n) * (2 * 50 + 1)
+            values[f"{case} np{n}: atoms"] = (s["atoms"], atoms, atoms)
     for m in M:
         effs = [r["eff"] for r in m["rows"]]
         values[f"model {m['layer']} {m['grid']}: min efficiency"] = (min(effs), 1e-6, 1.0)

@@ -23,7 +23,6 @@ import argparse
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -33,6 +32,7 @@ import numpy as np
 
 from ljbreak.lab.common import new_lmp, report_check, run_deck
 from ljbreak.lab.lattice import ideal_strength_theory
+from ljbreak.logio import parse_log
 from ljbreak.potential import bond_force as force
 from ljbreak.record import read_record
 
@@ -478,9 +478,9 @@ def soil_stage1(dt, stack_factor=None):
     for lf in (tmp + "/log.lammps", tmp + "/o/log.lammps"):
         if os.path.exists(lf):
             log += open(lf).read()
-    msgs = [l.strip() for l in log.splitlines() if l.strip().startswith(("WARNING", "ERROR"))]
-    thermo_lines = [l for l in log.splitlines() if l[:1] == " " or l[:1].isdigit()]
-    nan = bool(re.search(r"(?i)(^|\s)[-+]?(nan|inf)(\s|$)", "\n".join(thermo_lines)))
+    parsed = parse_log(log)
+    msgs = [line.strip() for line in log.splitlines() if line.strip() in parsed.warnings + parsed.errors]
+    nan = any(not np.isfinite(block.data).all() for block in parsed.blocks)
     summ = [e for e in read_record(tmp + "/o").events if e["event"] in ("stage1", "rest")]
     return dict(dt=dt, dt_T0=dt / T0(), stack_factor=stack_factor if stack_factor is not None else 10,
                 rc=rc, ok=rc == 0 and not nan, wall=time.time() - t, messages=msgs[:6],
@@ -622,21 +622,25 @@ def markdown_waves(section):
           "| pol | wavelength/a | c measured | c theory | rel.err vs continuum | rel.err vs lattice dispersion |", "|---|---|---|---|---|---|"]
     for r in section:
         L.append(f"| {r['pol']} | {r['wavelength']:g} | {r['c']:.6g} | {r['c_theory']:.6g} | {r['relerr']:.2e} | {r['relerr_vs_lattice']:.2e} |")
-    L.append("")
-    return L
+    return L + [""]
+
+
+def section(title, header, rows):
+    """A markdown section: its title, a table of ``rows`` under ``header``, a blank line."""
+    return [f"## {title}", "", header, "|" + "---|" * (header.count("|") - 1), *rows, ""]
 
 
 def markdown_strength(st):
     """The ideal strength along x and y against theory."""
-    L = ["## Ideal strength (uniaxial strain, lateral box fixed, affine, T = 0)", "",
-          "| direction | eps_fail theory | measured | rel.err | sigma at fail theory | measured | rel.err | peak theory (eps) | stress after fail |",
-          "|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for d in ("x", "y"):
-        s = st[d]; t = s["theory"]
-        L.append(f"| {d} | {t['eps_fail']:.6f} | {s['eps_fail']:.6f} | {s['relerr_eps_fail']:.1e} | {t['sigma_at_fail']:.6f} | "
-                 f"{s['sigma_at_fail']:.6f} | {s['relerr_sigma_at_fail']:.1e} | {t['sigma_peak']:.6f} ({t['eps_peak']:.4f}) | {s['sigma_after_fail']:.4g} |")
-    L.append("")
-    return L
+        s, t = st[d], st[d]["theory"]
+        rows.append(f"| {d} | {t['eps_fail']:.6f} | {s['eps_fail']:.6f} | {s['relerr_eps_fail']:.1e} | "
+                    f"{t['sigma_at_fail']:.6f} | {s['sigma_at_fail']:.6f} | {s['relerr_sigma_at_fail']:.1e} | "
+                    f"{t['sigma_peak']:.6f} ({t['eps_peak']:.4f}) | {s['sigma_after_fail']:.4g} |")
+    return section("Ideal strength (uniaxial strain, lateral box fixed, affine, T = 0)",
+                   "| direction | eps_fail theory | measured | rel.err | sigma at fail theory | measured | rel.err "
+                   "| peak theory (eps) | stress after fail |", rows)
 
 
 def markdown_energy(en):
@@ -650,19 +654,16 @@ def markdown_energy(en):
             else:
                 L.append(f"| {k} | {r['spec']['dt_T0']} | FAILED: {r.get('error')} | | | |")
         L.append(f"| {k} slopes | | {en[k + '_slope_maxdev']:.2f} | {en[k + '_slope_drift']:.2f} | | |")
-    L.append("")
-    return L
+    return L + [""]
 
 
 def markdown_stability(sb):
     """The largest stable dt (bisection) against 2/omega_max."""
-    L = ["## Largest stable dt (bisection)", "",
-          "| system | theory 2/omega_max / T0 | no blow-up (max abs(dE') < 10 KE0, no break) | energy (max abs(dE') < 1% KE0) |", "|---|---|---|---|"]
-    for k, v in sb.items():
-        L.append(f"| {k} | {v['theory_dt_T0']:.4f} | {v['blowup']['dt_T0_stable']:.4f} .. {v['blowup']['dt_T0_unstable']:.4f} | "
-                 f"{v['energy1pc']['dt_T0_stable']:.4f} .. {v['energy1pc']['dt_T0_unstable']:.4f} |")
-    L.append("")
-    return L
+    rows = [f"| {k} | {v['theory_dt_T0']:.4f} | {v['blowup']['dt_T0_stable']:.4f} .. "
+            f"{v['blowup']['dt_T0_unstable']:.4f} | {v['energy1pc']['dt_T0_stable']:.4f} .. "
+            f"{v['energy1pc']['dt_T0_unstable']:.4f} |" for k, v in sb.items()]
+    return section("Largest stable dt (bisection)", "| system | theory 2/omega_max / T0 | no blow-up (max abs(dE') < "
+                   "10 KE0, no break) | energy (max abs(dE') < 1% KE0) |", rows)
 
 
 def markdown_soil(so):
@@ -690,8 +691,7 @@ def markdown_hostile(section):
         pa = r["max_dev"] / r["natoms"] if r["finished"] else None
         dr = r["drift_per_T0"] / r["natoms"] if r["finished"] else None
         L.append(f"| {r['name']} | {oc} | {r.get('warning') or '-'} | {fmt(rel, 3)} | {fmt(pa, 3)} | {fmt(dr, 3)} | {fmt(r.get('broken'))} | {fmt(r.get('steps'))} | {fmt(r.get('wall_total'), 3)} |")
-    L.append("")
-    return L
+    return L + [""]
 
 
 def markdown(res):
