@@ -73,7 +73,8 @@ B_UNBREAKABLE = 1.5
 
 def removal_state(work, size, seed, D=1.0):
     """The deck's ``t_remove.restart`` for a size, seed and D, and the deck's parameters (its
-    record's: the -var values as given, and ``box_width``, the periodic window).
+    record's: the -var values as given, and the derived ones: ``box_width``, the periodic
+    window, ``N``, ...).
 
     Computed once into work/deck-<size>-seed<seed>[-D<D>]; the stage-1 cache is
     studies/tension.py's (work/cache/<size>-seed<seed>), so both scripts stack each packing once.
@@ -87,7 +88,7 @@ def removal_state(work, size, seed, D=1.0):
         if run.rc != 0 or not run.record.completed:
             sys.exit(f"support: the deck failed (rc {run.rc}) for seed {seed}, see {outdir}:\n{run.out[-500:]}")
     record = read_record(outdir)
-    params = dict(record.given, box_width=record.derived["box_width"])
+    params = {**record.given, **record.derived}
     if float(params["t_remove"]) != 20.0 or float(params["D"]) != D:
         sys.exit(f"support: {outdir}: expected t_remove = 20 and D = {D:g}, found {params}")
     return outdir / "t_remove.restart", params
@@ -275,7 +276,7 @@ def measure(work, size, seed, gaps, window, D=1.0):
         dy = dynamic_test(restart, params, gap, work / f"support-dynamic-{tag}.log", window,
                           DECK_WINDOW[size])
         H = st["H"]
-        row = dict(seed=seed, D=D, gap=gap, H=H, N=int(params["N"]), W=float(params["W"]), m=float(params["m"]),
+        row = dict(seed=seed, D=D, gap=gap, H=H, N=int(params["N"]), W=float(params["box_width"]), m=float(params["m"]),
                    g=float(params["g"]), M_before=st["M_before"], M_static=st["M"], M_dynamic=dy["M_peak"],
                    t_peak=dy["t_peak"], sigma_pre=sigma(st["M_before"], H), sigma_static=sigma(st["M"], H),
                    sigma_dynamic=sigma(dy["M_peak"], H), dynamic_factor=dy["M_peak"] / st["M"],
