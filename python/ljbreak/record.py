@@ -5,7 +5,11 @@
 as text; ``derived``: the values it computed, numbers: ``box_width``,
 ``layer_thickness``, ``nrows``, ``N``, ``b``, ``xmid``, ``dt_stab``, ``T0``, ...),
 ``rest`` (a settling part at rest: ``stage`` 1a, 1b or 2a, ``t``, ``clock``, ``ke``,
-``weight``, ``reaction``), ``stage1`` (the cached packing: ``restart``, ``computed``),
+``weight``, ``reaction``), ``packing`` (stage 1's packing, when computed: ``N``, ``ymax``,
+``layer_thickness``, ``density``), ``stage1`` (the cached packing: ``restart``,
+``computed``), ``network`` (the bonds at t = 0: ``intact``, ``soil_soil``,
+``soil_obstacle``, ``coordination``, ``coordination_with_obstacle``, ``weight``,
+``reaction``),
 ``restart`` (a restart file the deck wrote itself: ``file``, ``step``, ``t``),
 ``removal`` (at ``t_remove``: ``t``, ``intact``, ``broken``, ``sag``, ``weight``,
 ``reaction``, ``removed``), ``resume`` (a run continued with ``-var resume``:
@@ -27,11 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import LJBreakInputError
+from .scenario import DECK, MARKER, RECORD
 
-#: The record's file in the deck's outdir.
-RECORD = "record.jsonl"
-#: The marker the deck writes last, in a finished run's outdir.
-MARKER = "COMPLETED"
 #: The deck's rule for the restart that ``-var resume`` continues from (a sh script).
 CONTINUE_RULE = "continue_point.in"
 
@@ -64,7 +65,8 @@ class Record:
     derived: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
 
-    def _last(self, name):
+    def last(self, name):
+        """The last event named ``name`` (e.g. ``"packing"``, ``"network"``), or None."""
         return next((e for e in reversed(self.events) if e.get("event") == name), None)
 
     def rest(self, stage):
@@ -76,39 +78,39 @@ class Record:
     @property
     def stage1(self):
         """The stage-1 restart (the cache entry) the run used, or None."""
-        event = self._last("stage1")
+        event = self.last("stage1")
         return event and event.get("restart")
 
     @property
     def stage1_computed(self):
         """Whether this run computed stage 1 (False: it reused the cache)."""
-        event = self._last("stage1")
+        event = self.last("stage1")
         return bool(event and event.get("computed"))
 
     @property
     def at_removal(self):
         """The state at ``t_remove`` (``t``, ``intact``, ``broken``, ``sag``, ``weight``,
         ``reaction``), or None: the run did not remove the gap (a resumed part after it)."""
-        event = self._last("removal")
+        event = self.last("removal")
         return event and {k: v for k, v in event.items() if k not in ("event", "removed")}
 
     @property
     def removed(self):
         """How many obstacle particles the gap's removal deleted, or None."""
-        event = self._last("removal")
+        event = self.last("removal")
         return event and event.get("removed")
 
     @property
     def result(self):
         """At ``t_end``: ``intact``, ``broken``, ``broken_fraction``, ``sag``, ``released``."""
-        event = self._last("result")
+        event = self.last("result")
         return event and {k: v for k, v in event.items() if k != "event"}
 
     @property
     def resumed(self):
         """The ``resume`` event (``from``: the outdir continued, ``restart``, ``step``, ``t``,
         ``skipped``), or None: the run began at stage 1 or 2."""
-        return self._last("resume")
+        return self.last("resume")
 
     @property
     def restarts(self):
@@ -118,7 +120,7 @@ class Record:
     @property
     def completed(self):
         """The run reached its end (the stage it was asked for)."""
-        return self._last("completed") is not None
+        return self.last("completed") is not None
 
     def variables(self):
         """The parameters under the deck's variable names: ``given``, and the derived values
@@ -189,12 +191,6 @@ def read_record(outdir):
     return rec
 
 
-def _deck_folder():
-    from .scenario import DECK
-
-    return DECK.parent
-
-
 def continue_point(outdir, deck_folder=None):
     """The restart that ``-var resume outdir`` continues from, or None.
 
@@ -216,7 +212,7 @@ def continue_point(outdir, deck_folder=None):
     outdir = Path(outdir)
     if not outdir.is_dir():
         return None
-    rule = Path(deck_folder or _deck_folder()) / CONTINUE_RULE
+    rule = Path(deck_folder or DECK.parent) / CONTINUE_RULE
     done = subprocess.run(["sh", str(rule), str(outdir)], capture_output=True, text=True,
                           check=False)
     m = re.search(r"^variable rstep equal (-?\d+)$", done.stdout, re.M)
