@@ -49,6 +49,7 @@ import time
 from pathlib import Path
 
 from ljbreak.lab.common import REPO, report_check
+from ljbreak.logio import error_lines, log_text
 from ljbreak.lab.pairbench import (SCENES, SIZES, STRAIN_C, VARIANTS, bond_counts, check_run, make_deck, timed_run,
                                    write_bond_table)
 
@@ -148,9 +149,9 @@ def run_one(lmp, deck_path, log_path, cpu, timeout):
     proc = subprocess.run(cmd, capture_output=True, text=True, env=run_env(),
                           preexec_fn=preexec, timeout=timeout)
     wall = time.monotonic() - t0
-    text = log_path.read_text(errors="replace") if log_path.exists() else ""
+    text = log_text(log_path)
     if proc.returncode != 0:
-        err = [l for l in (text + proc.stdout + proc.stderr).splitlines() if "ERROR" in l]
+        err = error_lines(text + proc.stdout + proc.stderr)
         raise RuntimeError(f"lmp exited with {proc.returncode}: "
                            + (err[-1] if err else (proc.stderr or proc.stdout)[-500:]))
     return text, wall

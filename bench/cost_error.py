@@ -59,7 +59,7 @@ from pathlib import Path
 
 from ljbreak.deck import LOAD_LINE
 from ljbreak.lab.common import REPO, fmt_spread as fmt, med, parse_runs, report_check, run_deck, run_lmp
-from ljbreak.logio import dangerous_builds, parse_log
+from ljbreak.logio import error_lines, log_text, parse_log, timings
 from ljbreak.potential import B_OVER_A
 
 T_REMOVE, T_BEAM = 20.0, 25.0
@@ -140,7 +140,7 @@ def run_setting(work, name, s, seed, restart, timeout):
                          nthermo=max(1, round(0.5 / dt)), nbeam=nbeam, nfrac=nfrac)
     (d / "in.lmp").write_text(deck)
     rc, out, wall = run_lmp(["-in", "in.lmp"], d / "log.lammps", timeout=timeout, cwd=d)
-    text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    text = log_text(d / "log.lammps")
     r = dict(setting=name, seed=seed, rc=rc, wall=wall)
     m = re.search(r"^BEAM sag=(\S+)", text, re.M)
     r["sag_beam"] = float(m.group(1)) if m else None
@@ -150,9 +150,9 @@ def run_setting(work, name, s, seed, restart, timeout):
         r["fbroken"] = float(m.group(3)) / float(m.group(4))
     if re.search(r"^[ \t]*\d+[ \t].*\b(nan|inf)\b", text, re.I | re.M) or re.search(r"sag=(nan|inf|-nan)", text, re.I):
         r["nan"] = True
-    dangerous = dangerous_builds(text)
+    dangerous = [t.dangerous_builds for t in timings(text) if t.dangerous_builds is not None]
     r["dangerous"] = sum(dangerous) if dangerous else None
-    err = parse_log(text).errors + parse_log(out).errors
+    err = error_lines(text) + error_lines(out)
     r["error"] = err[0][:160] if err else (None if rc == 0 else f"rc={rc}")
     runs = parse_runs(text)
     if runs and rc == 0:
@@ -181,7 +181,7 @@ def deck_dt_messages(work, ratios):
         run = run_deck(dict(outdir=d / "o", cache=d / "nocache", size=SIZE, D=D_BOND, stage=2, dt=f"{dt:.6g}"),
                        d / "log.txt", timeout=60)
         rc, out = run.rc, run.out
-        text = (d / "log.txt").read_text() if (d / "log.txt").exists() else ""
+        text = log_text(d / "log.txt")
         # the folder names hold "dt" too: judge the message without them
         msgs = [l.strip().replace(str(d), "DIR") for l in (text + out).splitlines()]
         msgs = [l for l in msgs if l.startswith(("WARNING", "ERROR")) and re.search(r"\bdt\b|stab", l)]
@@ -197,8 +197,7 @@ def deck_run(work, name, timeout=300, **extra):
     shutil.rmtree(work / f"cache-{name}", ignore_errors=True)
     run = run_deck(dict(outdir=d, cache=work / f"cache-{name}", size=SIZE, D=D_BOND, dump_bonds="no",
                         restart_dt=0, **extra), "none", timeout=timeout)
-    log = d / "log.lammps"
-    text = log.read_text() if log.exists() else ""
+    text = log_text(d / "log.lammps")
     record = run.record
     r = dict(name=name, extra=extra, rc=run.rc, wall=run.wall)
     if run.rc == 0 and record.stage1_computed:

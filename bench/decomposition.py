@@ -45,7 +45,7 @@ from pathlib import Path
 from ljbreak.deck import LOAD_LINE
 from ljbreak.lab.common import REPO, report_check, run_error
 from ljbreak.lab.scaling import B, SKIN, model, run_case, run_deck_case
-from ljbreak.logio import timings
+from ljbreak.logio import log_text, timings
 from ljbreak.mpirun import MPICH_YIELD, mpirun_prefix
 
 DELTA = B + SKIN
@@ -106,7 +106,7 @@ def lmp_case(work, tag, P, restart, grid="slab", prep="", after="", D=1.0):
     deck.write_text(GEN.format(load=LOAD_LINE, grid="processors * 1 1" if grid == "slab" else "",
                                restart=restart, prep=prep, skin=SKIN, D=D, after=after))
     rc, out, wall, d = run_case(work, tag, P, ["-nocite", "-in", str(deck)], 900)
-    text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    text = log_text(d / "log.lammps")
     blocks, bal, pgrid = parse(text)
     res = dict(tag=tag, P=P, rc=rc, wall=round(wall, 1), blocks=blocks, balance=bal, grid=pgrid)
     if rc != 0:
@@ -175,7 +175,7 @@ def fixbal(work, frac, P, n):
         fb += "\nthermo_style custom step f_bal[1] f_bal[3] f_bal" if fb else ""
         r = lmp_case(work, f"fixbal-{i}-np{P}", P, frac / "t_remove.restart", "slab", REMOVE,
                      DYN.format(fixbal=fb, n=n), D=0.2)
-        text = (work / r["tag"] / "log.lammps").read_text()
+        text = log_text(work / r["tag"] / "log.lammps")
         r["thermo"] = [[float(x) for x in m.groups()] for m in
                        re.finditer(r"^\s*(\d+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s*$", text, re.M)] if fb else []
         r.update(variant=tag, steps=n)

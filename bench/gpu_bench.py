@@ -42,7 +42,7 @@ from pathlib import Path
 
 from ljbreak.lab.common import REPO, fmt_spread as text, med as spread, report_check
 from ljbreak.lab.pairbench import LOAD_LINE, bond_counts, check_run, make_deck, timed_run
-from ljbreak.logio import timings
+from ljbreak.logio import log_text, timings
 from ljbreak.mpirun import mpirun_prefix
 
 GPU_ARGS = ["-sf", "gpu", "-pk", "gpu", "1", "neigh", "no"]
@@ -94,7 +94,7 @@ def run_variant(variant, scene, c, folder, nprocs, timeout, fnorm=False):
     proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, timeout=timeout,
                           env=env, stdin=subprocess.DEVNULL)
     wall = time.monotonic() - t0
-    log = (folder / "log.lammps").read_text(errors="replace")
+    log = log_text(folder / "log.lammps")
     screen = (folder / "screen.txt").read_text(errors="replace")
     if proc.returncode != 0:
         errors = [line for line in (screen + proc.stderr).splitlines() if "ERROR" in line]

@@ -37,6 +37,7 @@ from pathlib import Path
 from ljbreak.deck import LOAD_LINE
 from ljbreak.lab.common import REPO, SECTIONS, fmt_spread as fmt, med, parse_runs, report_check, run_error
 from ljbreak.lab.scaling import ALPHA, BETA, SKIN, model, run_case, run_deck_case
+from ljbreak.logio import log_text
 from ljbreak.mpirun import mpirun_prefix
 
 
@@ -80,8 +81,7 @@ def deck_case(work, tag, n, cache, timeout, **extra):
     outdir = work / tag / "o"
     run, d = run_deck_case(work, tag, n, dict(outdir=outdir, cache=cache, stage=2, dump_bonds="no", restart_dt=0,
                                               **extra), timeout)
-    log = outdir / "log.lammps"
-    text = log.read_text() if log.exists() else ""
+    text = log_text(outdir / "log.lammps")
     runs = parse_runs(text)
     res = dict(tag=tag, ranks=n, rc=run.rc, wall=run.wall, runs=runs[-2:], ghosts=[r["ghosts"] for r in runs[-2:]])
     if run.rc != 0:
@@ -96,7 +96,7 @@ def lattice_case(work, tag, n, nx, ny, nsteps, timeout):
     (work / f"{tag}.in").write_text(LATTICE.format(load=LOAD_LINE, nx=nx, ny=ny, nyb=ny + 3,
                                                    skin=SKIN, nsteps=nsteps, nthermo=nsteps))
     rc, out, wall, d = run_case(work, tag, n, ["-in", str(work / f"{tag}.in")], timeout)
-    text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    text = log_text(d / "log.lammps")
     runs = parse_runs(text)
     res = dict(tag=tag, ranks=n, nx=nx, ny=ny, rc=rc, wall=wall, runs=runs[-1:],
                ghosts=[r["ghosts"] for r in runs[-1:]])

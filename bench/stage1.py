@@ -7,7 +7,7 @@
 --quick (the suite's smoke test): size small, one seed, one repeat, the variants dt_stack
 0.005, 0.02 and drag x0.5 only.
 
-Issue 12 section 3: stage 1's loop time against stage 2's, with packings as good. For each
+Stage 1's loop time against stage 2's, with packings as good. For each
 size and jitter seed, every variant of stage 1 is run by the deck itself (`-var stage 1`
 into a fresh cache, with the variant's -var), the variants interleaved within each repeat
 (the machine is shared: compare ratios, never absolute seconds). Variants:
@@ -45,6 +45,7 @@ from pathlib import Path
 
 from ljbreak.lab.common import REPO, new_lmp, parse_runs, report_check, run_deck
 from ljbreak.lab.packing import SEEDS, tension, thermo_rows
+from ljbreak.logio import log_text
 
 SIZES = {"small": 0.5, "default": 1.0}
 SHIPPED = "dt_stack 0.02 (shipped)"
@@ -75,31 +76,16 @@ def stage1(work, size, seed, name, extra, tag):
     d.mkdir(parents=True, exist_ok=True)
     run = run_deck(dict(stage=1, size=size, seed=seed, outdir=d / "out", cache=d / "cache", **extra),
                    d.with_suffix(".log"), timeout=3600)
-    text = (d / "out" / "log.lammps").read_text() if (d / "out" / "log.lammps").exists() else ""
+    text = log_text(d / "out" / "log.lammps")
     runs = parse_runs(text)
     record = run.record
     if run.rc != 0 or len(runs) != 2 or not record.stage1:
         return dict(ok=False, rc=run.rc, error=run.out[-300:])
     rest = record.rest("1b")
     return dict(ok=True, loop=sum(r["loop"] for r in runs), steps=sum(r["steps"] for r in runs),
-                steps_1a=runs[0]["steps"], steps_1b=runs[1]["steps"], density=density(record),
+                steps_1a=runs[0]["steps"], steps_1b=runs[1]["steps"], density=record.last("packing")["density"],
                 react_1b=abs(rest["reaction"] - rest["weight"]) / rest["weight"],
                 restart=record.stage1, cache=str(d / "cache"), trace_1a=stage1a_trace(text), wall=run.wall)
-
-
-def density(record):
-    """The stage-1 packing's density relative to a perfect one of as many rows, N h a /
-    (W y_max), y_max its highest particle (read from its restart)."""
-    lmp = new_lmp()
-    lmp.commands_string(f"""
-read_restart {record.stage1}
-group soil type 1
-variable top equal bound(soil,ymax)
-""")
-    top = lmp.extract_variable("top", None, 0)
-    lmp.close()
-    d = record.derived
-    return d["N"] * d["h"] * float(record.given["a"]) / (d["box_width"] * top)
 
 
 def stage1a_trace(text):
@@ -116,10 +102,10 @@ def stage2(work, size, seed, cache, preset, tag, extra):
                         **extra), d.with_suffix(".log"), timeout=3600)
     if run.rc != 0:
         return dict(ok=False, error=run.out[-300:])
-    text = (d / "log.lammps").read_text()
+    text = log_text(d / "log.lammps")
     record = run.record
-    t0 = next(f for f in record.restarts if Path(f).name == "t0.restart")
-    return dict(ok=True, loop=sum(r["loop"] for r in parse_runs(text)), coordination=coordination(t0),
+    return dict(ok=True, loop=sum(r["loop"] for r in parse_runs(text)),
+                coordination=record.last("network")["coordination"],
                 broken_fraction=record.result["broken_fraction"], sag=record.result["sag"])
 
 
@@ -300,14 +286,14 @@ def bench_large(work, nprocs):
     if run.rc != 0:
         return dict(ok=False, error=run.out[-300:])
     wall1 = run.wall
-    runs1 = parse_runs((d / "s1" / "log.lammps").read_text())
+    runs1 = parse_runs(log_text(d / "s1" / "log.lammps"))
     print(f"stage1: large stage 1: {sum(r['steps'] for r in runs1)} steps, {wall1:.0f} s", flush=True)
     t_end = 20 + 10                                  # 6,000 steps at dt 0.005, 2,000 of them after the removal
     run = run_deck(dict(common, stage=2, t_end=t_end, restart_dt=0, dump_dt=t_end, outdir=d / "s2"),
                    d / "s2.log", timeout=7200, nprocs=nprocs)
     if run.rc != 0:
         return dict(ok=False, error=run.out[-300:])
-    runs2 = [r for r in parse_runs((d / "s2" / "log.lammps").read_text()) if r["steps"]]
+    runs2 = [r for r in parse_runs(log_text(d / "s2" / "log.lammps")) if r["steps"]]
     per_step = sum(r["loop"] for r in runs2) / sum(r["steps"] for r in runs2)
     full_steps = round((20 + 100 * 5) / 0.005)
     res = dict(ok=True, nprocs=nprocs, stage1_steps=sum(r["steps"] for r in runs1),

@@ -23,7 +23,6 @@ FIRE's largest steps 0.05 and 0.2 only.
 """
 
 import argparse
-import re
 import sys
 import time
 from pathlib import Path
@@ -34,6 +33,7 @@ from ljbreak.lab import beam
 from ljbreak.lab.beam import (REL_TOL, S_ROW, add_gravity, commands, common, gravity_for, lattice_beam, midspan,
                               open_gap, progress, stage1_packing, y_of)
 from ljbreak.lab.common import REPO, new_lmp, report_check
+from ljbreak.logio import log_text, parse_log
 
 GAP = 96
 LATTICE_STEPS = (0.05, 0.06, 0.07, 0.08, 0.1, 0.2)    # FIRE's largest step on the perfect lattice
@@ -85,9 +85,8 @@ def stalled_state(lmp, r, log):
     lmp.command("thermo 1")
     lmp.command(f"minimize 0.0 {r['ftol']!r} 3000 30000")
     lmp.close()
-    rows = [tuple(map(float, m.groups())) for m in
-            re.finditer(r"^\s*\d+\s+(\S+)\s+(\S+)\s*$", Path(log).read_text().split("Step Fnorm KinEng")[-1], re.M)]
-    fn, ke = np.array(rows).T
+    block = [b for b in parse_log(log_text(log)).blocks if b.columns == ["Step", "Fnorm", "KinEng"]][-1]
+    fn, ke = block["Fnorm"], block["KinEng"]
     out.update(steps=len(ke), collapses=int(np.sum(ke[1:] < 0.3 * ke[:-1])),
                fnorm_median=float(np.median(fn)), fnorm_max=float(fn.max()))
     return out

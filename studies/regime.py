@@ -1,4 +1,4 @@
-"""Issue 12's studies: the regime map over D and gap/H against strength theory, and what a means.
+"""The first regime study: the map over D and gap/H against strength theory, and what a means.
 
     scripts/with-lammps debian python studies/regime.py map|map-a1.4|map-default|a-paper|a-scaled|all|map-quick [-j 2]
                                                       [--out DIR]

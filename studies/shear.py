@@ -39,6 +39,7 @@ import time
 from pathlib import Path
 
 from ljbreak.lab.common import report_check
+from ljbreak.logio import log_text
 from ljbreak.lab.packing import (add_packing_args, bonded_packing, seeds_of, stacked_packing, thermo_rows,
                                  write_results)
 
@@ -92,7 +93,7 @@ thermo {sample}
     while steps * dt * v / width < strain_max:
         lmp.command(f"run {chunk}")
         steps += chunk
-        curve = binned(thermo_rows(Path(log).read_text(), "v_tau"), every // sample)
+        curve = binned(thermo_rows(log_text(log), "v_tau"), every // sample)
         peak = max(peak, max(c[2] for c in curve))
         if curve[-1][2] < peak / 3:
             break

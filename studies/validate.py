@@ -32,7 +32,7 @@ import numpy as np
 
 from ljbreak.lab.common import new_lmp, report_check, run_deck
 from ljbreak.lab.lattice import ideal_strength_theory
-from ljbreak.logio import parse_log
+from ljbreak.logio import log_text, parse_log
 from ljbreak.potential import bond_force as force
 from ljbreak.record import read_record
 
@@ -388,7 +388,7 @@ def run_child(spec, timeout=600):
             res = json.loads(line[len("JOBRESULT "):])
     if res is None:
         msg = None
-        text = (open(log).read() if os.path.exists(log) else "") + "\n" + err + "\n" + out
+        text = log_text(log) + "\n" + err + "\n" + out
         for line in text.splitlines():
             if "ERROR" in line or "Exception" in line:
                 msg = line.strip()
@@ -474,10 +474,7 @@ def soil_stage1(dt, stack_factor=None):
     if stack_factor is not None:
         deck["stack_factor"] = repr(stack_factor)
     rc = run_deck(deck, tmp + "/log.lammps", timeout=300).rc
-    log = ""
-    for lf in (tmp + "/log.lammps", tmp + "/o/log.lammps"):
-        if os.path.exists(lf):
-            log += open(lf).read()
+    log = log_text(tmp + "/log.lammps") + log_text(tmp + "/o/log.lammps")
     parsed = parse_log(log)
     msgs = [line.strip() for line in log.splitlines() if line.strip() in parsed.warnings + parsed.errors]
     nan = any(not np.isfinite(block.data).all() for block in parsed.blocks)

@@ -26,14 +26,9 @@ REPO = Path(__file__).resolve().parents[1]
 #: The readers themselves.
 READERS = {"record": "python/ljbreak/record.py", "log": "python/ljbreak/logio.py"}
 #: Files not yet on the readers, by kind, each still offending (an entry that no longer
-#: does must go, and no file may join): bench/ moves to the helper layer, which reads
-#: through them; these tests read logs and the deck's lines for people as text.
+#: does must go, and no file may join): these tests read logs and the deck's lines for
+#: people as text.
 NOT_YET = {
-    "bench/support.py": "line log", "bench/stage1.py": "line log record",
-    "bench/cost_error.py": "line log", "bench/decomposition.py": "log record",
-    "bench/beam.py": "record", "bench/bench_pair.py": "log", "bench/gpu_bench.py": "log",
-    "bench/shear.py": "log", "bench/tension.py": "log", "bench/scaling.py": "log",
-    "bench/fire_step.py": "log", "bench/validate.py": "line log",
     "tests/ljbreak_testlib.py": "log", "tests/test_deck_hostile.py": "line log",
     "tests/test_faults.py": "line log", "tests/test_gpu_bad_input.py": "log",
     "tests/test_gpu_deck.py": "line", "tests/test_gpu_mixed.py": "log",

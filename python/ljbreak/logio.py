@@ -314,8 +314,3 @@ def last_error(path):
     """The last ``ERROR`` line of a log, or None (no log, or no error)."""
     errors = error_lines(log_text(path))
     return errors[-1] if errors else None
-
-
-def dangerous_builds(text):
-    """The ``Dangerous builds`` count of every run in a log text, in order."""
-    return [int(n) for n in re.findall(r"^Dangerous builds = (\d+)", text, re.M)]

@@ -4,9 +4,8 @@ studies/tension.py, which studies/shear.py, support.py, stage1.py and regime.py 
 import json
 import statistics
 import sys
-from pathlib import Path
 
-from ljbreak.logio import parse_log
+from ljbreak.logio import log_text, parse_log
 
 from .common import REPO, new_lmp, run_deck
 
@@ -111,7 +110,7 @@ run {int(round(strain_max / rate / dt))}
 """)
     height = lmp.extract_variable("height", None, 0)
     lmp.close()
-    curve = thermo_rows(Path(log).read_text(), "v_sigma")
+    curve = thermo_rows(log_text(log), "v_sigma")
     peak = max(curve, key=lambda c: c[2])
     rise = [c for c in curve if c[1] <= min(strain_fit, peak[1])]
     E_layer = statistics.linear_regression([c[1] for c in rise], [c[2] for c in rise]).slope if len(rise) > 2 else None
