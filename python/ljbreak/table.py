@@ -5,7 +5,7 @@ docs/python.md lists it). Older tables (the committed docs/data/regime_*.csv amo
 named ``any_bond_broken`` ``outcome`` (intact / cracked / broke-through, "cracked" as soon as
 one bond broke);
 :func:`upgrade_row` reads them with today's names (:data:`RENAMED`), so every reader of a
-run table (``read_table``, ``read_rows``, studies/ensemble.py, studies/regime.py) takes both.
+run table (``read_table``, ``read_rows``, bench/ensemble.py, bench/regime.py) takes both.
 """
 
 import csv
