@@ -27,8 +27,8 @@ failed=0 total_passed=0 total_failed=0 total_skipped=0
 summary=()
 
 # The linter first: an undefined or redefined name fails CI here, not in a benchmark run.
-echo "[test] lint: ruff check python bench tests scripts (rules: pyproject.toml)"
-if .venv/current/bin/ruff check python bench tests scripts; then
+echo "[test] lint: ruff check python bench studies tests scripts (rules: pyproject.toml)"
+if .venv/current/bin/ruff check python bench studies tests scripts; then
     summary+=("lint ok")
 else
     echo "[test] lint: ruff found problems (above)" >&2
