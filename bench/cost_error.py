@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Run time against error for the soil-layer scenario (issue 5, "Run time against error").
+"""Run time against error for the soil-layer scenario (docs/cost_error.md).
 
     scripts/with-lammps current python bench/cost_error.py [--quick | --fewer] [--out DIR]
         [--seeds N] [--D D] [--size small|default]
@@ -57,9 +57,11 @@ import sys
 import time
 from pathlib import Path
 
-from benchlib import DECK, LOAD_LINE, REPO, fmt_spread as fmt, med, parse_runs, report_check, run_lmp
+from ljbreak.deck import LOAD_LINE
+from ljbreak.lab.common import REPO, fmt_spread as fmt, med, parse_runs, report_check, run_deck, run_lmp
+from ljbreak.logio import error_lines, log_text, parse_log, timings
+from ljbreak.potential import B_OVER_A
 
-B = (13.0 / 7.0) ** (1.0 / 6.0)
 T_REMOVE, T_BEAM = 20.0, 25.0
 DT_DEFAULT = 0.005
 DT_REF = DT_DEFAULT / 16
@@ -138,7 +140,7 @@ def run_setting(work, name, s, seed, restart, timeout):
                          nthermo=max(1, round(0.5 / dt)), nbeam=nbeam, nfrac=nfrac)
     (d / "in.lmp").write_text(deck)
     rc, out, wall = run_lmp(["-in", "in.lmp"], d / "log.lammps", timeout=timeout, cwd=d)
-    text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    text = log_text(d / "log.lammps")
     r = dict(setting=name, seed=seed, rc=rc, wall=wall)
     m = re.search(r"^BEAM sag=(\S+)", text, re.M)
     r["sag_beam"] = float(m.group(1)) if m else None
@@ -148,9 +150,9 @@ def run_setting(work, name, s, seed, restart, timeout):
         r["fbroken"] = float(m.group(3)) / float(m.group(4))
     if re.search(r"^[ \t]*\d+[ \t].*\b(nan|inf)\b", text, re.I | re.M) or re.search(r"sag=(nan|inf|-nan)", text, re.I):
         r["nan"] = True
-    m = re.findall(r"Dangerous builds = (\d+)", text)
-    r["dangerous"] = sum(int(x) for x in m) if m else None
-    err = re.findall(r"^ERROR.*$", text + "\n" + out, re.M)
+    dangerous = [t.dangerous_builds for t in timings(text) if t.dangerous_builds is not None]
+    r["dangerous"] = sum(dangerous) if dangerous else None
+    err = error_lines(text) + error_lines(out)
     r["error"] = err[0][:160] if err else (None if rc == 0 else f"rc={rc}")
     runs = parse_runs(text)
     if runs and rc == 0:
@@ -176,11 +178,10 @@ def deck_dt_messages(work, ratios):
         d = work / f"deckdt-{r}"
         shutil.rmtree(d, ignore_errors=True)
         d.mkdir(parents=True)
-        rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d / "o"), "-var", "cache",
-                                 str(d / "nocache"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
-                                 "-var", "stage", "2", "-var", "dt", f"{dt:.6g}"],
-                                d / "log.txt", timeout=60)
-        text = (d / "log.txt").read_text() if (d / "log.txt").exists() else ""
+        run = run_deck(dict(outdir=d / "o", cache=d / "nocache", size=SIZE, D=D_BOND, stage=2, dt=f"{dt:.6g}"),
+                       d / "log.txt", timeout=60)
+        rc, out = run.rc, run.out
+        text = log_text(d / "log.txt")
         # the folder names hold "dt" too: judge the message without them
         msgs = [l.strip().replace(str(d), "DIR") for l in (text + out).splitlines()]
         msgs = [l for l in msgs if l.startswith(("WARNING", "ERROR")) and re.search(r"\bdt\b|stab", l)]
@@ -189,33 +190,104 @@ def deck_dt_messages(work, ratios):
     return res
 
 
-def deck_run(work, name, extra, timeout=300):
+def deck_run(work, name, timeout=300, **extra):
     """One full deck run into a fresh cache (so that its stage 1 is computed, and timed)."""
     d = work / f"deck-{name}"
     shutil.rmtree(d, ignore_errors=True)
     shutil.rmtree(work / f"cache-{name}", ignore_errors=True)
-    rc, out, wall = run_lmp(["-in", str(DECK), "-var", "outdir", str(d), "-var", "cache",
-                             str(work / f"cache-{name}"), "-var", "size", SIZE, "-var", "D", str(D_BOND),
-                             "-var", "dump_bonds", "no", "-var", "restart_dt", "0"] + extra,
-                            "none", timeout=timeout)
-    log = d / "log.lammps"
-    text = log.read_text() if log.exists() else ""
-    r = dict(name=name, extra=extra, rc=rc, wall=wall)
-    # stage 1 = the runs between the deck's "computing" and "written" lines (1a, 1b at dt_stack)
-    m = re.search(r"^soil_layer: stage 1: computing.*?^soil_layer: stage 1 written", text, re.M | re.S)
-    stage1 = parse_runs(m.group(0)) if m else []
-    if rc == 0 and stage1:
+    run = run_deck(dict(outdir=d, cache=work / f"cache-{name}", size=SIZE, D=D_BOND, dump_bonds="no",
+                        restart_dt=0, **extra), "none", timeout=timeout)
+    text = log_text(d / "log.lammps")
+    record = run.record
+    r = dict(name=name, extra=extra, rc=run.rc, wall=run.wall)
+    if run.rc == 0 and record.stage1_computed:
+        stage1 = parse_runs(text)[:2]       # the run computed stage 1 first: 1a, 1b at dt_stack
         r["stage1_loop"] = sum(x["loop"] for x in stage1)
         r["stage1_steps"] = sum(x["steps"] for x in stage1)
-    tail = text.split("t = 0 network", 1)[-1]
-    rows = re.findall(r"^[ \t]*(\d+)[ \t]+(25(?:\.0*)?)[ \t]+\S+[ \t]+\S+[ \t]+\S+[ \t]+\S+[ \t]+(\S+)", tail, re.M)
-    r["sag_beam"] = float(rows[0][2]) if rows else None
-    m = re.search(r"^soil_layer: t_end = .*broken fraction = ([0-9.eE+-]+), sag = ([0-9.eE+-]+),", text, re.M)
-    if m:
-        r["fbroken"] = float(m.group(1))
-    m = re.search(r"^soil_layer: stage 1b at rest at t_stack = ([0-9.eE+-]+):", text, re.M)
-    r["t_stack"] = float(m.group(1)) if m else None
+    # the midspan sag at t = 25, in the stage-2 thermo that has it (after the removal at 20)
+    sag = [row[block.columns.index("v_sag")] for block in parse_log(text).blocks if "v_sag" in block.columns
+           for row in block.data.tolist() if abs(row[block.columns.index("Time")] - 25) < 1e-9]
+    r["sag_beam"] = sag[0] if sag else None
+    if record.result:
+        r["fbroken"] = record.result["broken_fraction"]
+    rest = record.rest("1b")
+    r["t_stack"] = rest["t"] if rest else None
     return r, d
+
+
+def settings_for(a, D):
+    """The settings to compare (name -> dict) for the command line ``a``, from the defaults
+    ``D``, and the dt/T0 ratios among them."""
+    settings = {"default": dict(D, group="default")}
+    ratios = ([0.005, 0.02, 0.05, 0.13] if a.quick else [0.005, 0.01, 0.02, 0.05, 0.075, 0.1, 0.13, 0.2]
+              if a.fewer else [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.12, 0.13, 0.15, 0.2])
+    for r in ratios:
+        settings[f"dt/T0={r}"] = dict(D, dt=dt_for(r), group="dt")
+    for sk in ([0.1] if a.quick else [0.1, 0.6] if a.fewer else [0.1, 0.2, 0.5, 0.8]):
+        settings[f"skin={sk}"] = dict(D, skin=sk, group="skin")
+    for ev, ch in ([(5, "yes")] if a.quick else [(5, "yes"), (20, "no")] if a.fewer
+                   else [(5, "yes"), (10, "yes"), (10, "no"), (20, "no")]):
+        settings[f"every={ev},check={ch}"] = dict(D, every=ev, check=ch, group="rebuild")
+    if not a.quick:
+        for rc_ in ([1.5] if a.fewer else [1.25, 1.5]):
+            settings[f"cutoff={rc_}"] = dict(D, cutoff=rc_, group="cutoff")
+        # the shipped skin at the largest stable dt fraction and a cheaper combination
+        settings["dt/T0=0.05,skin=0.1"] = dict(D, dt=dt_for(0.05), skin=0.1, group="combo")
+    return settings, ratios
+
+
+def setting_row(name, s, results, sag_ref, fref):
+    """One setting's row of the table: its runs' medians, the sag error against the dt/16
+    reference, the broken fraction against the smallest dt's."""
+    rs = [r for r in results if r["setting"] == name]
+    ok = [r for r in rs if r["rc"] == 0 and not r.get("nan") and r.get("fbroken") is not None]
+    row = dict(setting=name, group=s["group"], dt=s["dt"], dt_T0=s["dt"] / T0,
+               skin=s["skin"], every=s["every"], check=s["check"],
+               cutoff=s["cutoff"] or B_OVER_A, n_ok=len(ok), n=len(rs),
+               errors=sorted({r["error"] for r in rs if r.get("error")}),
+               nan=any(r.get("nan") for r in rs),
+               dangerous=max([r["dangerous"] or 0 for r in ok], default=None))
+    for key in ("wall_per_T0", "cpu_per_T0", "ns_atom_step", "steps_per_cpu_s", "cpu"):
+        row[key] = med([r.get(key) for r in ok])
+    s0 = [r for r in ok if r["seed"] == 0]
+    if s0 and sag_ref:
+        row["sag_beam"] = s0[0]["sag_beam"]
+        row["sag_err_rel"] = abs(s0[0]["sag_beam"] - sag_ref) / abs(sag_ref)
+    f = [r["fbroken"] for r in ok]
+    if len(f) >= 2 and len(fref) >= 2:
+        row["fbroken_mean"] = statistics.mean(f)
+        row["fbroken_sd"] = statistics.stdev(f)
+        se = math.sqrt(statistics.variance(f) / len(f) + statistics.variance(fref) / len(fref))
+        row["fbroken_diff"] = statistics.mean(f) - statistics.mean(fref)
+        row["fbroken_diff_se"] = se
+    return row
+
+
+def mark_pareto(table):
+    """Mark the Pareto front on (CPU s per T0 median, relative sag error), and the points
+    within timing noise of it: dominated only by points whose cost is within the min-max
+    spread of their own."""
+    pts = [r for r in table if r.get("sag_err_rel") is not None and r["cpu_per_T0"]]
+    for r in pts:
+        c, e = r["cpu_per_T0"]["median"], max(r["sag_err_rel"], 1e-12)
+        r["pareto"] = not any((q["cpu_per_T0"]["median"] <= c and max(q["sag_err_rel"], 1e-12) <= e
+                               and (q["cpu_per_T0"]["median"] < c or max(q["sag_err_rel"], 1e-12) < e))
+                              for q in pts)
+        lo = r["cpu_per_T0"]["min"]
+        r["near_front"] = r["pareto"] or not any(
+            q["cpu_per_T0"]["max"] < lo and max(q["sag_err_rel"], 1e-12) <= e for q in pts)
+
+
+def stage1_strategies(a, few):
+    """(name, the deck's -var values) of the stage-1 strategies to compare with the shipped one."""
+    s1list = [("ke_rest=1e-6", dict(ke_rest="1e-6"))]
+    if not a.quick:
+        s1list[:0] = [("ke_rest=1e-9", dict(ke_rest="1e-9"))]
+        s1list.append(("stack_factor=3", dict(stack_factor=3)))
+    if not few:
+        s1list.insert(1, ("ke_rest=1e-10", dict(ke_rest="1e-10")))
+        s1list.append(("stack_factor=1", dict(stack_factor=1)))
+    return s1list
 
 
 def main():
@@ -237,28 +309,13 @@ def main():
     t_start = time.time()
 
     print(f"cost_error: reference deck run ({SIZE}, D = {D_BOND}, dt 0.005) ...", flush=True)
-    ref, refdir = deck_run(work, "shipped", [])
+    ref, refdir = deck_run(work, "shipped")
     if ref["rc"] != 0:
         sys.exit(f"deck run failed: {ref}")
     restart = refdir / "t_remove.restart"
 
     D = dict(dt=DT_DEFAULT, skin=0.3, every=1, check="yes", cutoff=None)
-    settings = {}
-    settings["default"] = dict(D, group="default")
-    ratios = ([0.005, 0.02, 0.05, 0.13] if a.quick else [0.005, 0.01, 0.02, 0.05, 0.075, 0.1, 0.13, 0.2]
-              if a.fewer else [0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.12, 0.13, 0.15, 0.2])
-    for r in ratios:
-        settings[f"dt/T0={r}"] = dict(D, dt=dt_for(r), group="dt")
-    for sk in ([0.1] if a.quick else [0.1, 0.6] if a.fewer else [0.1, 0.2, 0.5, 0.8]):
-        settings[f"skin={sk}"] = dict(D, skin=sk, group="skin")
-    for ev, ch in ([(5, "yes")] if a.quick else [(5, "yes"), (20, "no")] if a.fewer
-                   else [(5, "yes"), (10, "yes"), (10, "no"), (20, "no")]):
-        settings[f"every={ev},check={ch}"] = dict(D, every=ev, check=ch, group="rebuild")
-    if not a.quick:
-        for rc_ in ([1.5] if a.fewer else [1.25, 1.5]):
-            settings[f"cutoff={rc_}"] = dict(D, cutoff=rc_, group="cutoff")
-        # the shipped skin at the largest stable dt fraction and a cheaper combination
-        settings["dt/T0=0.05,skin=0.1"] = dict(D, dt=dt_for(0.05), skin=0.1, group="combo")
+    settings, ratios = settings_for(a, D)
 
     print("cost_error: dt/16 reference for the beam ...", flush=True)
     refbeam = run_setting(work, "ref-dt16", dict(D, dt=DT_REF, fracture=False), 0, restart, 600)
@@ -283,55 +340,13 @@ def main():
              and not r.get("nan")]
         return v
     fref = ens(refname)
-    table = []
-    for name, s in settings.items():
-        rs = [r for r in results if r["setting"] == name]
-        ok = [r for r in rs if r["rc"] == 0 and not r.get("nan") and r.get("fbroken") is not None]
-        row = dict(setting=name, group=s["group"], dt=s["dt"], dt_T0=s["dt"] / T0,
-                   skin=s["skin"], every=s["every"], check=s["check"],
-                   cutoff=s["cutoff"] or B, n_ok=len(ok), n=len(rs),
-                   errors=sorted({r["error"] for r in rs if r.get("error")}),
-                   nan=any(r.get("nan") for r in rs),
-                   dangerous=max([r["dangerous"] or 0 for r in ok], default=None))
-        for key in ("wall_per_T0", "cpu_per_T0", "ns_atom_step", "steps_per_cpu_s", "cpu"):
-            row[key] = med([r.get(key) for r in ok])
-        s0 = [r for r in ok if r["seed"] == 0]
-        if s0 and sag_ref:
-            row["sag_beam"] = s0[0]["sag_beam"]
-            row["sag_err_rel"] = abs(s0[0]["sag_beam"] - sag_ref) / abs(sag_ref)
-        f = [r["fbroken"] for r in ok]
-        if len(f) >= 2 and len(fref) >= 2:
-            row["fbroken_mean"] = statistics.mean(f)
-            row["fbroken_sd"] = statistics.stdev(f)
-            se = math.sqrt(statistics.variance(f) / len(f) + statistics.variance(fref) / len(fref))
-            row["fbroken_diff"] = statistics.mean(f) - statistics.mean(fref)
-            row["fbroken_diff_se"] = se
-        table.append(row)
-
-    # Pareto front on (CPU s per T0 median, relative sag error)
-    pts = [r for r in table if r.get("sag_err_rel") is not None and r["cpu_per_T0"]]
-    for r in pts:
-        c, e = r["cpu_per_T0"]["median"], max(r["sag_err_rel"], 1e-12)
-        r["pareto"] = not any((q["cpu_per_T0"]["median"] <= c and max(q["sag_err_rel"], 1e-12) <= e
-                               and (q["cpu_per_T0"]["median"] < c or max(q["sag_err_rel"], 1e-12) < e))
-                              for q in pts)
-        # within timing noise of the front: a point that is dominated only by points whose cost is
-        # within the min-max spread of its own
-        lo = r["cpu_per_T0"]["min"]
-        r["near_front"] = r["pareto"] or not any(
-            q["cpu_per_T0"]["max"] < lo and max(q["sag_err_rel"], 1e-12) <= e for q in pts)
+    table = [setting_row(name, st, results, sag_ref, fref) for name, st in settings.items()]
+    mark_pareto(table)
 
     print("cost_error: stage-1 strategy (full deck runs) ...", flush=True)
     stage1 = [dict(ref, name="ke_rest=1e-12,stack_factor=10 (shipped)")]
-    s1list = [("ke_rest=1e-6", ["-var", "ke_rest", "1e-6"])]
-    if not a.quick:
-        s1list[:0] = [("ke_rest=1e-9", ["-var", "ke_rest", "1e-9"])]
-        s1list.append(("stack_factor=3", ["-var", "stack_factor", "3"]))
-    if not few:
-        s1list.insert(1, ("ke_rest=1e-10", ["-var", "ke_rest", "1e-10"]))
-        s1list.append(("stack_factor=1", ["-var", "stack_factor", "1"]))
-    for name, extra in s1list:
-        r, d = deck_run(work, name.replace("=", ""), extra)
+    for name, extra in stage1_strategies(a, few):
+        r, d = deck_run(work, name.replace("=", ""), **extra)
         r["name"] = name
         stage1.append(r)
         shutil.rmtree(d, ignore_errors=True)
@@ -353,12 +368,13 @@ def main():
 
 
 def expected(table, stage1, deckmsg):
-    """The numbers that must hold and the runs that must not fail (benchlib.report_check).
+    """The numbers that must hold and the runs that must not fail (ljbreak.lab.common.report_check).
 
     Below half the velocity-Verlet bound every run ends, with a finite sag whose error
     against dt/16 is below 1e-3 (measured 7e-6 to 9e-4 up to dt/T0 = 0.075, docs/cost_error.md)
     and a broken fraction in [0, 1]; the shipped stage 1 takes steps; the deck speaks up (a
     warning or an error naming dt) at and beyond the bound, and stays silent at dt/T0 = 0.01.
+    The stage-1 loop time is not bounded (a wall clock), only reported with the results.
     """
     values, failed = {}, []
     for r in table:
@@ -373,7 +389,6 @@ def expected(table, stage1, deckmsg):
     if shipped["rc"] != 0:
         failed.append(f"stage 1 {shipped['name']}: rc {shipped['rc']}")
     values["shipped stage-1 steps"] = (shipped.get("stage1_steps"), 1, 1e8)
-    values["shipped stage-1 loop s"] = (shipped.get("stage1_loop"), 0.0, 1e5)
     for m in deckmsg:
         beyond = m["dt"] >= DT_STAB
         if beyond != bool(m["messages"]):

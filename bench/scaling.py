@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""MPI scaling of lj/break: measured 1 -> 2 ranks, and a model for a cluster (issue 5, "Scaling").
+"""MPI scaling of lj/break: measured 1 -> 2 ranks, and a model for a cluster (docs/scaling.md).
 
     scripts/with-lammps current python bench/scaling.py [--quick] [--out DIR] [--cache DIR]
     scripts/with-lammps debian  python bench/scaling.py --large --cache DIR   # size large only
@@ -27,26 +27,19 @@ Writes DIR/scaling.json, DIR/scaling.md, DIR/scaling_model.png (default build/sc
 
 import argparse
 import json
-import math
 import os
-import re
 import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from benchlib import (DECK, LOAD_LINE, REPO, SECTIONS, fmt_spread as fmt, med, mpirun_prefix,
-                      parse_runs, report_check, run_lmp)
+from ljbreak.deck import LOAD_LINE
+from ljbreak.lab.common import REPO, SECTIONS, fmt_spread as fmt, med, parse_runs, report_check, run_error
+from ljbreak.lab.scaling import ALPHA, BETA, SKIN, model, run_case, run_deck_case
+from ljbreak.logio import log_text
+from ljbreak.mpirun import mpirun_prefix
 
-B = (13.0 / 7.0) ** (1.0 / 6.0)
-SKIN = 0.3
-RHO = 2.0 / math.sqrt(3.0)           # atoms per a^2, triangular packing
-
-
-def ghost_count(text):
-    m = re.findall(r"Nghost:\s+(\S+) ave\s+(\S+) max\s+(\S+) min", text)
-    return [float(x[0]) for x in m]
 
 
 LATTICE = """{load}
@@ -84,26 +77,15 @@ run {nsteps}
 """
 
 
-def run_case(work, tag, n, args, timeout):
-    d = work / tag
-    shutil.rmtree(d, ignore_errors=True)
-    d.mkdir(parents=True)
-    rc, out, wall = run_lmp(args, d / "log.lammps", timeout, cwd=d, nprocs=n)
-    return rc, out, wall, d
-
-
-def deck_case(work, tag, n, cache, timeout, extra=()):
+def deck_case(work, tag, n, cache, timeout, **extra):
     outdir = work / tag / "o"
-    rc, out, wall, d = run_case(work, tag, n, ["-in", str(DECK), "-var", "outdir", str(outdir),
-                                               "-var", "cache", str(cache), "-var", "stage", "2",
-                                               "-var", "dump_bonds", "no", "-var", "restart_dt", "0"]
-                                + list(extra), timeout)
-    log = outdir / "log.lammps"
-    text = log.read_text() if log.exists() else ""
+    run, d = run_deck_case(work, tag, n, dict(outdir=outdir, cache=cache, stage=2, dump_bonds="no", restart_dt=0,
+                                              **extra), timeout)
+    text = log_text(outdir / "log.lammps")
     runs = parse_runs(text)
-    res = dict(tag=tag, ranks=n, rc=rc, wall=wall, runs=runs[-2:], ghosts=ghost_count(text)[-2:])
-    if rc != 0:
-        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+    res = dict(tag=tag, ranks=n, rc=run.rc, wall=run.wall, runs=runs[-2:], ghosts=[r["ghosts"] for r in runs[-2:]])
+    if run.rc != 0:
+        res["error"] = run_error(text, run.out)
     shutil.rmtree(d, ignore_errors=True)
     return res
 
@@ -114,11 +96,12 @@ def lattice_case(work, tag, n, nx, ny, nsteps, timeout):
     (work / f"{tag}.in").write_text(LATTICE.format(load=LOAD_LINE, nx=nx, ny=ny, nyb=ny + 3,
                                                    skin=SKIN, nsteps=nsteps, nthermo=nsteps))
     rc, out, wall, d = run_case(work, tag, n, ["-in", str(work / f"{tag}.in")], timeout)
-    text = (d / "log.lammps").read_text() if (d / "log.lammps").exists() else ""
+    text = log_text(d / "log.lammps")
     runs = parse_runs(text)
-    res = dict(tag=tag, ranks=n, nx=nx, ny=ny, rc=rc, wall=wall, runs=runs[-1:], ghosts=ghost_count(text)[-1:])
+    res = dict(tag=tag, ranks=n, nx=nx, ny=ny, rc=rc, wall=wall, runs=runs[-1:],
+               ghosts=[r["ghosts"] for r in runs[-1:]])
     if rc != 0:
-        res["error"] = (re.findall(r"^ERROR.*$", text + out, re.M) or [out[-300:]])[0]
+        res["error"] = run_error(text, out)
     shutil.rmtree(d, ignore_errors=True)
     return res
 
@@ -140,46 +123,6 @@ def summarize(cases, which):
         s["ns_atom_step"] = s["loop"]["median"] * 1e9 * n / (s["steps"] * s["atoms"])  # core-ns
         out[n] = s
     return out
-
-
-# ------------------------------------------------------------------ model
-ALPHA = 2e-6        # s, latency per message
-BETA = 10e9         # bytes/s
-
-
-def model(N, W, H, P, t_a, rc=B, skin=SKIN, grid="best", fwd_bytes=24, rev_bytes=24,
-          neigh_every=10):
-    """Time per step on P ranks; returns dict(eff, t_comp, t_comm, px, py, halo)."""
-    delta = rc + skin
-    best = None
-    pys = [1] if grid == "slab" else [py for py in range(1, P + 1) if P % py == 0]
-    for py in pys:
-        px = P // py
-        w, h = W / px, H / py
-        if w < delta or h < delta:           # a subdomain thinner than the ghost cutoff:
-            hops = math.ceil(delta / min(w, h))   # LAMMPS needs multi-hop comm (cutoff > sub-domain)
-        else:
-            hops = 1
-        # ghost atoms per rank: left/right faces of height h (px > 1 or periodic x:
-        # always, x is periodic), top/bottom faces only inside the layer (py > 1),
-        # corners for 2D grids
-        faces_y = 2 if py > 2 else (1 if py == 2 else 0)
-        ghosts = RHO * delta * (2 * h + faces_y * w) + (faces_y * 2 * RHO * delta * delta if py > 1 else 0)
-        nmsg = (2 + 2 * (faces_y > 0)) * hops     # swaps per direction (send+recv counted once)
-        # forward (x) each step, reverse (f, newton on) each step; exchange+borders at rebuilds
-        bytes_step = ghosts * (fwd_bytes + rev_bytes)
-        t_comm = 2 * nmsg * ALPHA + bytes_step / BETA
-        t_comm += (2 * nmsg * ALPHA + ghosts * 40 / BETA) / neigh_every   # borders at rebuilds
-        t_comp = t_a * N / P
-        # pair work on ghosts is not duplicated with newton on; the neighbour binning of the
-        # ghosts is: t_a * ghosts * 0.1 (a tenth of an atom-step per ghost, measured order)
-        t_ghost = 0.1 * t_a * ghosts
-        t = t_comp + t_ghost + t_comm
-        r = dict(P=P, px=px, py=py, eff=t_comp / t, t_step=t, t_comp=t_comp, t_comm=t_comm,
-                 ghosts=ghosts, atoms_per_rank=N / P, hops=hops)
-        if best is None or r["t_step"] < best["t_step"]:
-            best = r
-    return best
 
 
 def efficiencies(S, keys):
@@ -208,8 +151,7 @@ def large_only(out, work, cache, reps):
     cases = []
     for rep in range(reps):
         for n in ([1, 2] if rep % 2 == 0 else [2, 1]):
-            cases.append(deck_case(work, f"large-np{n}-r{rep}", n, cache, 1800,
-                                   ["-var", "size", "large", "-var", "t_end", "30"]))
+            cases.append(deck_case(work, f"large-np{n}-r{rep}", n, cache, 1800, size="large", t_end=30))
             print(f"scaling: large, {n} rank(s), repeat {rep}: rc {cases[-1]['rc']} "
                   f"({time.time() - t0:.0f} s)", flush=True)
     S = {k: summarize(cases, i) for i, k in enumerate(LARGE_TITLES)}
@@ -245,11 +187,10 @@ def main():
     t0 = time.time()
 
     # stage 1 of the default deck, once
-    rc, outp, wall, d = run_case(work, "stage1", 1, ["-in", str(DECK), "-var", "outdir", str(work / "stage1" / "o"),
-                                                     "-var", "cache", str(cache), "-var", "stage", "1"], 1200)
-    if rc != 0:
-        sys.exit(f"stage 1 failed: {outp[-500:]}")
-    print(f"scaling: stage 1 ready ({wall:.0f} s)", flush=True)
+    run, _ = run_deck_case(work, "stage1", 1, dict(outdir=work / "stage1" / "o", cache=cache, stage=1), 1200)
+    if run.rc != 0:
+        sys.exit(f"stage 1 failed: {run.out[-500:]}")
+    print(f"scaling: stage 1 ready ({run.wall:.0f} s)", flush=True)
 
     deck, strong, weak = [], [], []
     for rep in range(reps):
@@ -291,25 +232,34 @@ def main():
     write_md(out, meta, S, eff, M)
     plot(out, M, meta)
     print(f"scaling: wrote {out}/scaling.md ({time.time() - t0:.0f} s)")
-    return report_check(out, "scaling", *expected(S, eff, M, t_a, deck + strong + weak))
+    values, failed, smoke = expected(S, eff, M, t_a, deck + strong + weak)
+    return report_check(out, "scaling", values, failed, smoke=smoke)
 
 
 def expected(S, eff, M, t_a, cases):
-    """Every case ran on 1 and 2 ranks; the serial cost per atom-step is 1 ns-10 us (35-50 ns
-    measured: docs/scaling.md; a busy machine slows it, never by 200x) and the 1 -> 2 rank
-    efficiencies are positive and below 1.5 (wall clock on a shared machine: no tighter);
-    the model's efficiencies lie in (0, 1] and fall with P."""
+    """What is checked (:func:`ljbreak.lab.common.report_check`) and what is only reported.
+
+    Checked: every case ran on 1 and 2 ranks; the lattices hold their nx (2 ny + 1) atoms on
+    every rank count (2 per cell of the hex lattice, and the plane at y = ny, which the
+    region includes across the non-periodic y: the strong case nx = 1000, the weak one
+    nx = 500 n on n ranks, ny = 50); the
+    model's efficiencies lie in (0, 1] and fall with P. The serial cost per atom-step and the
+    measured 1 -> 2 rank efficiencies are wall-clock numbers of a shared machine, with no
+    bound to derive: a smoke run, reported (docs/scaling.md has the measured ones)."""
     failed = [f"{c['tag']}: rc {c['rc']} {c.get('error', '')}" for c in cases if c["rc"] != 0]
     failed += [f"{k}: no runs on {n} rank(s)" for k, by_n in S.items() for n in (1, 2) if n not in by_n]
-    values = {"t_a (s per atom-step)": (t_a, 1e-9, 1e-5)}
-    for k, e in eff.items():
-        values[f"{k}: efficiency 1 -> 2 (wall)"] = (e["eff"], 0.01, 1.5)
+    smoke = {"t_a (s per atom-step)": t_a, **{f"{k}: efficiency 1 -> 2 (wall)": e["eff"] for k, e in eff.items()}}
+    values = {}
+    for case, nx in (("lattice_strong", lambda n: 1000), ("lattice_weak", lambda n: 500 * n)):
+        for n, s in S[case].items():
+            atoms = nx(n) * (2 * 50 + 1)
+            values[f"{case} np{n}: atoms"] = (s["atoms"], atoms, atoms)
     for m in M:
         effs = [r["eff"] for r in m["rows"]]
         values[f"model {m['layer']} {m['grid']}: min efficiency"] = (min(effs), 1e-6, 1.0)
         values[f"model {m['layer']} {m['grid']}: efficiency falls with P"] = (
             float(all(x >= y - 1e-12 for x, y in zip(effs, effs[1:]))), 1, 1)
-    return values, failed
+    return values, failed, smoke
 
 
 def case_table(S, titles):

@@ -1,10 +1,10 @@
 """Bending stress at the supports, measured on the deck's own stacked layer.
 
-    scripts/with-lammps FLAVOR python bench/support.py [--size small] [--seed-list 1001-1020]
+    scripts/with-lammps FLAVOR python studies/support.py [--size small] [--seed-list 1001-1020]
                                                          [--gaps 12,18,24,36] [--window 90]
                                                          [--split N] [--check-D4 3] [--out DIR]
                                                          [--quick]
-    scripts/with-lammps FLAVOR python bench/support.py --table docs/data/packings.csv
+    scripts/with-lammps FLAVOR python studies/support.py --table docs/data/packings.csv
                                                          --tension T.json [--tension-slow T2.json]
                                                          --shear S.json [--shear-slow S2.json]
                                                          [--shear-wide S3.json] --support P.json
@@ -21,7 +21,7 @@ with T the pair's force on its support-side atom along the direction of the span
 tension), y_x the height where the pair crosses the plane and y_c the mean of those heights
 (the section's centroid); a hogging moment (top in tension) is positive. The largest
 bending stress of a beam of thickness H is sigma = 6 M / H^2, with H the height of the
-highest soil particle above the obstacle's top row (bench/tension.py's thickness); the
+highest soil particle above the obstacle's top row (studies/tension.py's thickness); the
 per-pair forces come from ``compute pair/local``, the positions through the ``lammps``
 module. The two edges are averaged.
 
@@ -43,7 +43,7 @@ eps = D under g and forms the network on it, so every force is, to first order, 
 pattern plus D times the packing's self-stress at no load: sigma(D) = sigma_load +
 D sigma_self. The runs at D = 1 and 2 (``--split``, default every seed) give both parts,
 those at D = 4 (``--check-D4`` seeds) test the straight line. A packing of strength D s_1
-(s_1 from bench/tension.py at D = 1, which holds the same self-stress at zero strain) then
+(s_1 from studies/tension.py at D = 1, which holds the same self-stress at zero strain) then
 cracks at the support for D < sigma_load / (s_1 - sigma_self). Equilibrium check: the
 vertical forces through the two sections (all pairs, soil-obstacle ones too) carry the
 span's weight. Writes DIR/support-<lammps version>.{json,md} (and support-partial.json
@@ -62,39 +62,33 @@ from pathlib import Path
 
 import numpy as np
 
-from benchlib import DECK, new_lmp, report_check, run_lmp
-from tension import add_packing_args, seeds_of, write_results
+from ljbreak.lab.common import new_lmp, report_check, run_deck
+from ljbreak.lab.packing import add_packing_args, seeds_of, write_results
+from ljbreak.record import read_record
 
 GAPS = (12, 18, 24, 36)
 DECK_WINDOW = {"small": 50.0, "default": 100.0}     # the deck's t_end - t_remove, 100 s
 B_UNBREAKABLE = 1.5
 
 
-def deck_params(log):
-    """The deck's ``soil_layer: parameters:`` line of a log, as a dict of strings."""
-    for line in Path(log).read_text().splitlines():
-        if line.startswith("soil_layer: parameters:"):
-            return dict(kv.split("=", 1) for kv in line.split(":", 1)[1].split() if "=" in kv)
-    raise ValueError(f"{log}: no 'soil_layer: parameters:' line")
-
-
 def removal_state(work, size, seed, D=1.0):
-    """The deck's ``t_remove.restart`` for a size, seed and D, and the deck's parameters.
+    """The deck's ``t_remove.restart`` for a size, seed and D, and the deck's parameters (its
+    record's: the -var values as given, and the derived ones: ``box_width``, the periodic
+    window, ``N``, ...).
 
     Computed once into work/deck-<size>-seed<seed>[-D<D>]; the stage-1 cache is
-    bench/tension.py's (work/cache/<size>-seed<seed>), so both scripts stack each packing once.
+    studies/tension.py's (work/cache/<size>-seed<seed>), so both scripts stack each packing once.
     """
     tag = f"{size}-seed{seed}"
     outdir = work / (f"deck-{tag}" + (f"-D{D:g}" if D != 1 else ""))
-    if not (outdir / "COMPLETED").exists():
+    if not read_record(outdir).completed:
         # t_end just past t_remove: the deck writes t_remove.restart before the removal
-        rc, out, _ = run_lmp(["-nocite", "-in", str(DECK), "-var", "size", size, "-var", "seed", str(seed), "-var", "D", f"{D:g}",
-                              "-var", "t_end", "20.05", "-var", "outdir", str(outdir),
-                              "-var", "cache", str(work / "cache" / tag), "-var", "dump_bonds", "no",
-                              "-var", "restart_dt", "0"], outdir.with_suffix(".log"), timeout=3600)
-        if rc != 0 or not (outdir / "COMPLETED").exists():
-            sys.exit(f"support: the deck failed (rc {rc}) for seed {seed}, see {outdir}:\n{out[-500:]}")
-    params = deck_params(outdir / "log.lammps")
+        run = run_deck(dict(size=size, seed=seed, D=f"{D:g}", t_end=20.05, outdir=outdir, cache=work / "cache" / tag,
+                            dump_bonds="no", restart_dt=0), outdir.with_suffix(".log"), timeout=3600)
+        if run.rc != 0 or not run.record.completed:
+            sys.exit(f"support: the deck failed (rc {run.rc}) for seed {seed}, see {outdir}:\n{run.out[-500:]}")
+    record = read_record(outdir)
+    params = {**record.given, **record.derived}
     if float(params["t_remove"]) != 20.0 or float(params["D"]) != D:
         sys.exit(f"support: {outdir}: expected t_remove = 20 and D = {D:g}, found {params}")
     return outdir / "t_remove.restart", params
@@ -203,7 +197,7 @@ def mean_moment(sections):
 
 
 def layer_height(lmp):
-    """The highest soil particle above the obstacle's top row (y = 0): bench/tension.py's H."""
+    """The highest soil particle above the obstacle's top row (y = 0): studies/tension.py's H."""
     lmp.command("variable hsoil equal bound(soil,ymax)")
     return lmp.extract_variable("hsoil", None, 0)
 
@@ -217,7 +211,7 @@ def span_weight(lmp, xmid, gap, m, g):
 
 def static_test(restart, params, gap, log, drag=0.5):
     """Static moments at the gap's edges, before and after the removal, at rest under drag."""
-    W, g, dt, m, D = (float(params[k]) for k in ("W", "g", "dt", "m", "D"))
+    W, g, dt, m, D = (float(params[k]) for k in ("box_width", "g", "dt", "m", "D"))
     xmid = W / 2
     lmp = open_state(restart, log, D, g, dt, drag)
     edges = both_edges(xmid, gap)
@@ -245,7 +239,7 @@ def dynamic_test(restart, params, gap, log, duration, deck_window, every=10):
     (t_end - t_remove, ``deck_window``): an undamped span keeps ringing, and beating modes
     can raise |M| after the deck has stopped.
     """
-    W, g, dt = (float(params[k]) for k in ("W", "g", "dt"))
+    W, g, dt = (float(params[k]) for k in ("box_width", "g", "dt"))
     xmid = W / 2
     lmp = open_state(restart, log, float(params["D"]), g, dt)
     edges = both_edges(xmid, gap)
@@ -282,7 +276,7 @@ def measure(work, size, seed, gaps, window, D=1.0):
         dy = dynamic_test(restart, params, gap, work / f"support-dynamic-{tag}.log", window,
                           DECK_WINDOW[size])
         H = st["H"]
-        row = dict(seed=seed, D=D, gap=gap, H=H, N=int(params["N"]), W=float(params["W"]), m=float(params["m"]),
+        row = dict(seed=seed, D=D, gap=gap, H=H, N=int(params["N"]), W=float(params["box_width"]), m=float(params["m"]),
                    g=float(params["g"]), M_before=st["M_before"], M_static=st["M"], M_dynamic=dy["M_peak"],
                    t_peak=dy["t_peak"], sigma_pre=sigma(st["M_before"], H), sigma_static=sigma(st["M"], H),
                    sigma_dynamic=sigma(dy["M_peak"], H), dynamic_factor=dy["M_peak"] / st["M"],
@@ -409,11 +403,11 @@ def main():
     ap.add_argument("--check-D4", type=int, default=3, help="the D = 4 runs (the straight line's test) on the first N seeds")
     ap.add_argument("--quick", action="store_true", help="one seed, gap 24, window 30, at D = 1, 2 and 4")
     ap.add_argument("--table", help="write the per-packing CSV here from --tension, --shear, --support")
-    ap.add_argument("--tension", help="bench/tension.py's JSON at the deck's rate (for --table)")
-    ap.add_argument("--tension-slow", help="bench/tension.py's JSON at the slow rate (for --table)")
-    ap.add_argument("--shear", help="bench/shear.py's JSON at the deck's rate, band 2a (for --table)")
-    ap.add_argument("--shear-slow", help="bench/shear.py's JSON at the slow rate (for --table)")
-    ap.add_argument("--shear-wide", help="bench/shear.py's JSON with the band 4a (for --table)")
+    ap.add_argument("--tension", help="studies/tension.py's JSON at the deck's rate (for --table)")
+    ap.add_argument("--tension-slow", help="studies/tension.py's JSON at the slow rate (for --table)")
+    ap.add_argument("--shear", help="studies/shear.py's JSON at the deck's rate, band 2a (for --table)")
+    ap.add_argument("--shear-slow", help="studies/shear.py's JSON at the slow rate (for --table)")
+    ap.add_argument("--shear-wide", help="studies/shear.py's JSON with the band 4a (for --table)")
     ap.add_argument("--support", help="this script's JSON (for --table)")
     args = ap.parse_args()
     if args.table:

@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Validation of lj/break against lattice theory, and numerical stability stress tests.
 
-    scripts/with-lammps debian  python bench/validate.py [--quick] [--out DIR]
-    scripts/with-lammps current python bench/validate.py [--quick] [--out DIR]
+    scripts/with-lammps debian  python studies/validate.py [--quick] [--out DIR]
+    scripts/with-lammps current python studies/validate.py [--quick] [--out DIR]
 
 Writes DIR/validation-<lammps version>.{json,md} and PNG plots (default DIR =
-build/validation). Sections (issue 5): lattice elasticity (C11, C12, C66, E, nu, K,
+build/validation). Sections: lattice elasticity (C11, C12, C66, E, nu, K,
 wave speeds), ideal strength, energy drift against dt, largest stable dt, hostile runs.
 
 Every LAMMPS run that may fail (stability, hostile runs) runs in a child process
@@ -23,7 +23,6 @@ import argparse
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -31,8 +30,11 @@ import time
 
 import numpy as np
 
-from benchlib import new_lmp, report_check
-from ljbreak.potential import B_OVER_A, bond_force as force
+from ljbreak.lab.common import new_lmp, report_check, run_deck
+from ljbreak.lab.lattice import ideal_strength_theory
+from ljbreak.logio import log_text, parse_log
+from ljbreak.potential import bond_force as force
+from ljbreak.record import read_record
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
@@ -103,37 +105,6 @@ def check_dt(dt, D=1.0, a=1.0, m=1.0):
     if dt > 0.1 * bound:
         return f"WARNING: dt = {dt:.4g} > 0.1 of the bound {bound:.4g}: energies drift"
     return None
-
-
-def ideal_strength_theory(direction, D=1.0, a=1.0):
-    """Uniaxial strain (lateral box fixed, affine, T = 0) along x (bond direction) or y.
-
-    Cauchy stress sigma(eps) = sum over the 3 bonds per atom of t(r) r_i r_i / r / A,
-    A = A0 (1 + eps), t = -f the bond tension. Returns the failure strain (first bonds
-    at b), the stress just before failure, the peak stress over [0, eps_fail], and the
-    curve function."""
-    b = a * B_OVER_A
-    A0 = SQ3 / 2 * a * a
-    bonds = [(a, 0.0), (a / 2, SQ3 / 2 * a), (-a / 2, SQ3 / 2 * a)]
-
-    def sigma(eps):
-        s = 0.0
-        for bx, by in bonds:
-            x, y = (bx * (1 + eps), by) if direction == "x" else (bx, by * (1 + eps))
-            r = math.hypot(x, y)
-            comp = x if direction == "x" else y
-            s += -force(r, D, a) * comp * comp / r
-        return s / (A0 * (1 + eps))
-
-    if direction == "x":
-        eps_f = b / a - 1
-    else:
-        eps_f = math.sqrt((4 * b * b / (a * a) - 1) / 3) - 1
-    es = np.linspace(0, eps_f, 20001)
-    sig = np.array([sigma(e) for e in es])
-    i = int(np.argmax(sig))
-    return dict(eps_fail=eps_f, sigma_at_fail=sigma(eps_f), sigma_peak=float(sig[i]),
-                eps_peak=float(es[i]), f_b=-force(b, D, a)), sigma
 
 
 # ----------------------------------------------------------------------------- LAMMPS
@@ -417,7 +388,7 @@ def run_child(spec, timeout=600):
             res = json.loads(line[len("JOBRESULT "):])
     if res is None:
         msg = None
-        text = (open(log).read() if os.path.exists(log) else "") + "\n" + err + "\n" + out
+        text = log_text(log) + "\n" + err + "\n" + out
         for line in text.splitlines():
             if "ERROR" in line or "Exception" in line:
                 msg = line.strip()
@@ -499,25 +470,15 @@ def soil_stage1(dt, stack_factor=None):
     """One stage-1 run of inputs/soil_layer.in, size small, in a child lmp process."""
     tmp = tempfile.mkdtemp(prefix="ljb-soil-")
     t = time.time()
-    cmd = [os.environ.get("LMP", "lmp"), "-in", os.path.join(REPO, "inputs", "soil_layer.in"),
-           "-var", "size", "small", "-var", "stage", "1", "-var", "dt", repr(dt),
-           "-var", "outdir", tmp + "/o", "-var", "cache", tmp + "/c",
-           "-log", tmp + "/log.lammps", "-screen", "none"]
+    deck = dict(size="small", stage=1, dt=repr(dt), outdir=tmp + "/o", cache=tmp + "/c")
     if stack_factor is not None:
-        cmd += ["-var", "stack_factor", repr(stack_factor)]
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        rc = p.returncode
-    except subprocess.TimeoutExpired:
-        rc = "timeout"
-    log = ""
-    for lf in (tmp + "/log.lammps", tmp + "/o/log.lammps"):
-        if os.path.exists(lf):
-            log += open(lf).read()
-    msgs = [l.strip() for l in log.splitlines() if l.strip().startswith(("WARNING", "ERROR"))]
-    thermo_lines = [l for l in log.splitlines() if l[:1] == " " or l[:1].isdigit()]
-    nan = bool(re.search(r"(?i)(^|\s)[-+]?(nan|inf)(\s|$)", "\n".join(thermo_lines)))
-    summ = [l.strip() for l in log.splitlines() if l.startswith("soil_layer: stage 1")]
+        deck["stack_factor"] = repr(stack_factor)
+    rc = run_deck(deck, tmp + "/log.lammps", timeout=300).rc
+    log = log_text(tmp + "/log.lammps") + log_text(tmp + "/o/log.lammps")
+    parsed = parse_log(log)
+    msgs = [line.strip() for line in log.splitlines() if line.strip() in parsed.warnings + parsed.errors]
+    nan = any(not np.isfinite(block.data).all() for block in parsed.blocks)
+    summ = [e for e in read_record(tmp + "/o").events if e["event"] in ("stage1", "rest")]
     return dict(dt=dt, dt_T0=dt / T0(), stack_factor=stack_factor if stack_factor is not None else 10,
                 rc=rc, ok=rc == 0 and not nan, wall=time.time() - t, messages=msgs[:6],
                 nan_in_log=nan, summary=summ[:4])
@@ -633,86 +594,113 @@ def fmt(x, p=4):
     return str(x)
 
 
+def markdown_elasticity(el):
+    """The elastic constants against theory, by strain amplitude and size."""
+    th = el["theory"]
+    L = ["## Elastic constants (affine strain, T = 0, periodic 6x4 cells)", "",
+          "| strain | C11 (central) | rel.err | C11 one-sided | rel.err | C11 energy | rel.err | C12 | rel.err | C66 | rel.err | K | rel.err | E | rel.err | nu | rel.err |",
+          "|---" * 17 + "|"]
+    for r in el["amplitude"]:
+        e = r["relerr"]
+        L.append(f"| {r['eps']:g} | {r['C11']:.8g} | {e['C11']:.2e} | {r['C11_oneside']:.8g} | {e['C11_oneside']:.2e} | "
+                 f"{r['C11_energy']:.8g} | {e['C11_energy']:.2e} | {r['C12']:.8g} | {e['C12']:.2e} | {r['C66']:.8g} | {e['C66']:.2e} | "
+                 f"{r['K']:.8g} | {e['K']:.2e} | {r['E']:.8g} | {e['E']:.2e} | {r['nu']:.8g} | {e['nu']:.2e} |")
+    L += ["", f"Theory: C11 = {th['C11']:.8g}, C12 = C66 = {th['C12']:.8g}, K = {th['K']:.8g}, E = {th['E']:.8g}, nu = 1/3.", "",
+          "Size (strain 1e-3, central): " + ", ".join(f"{r['atoms']} atoms: {r['relerr']:.2e}" for r in el["size"]), "",
+          "Uniaxial stress (box/relax y 0 + minimize, central): " +
+          "; ".join(f"eps {r['eps']:g}: E = {r['E']:.8g} ({r['relerr_E']:.2e}), nu = {r['nu']:.8g} ({r['relerr_nu']:.2e}), |sigma_yy| left {r['residual_syy']:.1e}"
+                    for r in el["uniaxial_stress"]), ""]
+    return L
+
+
+def markdown_waves(section):
+    """The wave speeds against the continuum and the lattice's dispersion."""
+    L = ["## Wave speeds (standing wave, periodic strip, NVE dt = T0/100, amplitude 1e-4 a)", "",
+          "| pol | wavelength/a | c measured | c theory | rel.err vs continuum | rel.err vs lattice dispersion |", "|---|---|---|---|---|---|"]
+    for r in section:
+        L.append(f"| {r['pol']} | {r['wavelength']:g} | {r['c']:.6g} | {r['c_theory']:.6g} | {r['relerr']:.2e} | {r['relerr_vs_lattice']:.2e} |")
+    return L + [""]
+
+
+def section(title, header, rows):
+    """A markdown section: its title, a table of ``rows`` under ``header``, a blank line."""
+    return [f"## {title}", "", header, "|" + "---|" * (header.count("|") - 1), *rows, ""]
+
+
+def markdown_strength(st):
+    """The ideal strength along x and y against theory."""
+    rows = []
+    for d in ("x", "y"):
+        s, t = st[d], st[d]["theory"]
+        rows.append(f"| {d} | {t['eps_fail']:.6f} | {s['eps_fail']:.6f} | {s['relerr_eps_fail']:.1e} | "
+                    f"{t['sigma_at_fail']:.6f} | {s['sigma_at_fail']:.6f} | {s['relerr_sigma_at_fail']:.1e} | "
+                    f"{t['sigma_peak']:.6f} ({t['eps_peak']:.4f}) | {s['sigma_after_fail']:.4g} |")
+    return section("Ideal strength (uniaxial strain, lateral box fixed, affine, T = 0)",
+                   "| direction | eps_fail theory | measured | rel.err | sigma at fail theory | measured | rel.err "
+                   "| peak theory (eps) | stress after fail |", rows)
+
+
+def markdown_energy(en):
+    """The energy error in NVE, intact and fracturing."""
+    L = ["## Energy error in NVE (E' = KE + PE - c_net[3]), 120 atoms", "",
+          "| case | dt/T0 | max abs(dE')/N | drift/N per T0 | broken | T0s |", "|---|---|---|---|---|---|"]
+    for k in ("intact", "fracturing"):
+        for r in en[k]:
+            if r.get("finished"):
+                L.append(f"| {k} | {r['spec']['dt_T0']} | {r['max_dev'] / r['natoms']:.3e} | {r['final_dev'] / r['natoms'] / r['t_end_T0']:.3e} | {r['broken']:g} | {r['t_end_T0']:.3g} |")
+            else:
+                L.append(f"| {k} | {r['spec']['dt_T0']} | FAILED: {r.get('error')} | | | |")
+        L.append(f"| {k} slopes | | {en[k + '_slope_maxdev']:.2f} | {en[k + '_slope_drift']:.2f} | | |")
+    return L + [""]
+
+
+def markdown_stability(sb):
+    """The largest stable dt (bisection) against 2/omega_max."""
+    rows = [f"| {k} | {v['theory_dt_T0']:.4f} | {v['blowup']['dt_T0_stable']:.4f} .. "
+            f"{v['blowup']['dt_T0_unstable']:.4f} | {v['energy1pc']['dt_T0_stable']:.4f} .. "
+            f"{v['energy1pc']['dt_T0_unstable']:.4f} |" for k, v in sb.items()]
+    return section("Largest stable dt (bisection)", "| system | theory 2/omega_max / T0 | no blow-up (max abs(dE') < "
+                   "10 KE0, no break) | energy (max abs(dE') < 1% KE0) |", rows)
+
+
+def markdown_soil(so):
+    """The soil-layer deck's stage 1 against dt and the stacking factor."""
+    L = ["## Soil-layer deck, stage 1, size small, against dt and stacking factor", "",
+          "| dt | dt/T0 | stack_factor | rc | NaN in thermo | wall s | messages |", "|---|---|---|---|---|---|---|"]
+    for r in so["scan"] + so["bisection"] + so["stacking"]:
+        L.append(f"| {r['dt']:.5g} | {r['dt_T0']:.4f} | {r['stack_factor']} | {r['rc']} | {r['nan_in_log']} | {r['wall']:.1f} | {'<br>'.join(r['messages']) or '-'} |")
+    L += ["", f"Largest dt completing stage 1: {so['largest_dt']:.5g} (dt/T0 = {so['largest_dt'] / T0():.4f}); "
+          f"smallest failing: {so['smallest_failing_dt']:.5g} (dt/T0 = {so['smallest_failing_dt'] / T0():.4f}); "
+          f"bound 2/omega_max = {dt_bound():.5g} (dt/T0 = {dt_bound() / T0():.4f}).", ""]
+    return L
+
+
+def markdown_hostile(section):
+    """The hostile runs: what each did."""
+    L = ["## Hostile runs", "", "| case | outcome | warning | max abs(dE')/KE0 | max abs(dE')/N (D) | drift/N per T0 (D) | broken | steps | wall s |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in section:
+        if r["finished"]:
+            oc = "NaN" if r["nan"] else "finished"
+            rel = r["max_dev"] / r["ke0"] if r.get("ke0") else None
+        else:
+            oc = f"stopped: {r['error']}"
+            rel = None
+        pa = r["max_dev"] / r["natoms"] if r["finished"] else None
+        dr = r["drift_per_T0"] / r["natoms"] if r["finished"] else None
+        L.append(f"| {r['name']} | {oc} | {r.get('warning') or '-'} | {fmt(rel, 3)} | {fmt(pa, 3)} | {fmt(dr, 3)} | {fmt(r.get('broken'))} | {fmt(r.get('steps'))} | {fmt(r.get('wall_total'), 3)} |")
+    return L + [""]
+
+
 def markdown(res):
     L = [f"# lj/break validation ({res['lammps']}, {'quick' if res['quick'] else 'full'})", ""]
-    el = res.get("elasticity")
-    if el:
-        th = el["theory"]
-        L += ["## Elastic constants (affine strain, T = 0, periodic 6x4 cells)", "",
-              "| strain | C11 (central) | rel.err | C11 one-sided | rel.err | C11 energy | rel.err | C12 | rel.err | C66 | rel.err | K | rel.err | E | rel.err | nu | rel.err |",
-              "|---" * 17 + "|"]
-        for r in el["amplitude"]:
-            e = r["relerr"]
-            L.append(f"| {r['eps']:g} | {r['C11']:.8g} | {e['C11']:.2e} | {r['C11_oneside']:.8g} | {e['C11_oneside']:.2e} | "
-                     f"{r['C11_energy']:.8g} | {e['C11_energy']:.2e} | {r['C12']:.8g} | {e['C12']:.2e} | {r['C66']:.8g} | {e['C66']:.2e} | "
-                     f"{r['K']:.8g} | {e['K']:.2e} | {r['E']:.8g} | {e['E']:.2e} | {r['nu']:.8g} | {e['nu']:.2e} |")
-        L += ["", f"Theory: C11 = {th['C11']:.8g}, C12 = C66 = {th['C12']:.8g}, K = {th['K']:.8g}, E = {th['E']:.8g}, nu = 1/3.", "",
-              "Size (strain 1e-3, central): " + ", ".join(f"{r['atoms']} atoms: {r['relerr']:.2e}" for r in el["size"]), "",
-              "Uniaxial stress (box/relax y 0 + minimize, central): " +
-              "; ".join(f"eps {r['eps']:g}: E = {r['E']:.8g} ({r['relerr_E']:.2e}), nu = {r['nu']:.8g} ({r['relerr_nu']:.2e}), |sigma_yy| left {r['residual_syy']:.1e}"
-                        for r in el["uniaxial_stress"]), ""]
-    if res.get("waves"):
-        L += ["## Wave speeds (standing wave, periodic strip, NVE dt = T0/100, amplitude 1e-4 a)", "",
-              "| pol | wavelength/a | c measured | c theory | rel.err vs continuum | rel.err vs lattice dispersion |", "|---|---|---|---|---|---|"]
-        for r in res["waves"]:
-            L.append(f"| {r['pol']} | {r['wavelength']:g} | {r['c']:.6g} | {r['c_theory']:.6g} | {r['relerr']:.2e} | {r['relerr_vs_lattice']:.2e} |")
-        L.append("")
-    st = res.get("strength")
-    if st:
-        L += ["## Ideal strength (uniaxial strain, lateral box fixed, affine, T = 0)", "",
-              "| direction | eps_fail theory | measured | rel.err | sigma at fail theory | measured | rel.err | peak theory (eps) | stress after fail |",
-              "|---|---|---|---|---|---|---|---|---|"]
-        for d in ("x", "y"):
-            s = st[d]; t = s["theory"]
-            L.append(f"| {d} | {t['eps_fail']:.6f} | {s['eps_fail']:.6f} | {s['relerr_eps_fail']:.1e} | {t['sigma_at_fail']:.6f} | "
-                     f"{s['sigma_at_fail']:.6f} | {s['relerr_sigma_at_fail']:.1e} | {t['sigma_peak']:.6f} ({t['eps_peak']:.4f}) | {s['sigma_after_fail']:.4g} |")
-        L.append("")
-    en = res.get("energy")
-    if en:
-        L += ["## Energy error in NVE (E' = KE + PE - c_net[3]), 120 atoms", "",
-              "| case | dt/T0 | max abs(dE')/N | drift/N per T0 | broken | T0s |", "|---|---|---|---|---|---|"]
-        for k in ("intact", "fracturing"):
-            for r in en[k]:
-                if r.get("finished"):
-                    L.append(f"| {k} | {r['spec']['dt_T0']} | {r['max_dev'] / r['natoms']:.3e} | {r['final_dev'] / r['natoms'] / r['t_end_T0']:.3e} | {r['broken']:g} | {r['t_end_T0']:.3g} |")
-                else:
-                    L.append(f"| {k} | {r['spec']['dt_T0']} | FAILED: {r.get('error')} | | | |")
-            L.append(f"| {k} slopes | | {en[k + '_slope_maxdev']:.2f} | {en[k + '_slope_drift']:.2f} | | |")
-        L.append("")
-    sb = res.get("stability")
-    if sb:
-        L += ["## Largest stable dt (bisection)", "",
-              "| system | theory 2/omega_max / T0 | no blow-up (max abs(dE') < 10 KE0, no break) | energy (max abs(dE') < 1% KE0) |", "|---|---|---|---|"]
-        for k, v in sb.items():
-            L.append(f"| {k} | {v['theory_dt_T0']:.4f} | {v['blowup']['dt_T0_stable']:.4f} .. {v['blowup']['dt_T0_unstable']:.4f} | "
-                     f"{v['energy1pc']['dt_T0_stable']:.4f} .. {v['energy1pc']['dt_T0_unstable']:.4f} |")
-        L.append("")
-    if res.get("soil"):
-        so = res["soil"]
-        L += ["## Soil-layer deck, stage 1, size small, against dt and stacking factor", "",
-              "| dt | dt/T0 | stack_factor | rc | NaN in thermo | wall s | messages |", "|---|---|---|---|---|---|---|"]
-        for r in so["scan"] + so["bisection"] + so["stacking"]:
-            L.append(f"| {r['dt']:.5g} | {r['dt_T0']:.4f} | {r['stack_factor']} | {r['rc']} | {r['nan_in_log']} | {r['wall']:.1f} | {'<br>'.join(r['messages']) or '-'} |")
-        L += ["", f"Largest dt completing stage 1: {so['largest_dt']:.5g} (dt/T0 = {so['largest_dt'] / T0():.4f}); "
-              f"smallest failing: {so['smallest_failing_dt']:.5g} (dt/T0 = {so['smallest_failing_dt'] / T0():.4f}); "
-              f"bound 2/omega_max = {dt_bound():.5g} (dt/T0 = {dt_bound() / T0():.4f}).", ""]
-    if res.get("hostile"):
-        L += ["## Hostile runs", "", "| case | outcome | warning | max abs(dE')/KE0 | max abs(dE')/N (D) | drift/N per T0 (D) | broken | steps | wall s |", "|---|---|---|---|---|---|---|---|---|"]
-        for r in res["hostile"]:
-            if r["finished"]:
-                oc = "NaN" if r["nan"] else "finished"
-                rel = r["max_dev"] / r["ke0"] if r.get("ke0") else None
-            else:
-                oc = f"stopped: {r['error']}"
-                rel = None
-            pa = r["max_dev"] / r["natoms"] if r["finished"] else None
-            dr = r["drift_per_T0"] / r["natoms"] if r["finished"] else None
-            L.append(f"| {r['name']} | {oc} | {r.get('warning') or '-'} | {fmt(rel, 3)} | {fmt(pa, 3)} | {fmt(dr, 3)} | {fmt(r.get('broken'))} | {fmt(r.get('steps'))} | {fmt(r.get('wall_total'), 3)} |")
-        L.append("")
+    for name in SECTIONS:
+        if res.get(name):
+            L += MARKDOWN[name](res[name])
     return "\n".join(L)
 
 
 SECTIONS = ["elasticity", "waves", "strength", "energy", "stability", "soil", "hostile"]
+MARKDOWN = {name: globals()[f"markdown_{name}"] for name in SECTIONS}
 
 
 def main():
@@ -756,7 +744,7 @@ def main():
 
 
 def expected(res):
-    """Each section against its theory (benchlib.report_check), with margins far wider than
+    """Each section against its theory (ljbreak.lab.common.report_check), with margins far wider than
     docs/validation.md's measured errors (1e-7 to 1e-4) and far narrower than a wrong force or
     stiffness: elastic constants within 1e-3, long waves within 1 % of the lattice dispersion,
     the ideal strength within 1e-3, energy within 1 % of KE0 at dt/T0 = 0.005, the measured
