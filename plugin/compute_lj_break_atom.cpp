@@ -23,7 +23,8 @@ ComputeLJBreakAtom::ComputeLJBreakAtom(LAMMPS *lmp, int narg, char **arg) :
     Compute(lmp, narg, arg), nmax(0), values(nullptr), bonds(nullptr)
 {
   if (narg != 3)
-    error->all(FLERR, "compute {} takes no arguments after the style, got {}", style, narg - 3);
+    error->all(FLERR, "Illegal compute {} command: no arguments after the style, got {}", style,
+               narg - 3);
   peratom_flag = 1;
   size_peratom_cols = NCOLUMNS;
 }
@@ -41,7 +42,7 @@ void ComputeLJBreakAtom::init()
 {
   const int ifix = modify->find_fix(FixLJBreakBonds::ID);
   bonds = (ifix >= 0) ? dynamic_cast<FixLJBreakBonds *>(modify->fix[ifix]) : nullptr;
-  if (!bonds) error->all(FLERR, "compute {} needs pair style lj/break", style);
+  if (!bonds) error->all(FLERR, "Compute {} needs pair style lj/break", style);
 }
 
 /* ----------------------------------------------------------------------

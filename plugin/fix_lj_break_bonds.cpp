@@ -317,7 +317,7 @@ void FixLJBreakBonds::unpack_forward_comm(int n, int first, double *buf)
 
 void FixLJBreakBonds::write_restart(FILE *fp)
 {
-  // the totals are complete: init() or the reneighbouring step has synced;
+  // the totals are complete: init() or the reneighboring step has synced;
   // every rank is called, only rank 0 has the file
   if (comm->me != 0) return;
   double list[4] = {formed ? 1.0 : 0.0, static_cast<double>(maxbond), nbroken_total,

@@ -34,7 +34,7 @@ LJBreakT::~LJBreak()
 }
 
 /* ----------------------------------------------------------------------
-   device, neighbour storage and kernels (BaseAtomic), then the tables
+   device, neighbor storage and kernels (BaseAtomic), then the tables
 ------------------------------------------------------------------------- */
 
 template <class numtyp, class acctyp>

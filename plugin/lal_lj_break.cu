@@ -1,10 +1,10 @@
 // lj/break on the device (LAMMPS GPU package, OpenCL or CUDA): the kernels.
 // GPL-2.0, like LAMMPS.
 //
-// One work item per (atom, t_per_atom share of its full neighbour list), so
+// One work item per (atom, t_per_atom share of its full neighbor list), so
 // each atom decides the breaks of its own side of each bond; the partner's
 // row decides the other side from the same distance.  bonded[] holds one
-// byte per device neighbour-list slot; k_lj_break_flag fills it from the
+// byte per device neighbor-list slot; k_lj_break_flag fills it from the
 // partner lists after every list rebuild, and the force kernels clear the
 // bytes of the bonds that break and append (i, j, half the released energy)
 // to an event list, the only data the host reads back about bonds.  Where
@@ -24,7 +24,7 @@ _texture_2d( pos_tex,int4);
 #define ljb_atomic_inc(p) atomic_inc(p)
 #endif
 
-// flag each neighbour-list slot whose atom is one of i's bond partners
+// flag each neighbor-list slot whose atom is one of i's bond partners
 __kernel void k_lj_break_flag(const __global int *dev_nbor,
                               const __global int *dev_packed,
                               const __global int *restrict tag,

@@ -13,8 +13,8 @@
 
 namespace LAMMPS_AL {
 
-// Forces of lj/break with host-built full neighbour lists.  The bond state
-// lives on the device as one byte per neighbour-list slot, rebuilt from the
+// Forces of lj/break with host-built full neighbor lists.  The bond state
+// lives on the device as one byte per neighbor-list slot, rebuilt from the
 // host's partner lists when the list is; each step the host reads back only
 // the bonds that broke (an event count, then the events).
 

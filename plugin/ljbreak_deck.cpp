@@ -35,8 +35,22 @@
                     value of that environment variable, or ENV/PATH, that value
                     followed by /PATH (an empty value is not set)
 
-   A refusal prints "ERROR: LABEL: NAME = VALUE: ..." and stops with exit
-   status 1, as the deck's own "print" + "quit 1" checks do.
+   A refusal is a LAMMPS error, "ERROR: LABEL: NAME = VALUE: ...": lmp
+   stops with exit status 1, and a LAMMPS built with exceptions (the 2025
+   one) raises it in a Python caller, whose interpreter lives on.
+
+   Why these live here and not in the deck's own commands: LAMMPS 2021 and
+   2025 have no test that a text is a number (formulas read "1,5" as 1 or
+   stop with a syntax error), no list of defined variables, no name of the
+   input file being read, no length of a string, no test that a folder can
+   be written (is_file() tests only that a file can be read); "shell mkdir"
+   creates no parents on 2021, and a failed "shell mkdir" or "shell 'mkdir
+   -p ...'" is only a warning, found later as a log that cannot be opened.
+   A "variable NAME getenv ENV" gives the empty text for an unset ENV, and
+   choosing between two would need an "if" on its text, which a value
+   holding a space or a quote breaks before the path check can name it. "log none" closes the log
+   but nothing tells the deck which file LAMMPS opened, so only here can
+   droplog remove the default log and no other.
 ------------------------------------------------------------------------- */
 
 #include "ljbreak_deck.h"
@@ -91,26 +105,27 @@ void LJBreakDeck::command(int narg, char **arg)
   label = arg[0];
   const std::string keyword = arg[1];
   if (keyword == "droplog") {
-    if (narg != 2) error->all(FLERR, "Illegal ljbreak/deck droplog command: no arguments");
+    if (narg != 2) error->all(FLERR, "Illegal ljbreak/deck command: droplog takes no arguments");
     return drop_log();
   }
-  if (narg < 3) error->all(FLERR, "Illegal ljbreak/deck {} command: NAME ...", keyword);
+  if (narg < 3) error->all(FLERR, "Illegal ljbreak/deck command: {} NAME ...", keyword);
   void (LJBreakDeck::*check)(const char *) = nullptr;
   int first = 2;
   if (keyword == "here") {
-    if (narg != 3) error->all(FLERR, "Illegal ljbreak/deck here command: one variable name");
+    if (narg != 3) error->all(FLERR, "Illegal ljbreak/deck command: here takes one variable name");
     check = &LJBreakDeck::here;
   } else if (keyword == "number") {
     check = &LJBreakDeck::number;
     if (strcmp(arg[2], "within") == 0) {
-      if (narg < 5) error->all(FLERR, "Illegal ljbreak/deck number command: within LO HI NAME ...");
+      if (narg < 5) error->all(FLERR, "Illegal ljbreak/deck command: number within LO HI NAME ...");
       lo = utils::numeric(FLERR, arg[3], false, lmp);
       hi = utils::numeric(FLERR, arg[4], false, lmp);
-      if (!(lo > 0 && hi >= lo)) error->all(FLERR, "Illegal ljbreak/deck number command: within LO HI with 0 < LO <= HI");
+      if (!(lo > 0 && hi >= lo))
+        error->all(FLERR, "Illegal ljbreak/deck command: number within LO HI needs 0 < LO <= HI");
       first = 5;
     }
   } else if (keyword == "integer") {
-    if (narg < 5) error->all(FLERR, "Illegal ljbreak/deck integer command: LO HI NAME ...");
+    if (narg < 5) error->all(FLERR, "Illegal ljbreak/deck command: integer LO HI NAME ...");
     lo = utils::numeric(FLERR, arg[2], false, lmp);
     hi = utils::numeric(FLERR, arg[3], false, lmp);
     check = &LJBreakDeck::integer;
@@ -126,7 +141,7 @@ void LJBreakDeck::command(int narg, char **arg)
   } else if (keyword == "mkdir") {
     check = &LJBreakDeck::make_folder;
   } else if (keyword == "getenv") {
-    if (narg < 4) error->all(FLERR, "Illegal ljbreak/deck getenv command: NAME CHOICE ...");
+    if (narg < 4) error->all(FLERR, "Illegal ljbreak/deck command: getenv NAME CHOICE ...");
     return choose(arg[2], narg - 3, arg + 3);
   } else {
     error->all(FLERR, "Illegal ljbreak/deck command: unknown keyword {}", keyword);
@@ -136,10 +151,11 @@ void LJBreakDeck::command(int narg, char **arg)
 
 /* ---------------------------------------------------------------------- */
 
+// every rank tests the same values (rank 0's view of files and folders is broadcast),
+// so all ranks refuse together
 void LJBreakDeck::refuse(const std::string &message)
 {
-  if (comm->me == 0) utils::logmesg(lmp, "ERROR: {}: {}\n", label, message);
-  error->done(1);
+  error->all(FLERR, label + ": " + message);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -354,7 +370,7 @@ void LJBreakDeck::writable(const char *name)
 void LJBreakDeck::length(const char *name, int nfile, char **file)
 {
   const char *value = input->variable->retrieve(name);
-  if (!value) error->all(FLERR, "ljbreak/deck length: no variable {}", name);
+  if (!value) error->all(FLERR, "Illegal ljbreak/deck command: length: no variable {}", name);
   for (int i = 0; i < nfile; i++) {
     const std::string path = fmt::format("{}/{}", value, file[i]);
     const std::string why = long_part(path);
@@ -411,7 +427,7 @@ void LJBreakDeck::choose(const char *name, int nchoice, char **choice)
 void LJBreakDeck::make_folder(const char *name)
 {
   const char *value = input->variable->retrieve(name);
-  if (!value) error->all(FLERR, "ljbreak/deck mkdir: no variable {}", name);
+  if (!value) error->all(FLERR, "Illegal ljbreak/deck command: mkdir: no variable {}", name);
   const std::string folder = value;
   int err = 0, werr = 0;
   if (comm->me == 0) {

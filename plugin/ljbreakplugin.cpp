@@ -58,7 +58,10 @@ static Command *deck_creator(LAMMPS *lmp)
 }
 
 // string variable ljbreak_version: an input deck tests with is_defined() that the plugin
-// is loaded (is_available() stops with an error for a style that is missing) and logs it
+// is loaded, and logs it. LAMMPS leaves a deck no other test: is_available(command, NAME)
+// and is_available(pair, NAME) stop with "Unknown category" for a style that is missing
+// (2021 and 2025 alike), is_available(feature, ...) knows only LAMMPS's own features, and
+// a missing command is an error ("Unknown command") that no deck can catch
 static void announce(LAMMPS *lmp)
 {
   char name[] = "ljbreak_version", style[] = "string", value[] = LJBREAK_VERSION;

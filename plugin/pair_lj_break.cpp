@@ -15,6 +15,7 @@
 #include "error.h"
 #include "fix_lj_break_bonds.h"
 #include "force.h"
+#include "lj_break_kernel.h"
 #include "ljbreak_version.h"
 #include "memory.h"
 #include "modify.h"
@@ -33,8 +34,8 @@ using namespace LAMMPS_NS;
 static const double B_OVER_A = std::pow(13.0 / 7.0, 1.0 / 6.0);
 static constexpr int DEFAULT_MAXBOND = 16;
 static constexpr int NEXTRA = 4;
-// restart settings: files written before the form keyword end them with mix_flag, followed
-// by a setflag (or pair hybrid's special flag), 0 or 1; later files put this tag and form there
+// restart settings end with this tag and form; files written before the form keyword end
+// them with mix_flag, and the int after it (a setflag, 0 or 1) is not theirs
 static constexpr int RESTART_FORM_TAG = -2;
 
 /* ---------------------------------------------------------------------- */
@@ -109,7 +110,7 @@ void PairLJBreak::compute(int eflag, int vflag)
   }
 
   // a restart may be written after this step's forces (restart steps are
-  // reneighbouring steps): leave no break of this step in flight
+  // reneighboring steps): leave no break of this step in flight
   if (neighbor->ago == 0) bonds->sync();
   if (eflag_global) tally_network();
   if (vflag_fdotr) virial_fdotr_compute();
@@ -184,10 +185,10 @@ void PairLJBreak::eval()
       if (rsq > bsqi[jtype]) {
         if (!is_bond) continue;
         // the bond breaks in this step; it carried Pi(r) - offset
-        const double r2inv = 1.0 / rsq;
-        const double r6inv = r2inv * r2inv * r2inv;
-        const double half = -0.5 * factor_lj *
-            (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - offset[itype][jtype]);
+        const double r6inv = LJBreakKernel::r6inv(1.0 / rsq);
+        const double half = -0.5 *
+            LJBreakKernel::energy(factor_lj, r6inv, lj3[itype][jtype], lj4[itype][jtype],
+                                  offset[itype][jtype]);
         ibonded[jj] = 0;
         const int islot = bonds->find_partner(i, tag[j]);
         if (islot >= 0) bonds->remove_slot(i, islot);
@@ -210,14 +211,12 @@ void PairLJBreak::eval()
       if (!is_bond && rsq >= asqi[jtype]) continue;
 
       const double r2inv = 1.0 / rsq;
-      const double r6inv = r2inv * r2inv * r2inv;
-
-      const double forcelj = r6inv * (lj1i[jtype] * r6inv - lj2i[jtype]);
-      double fpair = factor_lj * forcelj * r2inv;
+      const double r6inv = LJBreakKernel::r6inv(r2inv);
+      double fpair = LJBreakKernel::fpair(factor_lj, r2inv, r6inv, lj1i[jtype], lj2i[jtype]);
       if (DAMP) {
         const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
             (TWO_D ? 0.0 : delz * (v[i][2] - v[j][2]));
-        fpair -= gammai[jtype] * vr * r2inv;
+        fpair += LJBreakKernel::damping(gammai[jtype], vr, r2inv);
       }
 
       fxtmp += delx * fpair;
@@ -233,7 +232,8 @@ void PairLJBreak::eval()
       if (EFLAG) {
         // contacts are shifted by Pi(a) = -D so that they are continuous at a
         const double shift = is_bond ? offset[itype][jtype] : -D[itype][jtype];
-        evdwl = factor_lj * (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - shift);
+        evdwl =
+            LJBreakKernel::energy(factor_lj, r6inv, lj3[itype][jtype], lj4[itype][jtype], shift);
       }
       if (EVFLAG) ev_tally(i, j, nlocal, NEWTON_PAIR, evdwl, 0.0, fpair, delx, dely, delz);
     }
@@ -246,7 +246,7 @@ void PairLJBreak::eval()
 
 
 /* ----------------------------------------------------------------------
-   mark the bonded entries of the neighbour list, once per rebuild, so that
+   mark the bonded entries of the neighbor list, once per rebuild, so that
    the force loop reads one byte per pair instead of searching bond lists
 ------------------------------------------------------------------------- */
 
@@ -321,8 +321,8 @@ void PairLJBreak::form_network()
 }
 
 /* ----------------------------------------------------------------------
-   drop bonds whose partner is not in the atom's neighbourhood (within the
-   neighbour cutoff): its atom was deleted, or moved far away between runs.
+   drop bonds whose partner is not in the atom's neighborhood (within the
+   neighbor cutoff): its atom was deleted, or moved far away between runs.
    They leave the network without counting as broken.  A partner that is
    near but beyond b breaks as usual in the setup's force computation.
    Each owner checks its own side.
@@ -373,7 +373,7 @@ void PairLJBreak::prune_network()
   if (nall_forget && comm->me == 0)
     error->warning(FLERR,
                    "Pair style lj/break: {} bond ends whose partner was deleted or moved beyond "
-                   "the neighbour cutoff were removed from the network (not counted as broken)",
+                   "the neighbor cutoff were removed from the network (not counted as broken)",
                    nall_forget);
 }
 
@@ -463,19 +463,19 @@ void PairLJBreak::settings(int narg, char **arg)
     const std::string key = arg[iarg];
     if (key != "cutoff" && key != "maxbond" && key != "form")
       error->all(FLERR,
-                 "Unknown pair_style lj/break keyword: {} (expected cutoff, maxbond or form)", key);
-    if (iarg + 1 >= narg) error->all(FLERR, "pair_style lj/break: keyword {} needs a value", key);
+                 "Pair style lj/break: unknown keyword {} (expected cutoff, maxbond or form)", key);
+    if (iarg + 1 >= narg) error->all(FLERR, "Pair style lj/break: keyword {} needs a value", key);
     const char *value = arg[iarg + 1];
     if (key == "cutoff") {
       if (!utils::is_double(value) || (cut_global = utils::numeric(FLERR, value, false, lmp)) <= 0.0)
-        error->all(FLERR, "pair_style lj/break: cutoff {} must be a number > 0", value);
+        error->all(FLERR, "Pair style lj/break: cutoff {} must be a number > 0", value);
     } else if (key == "maxbond") {
       if (!utils::is_integer(value) || (maxbond = utils::inumeric(FLERR, value, false, lmp)) < 1)
-        error->all(FLERR, "pair_style lj/break: maxbond {} must be an integer >= 1", value);
+        error->all(FLERR, "Pair style lj/break: maxbond {} must be an integer >= 1", value);
     } else {
       if (!utils::is_double(value) || (form = utils::numeric(FLERR, value, false, lmp)) <= 0.0 ||
           form > 1.0)
-        error->all(FLERR, "pair_style lj/break: form {} must be a number in (0, 1]", value);
+        error->all(FLERR, "Pair style lj/break: form {} must be a number in (0, 1]", value);
     }
   }
 
@@ -495,7 +495,9 @@ void PairLJBreak::settings(int narg, char **arg)
 void PairLJBreak::coeff(int narg, char **arg)
 {
   if (narg < 4 || narg > 7)
-    error->all(FLERR, "pair_coeff lj/break: expected I J D a [b] [gamma G], got {} arguments", narg);
+    error->all(FLERR,
+               "Pair style lj/break: pair_coeff expects I J D a [b] [gamma G], got {} arguments",
+               narg);
   if (!allocated) allocate();
 
   int ilo, ihi, jlo, jhi;
@@ -505,13 +507,13 @@ void PairLJBreak::coeff(int narg, char **arg)
   // parse numbers here so that a bad one is reported with its name
   auto number = [&](const char *name, const char *text) {
     if (!utils::is_double(text))
-      error->all(FLERR, "pair_coeff lj/break: {} = '{}' is not a number", name, text);
+      error->all(FLERR, "Pair style lj/break: pair_coeff {} = '{}' is not a number", name, text);
     return utils::numeric(FLERR, text, false, lmp);
   };
   const double D_one = number("D", arg[2]);
   const double a_one = number("a", arg[3]);
-  if (D_one <= 0.0) error->all(FLERR, "pair_coeff lj/break: D = {} must be > 0", arg[2]);
-  if (a_one <= 0.0) error->all(FLERR, "pair_coeff lj/break: a = {} must be > 0", arg[3]);
+  if (D_one <= 0.0) error->all(FLERR, "Pair style lj/break: pair_coeff D = {} must be > 0", arg[2]);
+  if (a_one <= 0.0) error->all(FLERR, "Pair style lj/break: pair_coeff a = {} must be > 0", arg[3]);
 
   double b_one = B_OVER_A * a_one;
   double gamma_one = 0.0;
@@ -519,19 +521,24 @@ void PairLJBreak::coeff(int narg, char **arg)
   if (iarg < narg && utils::is_double(arg[iarg])) {
     b_one = number("b", arg[iarg]);
     if (b_one <= a_one)
-      error->all(FLERR, "pair_coeff lj/break: b = {} must be > a = {}", arg[iarg], arg[3]);
+      error->all(FLERR, "Pair style lj/break: pair_coeff b = {} must be > a = {}", arg[iarg],
+                 arg[3]);
     iarg++;
   }
   if (iarg < narg) {
     if (strcmp(arg[iarg], "gamma") != 0)
-      error->all(FLERR, "Unknown pair_coeff lj/break keyword: {} (expected gamma)", arg[iarg]);
-    if (iarg + 1 >= narg) error->all(FLERR, "pair_coeff lj/break: keyword gamma needs a value");
+      error->all(FLERR, "Pair style lj/break: unknown pair_coeff keyword {} (expected gamma)",
+                 arg[iarg]);
+    if (iarg + 1 >= narg)
+      error->all(FLERR, "Pair style lj/break: pair_coeff keyword gamma needs a value");
     gamma_one = number("gamma", arg[iarg + 1]);
-    if (gamma_one < 0.0) error->all(FLERR, "pair_coeff lj/break: gamma = {} must be >= 0", arg[iarg + 1]);
+    if (gamma_one < 0.0)
+      error->all(FLERR, "Pair style lj/break: pair_coeff gamma = {} must be >= 0", arg[iarg + 1]);
     iarg += 2;
   }
   if (iarg != narg)
-    error->all(FLERR, "pair_coeff lj/break: unexpected argument {} after gamma", arg[iarg]);
+    error->all(FLERR, "Pair style lj/break: pair_coeff has an unexpected argument {} after gamma",
+               arg[iarg]);
 
   int count = 0;
   for (int i = ilo; i <= ihi; i++) {
@@ -544,7 +551,8 @@ void PairLJBreak::coeff(int narg, char **arg)
       count++;
     }
   }
-  if (count == 0) error->all(FLERR, "pair_coeff lj/break: no type pair in {} {}", arg[0], arg[1]);
+  if (count == 0)
+    error->all(FLERR, "Pair style lj/break: pair_coeff {} {} names no type pair", arg[0], arg[1]);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -628,7 +636,7 @@ double PairLJBreak::init_one(int i, int j)
     gamma[i][j] = mixed_gamma(i, j);
   }
   if (cut_global > 0.0 && cut_global < b[i][j])
-    error->all(FLERR, "pair_style lj/break: cutoff {} is shorter than b = {} of types {} {}",
+    error->all(FLERR, "Pair style lj/break: cutoff {} is shorter than b = {} of types {} {}",
                cut_global, b[i][j], i, j);
 
   const double a6 = std::pow(a[i][j], 6.0);
@@ -725,8 +733,11 @@ void PairLJBreak::read_restart_settings(FILE *fp)
     utils::sfread(FLERR, &maxbond, sizeof(int), 1, fp, nullptr, error);
     utils::sfread(FLERR, &offset_flag, sizeof(int), 1, fp, nullptr, error);
     utils::sfread(FLERR, &mix_flag, sizeof(int), 1, fp, nullptr, error);
-    // a file from before the form keyword (it bonded every pair within b) has no tag:
-    // the int read belongs to what follows, so step back before it
+    // A file from before the form keyword (it bonded every pair within b) has no tag, and
+    // nothing in it marks where its settings end: the int after them belongs to the next
+    // reader, read_restart()'s first setflag or, for a sub-style, pair hybrid's own flags,
+    // which this style cannot hand it to. Reading it is the only way to tell the two
+    // formats apart, and stepping back the only way to give it back.
     int tag;
     utils::sfread(FLERR, &tag, sizeof(int), 1, fp, nullptr, error);
     if (tag == RESTART_FORM_TAG) {
@@ -782,10 +793,10 @@ double PairLJBreak::single(int i, int j, int itype, int jtype, double rsq, doubl
   if (bonded ? rsq > bsq[itype][jtype] : rsq >= asq[itype][jtype]) return 0.0;
 
   const double r2inv = 1.0 / rsq;
-  const double r6inv = r2inv * r2inv * r2inv;
-  fforce = factor_lj * r6inv * (lj1[itype][jtype] * r6inv - lj2[itype][jtype]) * r2inv;
+  const double r6inv = LJBreakKernel::r6inv(r2inv);
+  fforce = LJBreakKernel::fpair(factor_lj, r2inv, r6inv, lj1[itype][jtype], lj2[itype][jtype]);
   const double shift = bonded ? offset[itype][jtype] : -D[itype][jtype];
-  return factor_lj * (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - shift);
+  return LJBreakKernel::energy(factor_lj, r6inv, lj3[itype][jtype], lj4[itype][jtype], shift);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -38,7 +38,7 @@ class PairLJBreak : public Pair {
   double memory_usage() override;
 
  protected:
-  double cut_global;    // neighbour cutoff requested with the cutoff keyword, 0 = use b
+  double cut_global;    // neighbor cutoff requested with the cutoff keyword, 0 = use b
   int maxbond;          // capacity of each atom's bond list
   double form;          // the network bonds only pairs closer than form * b (form keyword)
   bool any_damping;     // some gamma > 0: needs ghost velocities
@@ -47,7 +47,7 @@ class PairLJBreak : public Pair {
   double **asq, **bsq, **offset;        // contact range, bond range, bond energy shift
   class FixLJBreakBonds *bonds;
   bool full_list;       // the list holds each pair twice (lj/break/gpu): bond one side per row
-  std::vector<unsigned char> bonded;    // 1 for each neighbour-list entry that is a bond
+  std::vector<unsigned char> bonded;    // 1 for each neighbor-list entry that is a bond
   std::vector<bigint> firstbonded;      // offset of each list row in bonded
 
   virtual void allocate();

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    lj/break/gpu: lj/break with its forces and breaks on the device (the
-   LAMMPS GPU package, host-built neighbour lists).  GPL-2.0, like LAMMPS.
+   LAMMPS GPU package, host-built neighbor lists).  GPL-2.0, like LAMMPS.
 ------------------------------------------------------------------------- */
 
 #include "pair_lj_break_gpu.h"
@@ -12,6 +12,7 @@
 #include "force.h"
 #include "gpu_extra.h"
 #include "lal_lj_break_ext.h"
+#include "lj_break_kernel.h"
 #include "neigh_list.h"
 #include "neigh_request.h"
 #include "neighbor.h"
@@ -118,7 +119,7 @@ void PairLJBreakGPU::apply_breaks(int n, const int *event_ij, const double *even
   }
   const std::size_t nmine = removed.size();
   // a restart may be written after this step's forces (restart steps are
-  // reneighbouring steps): leave no break of this step in flight
+  // reneighboring steps): leave no break of this step in flight
   if (comm->nprocs > 1 || bonds->pending_breaks() > 0 || neighbor->ago == 0)
     bonds->sync(&removed);
   for (std::size_t k = nmine; k < removed.size(); k++)
@@ -153,7 +154,7 @@ bool PairLJBreakGPU::break_side(int i, tagint t, double energy)
 
 /* ----------------------------------------------------------------------
    take off what the device's row i added this step for its bond to t (the
-   neighbour with that ID): the force on i, half the energy and virial, as
+   neighbor with that ID): the force on i, half the energy and virial, as
    the kernel and store_answers() count a full list
 ------------------------------------------------------------------------- */
 
@@ -176,19 +177,21 @@ void PairLJBreakGPU::unpull(int i, tagint t, int eflag, int vflag)
     const double dely = x[i][1] - x[j][1];
     const double delz = x[i][2] - x[j][2];
     const double r2inv = 1.0 / (delx * delx + dely * dely + delz * delz);
-    const double r6inv = r2inv * r2inv * r2inv;
-    double fpair = factor_lj * r6inv * (lj1[itype][jtype] * r6inv - lj2[itype][jtype]) * r2inv;
+    const double r6inv = LJBreakKernel::r6inv(r2inv);
+    double fpair =
+        LJBreakKernel::fpair(factor_lj, r2inv, r6inv, lj1[itype][jtype], lj2[itype][jtype]);
     if (any_damping) {
       const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
           delz * (v[i][2] - v[j][2]);
-      fpair -= gamma[itype][jtype] * vr * r2inv;
+      fpair += LJBreakKernel::damping(gamma[itype][jtype], vr, r2inv);
     }
     f[i][0] -= delx * fpair;
     f[i][1] -= dely * fpair;
     f[i][2] -= delz * fpair;
     if (eflag) {
-      const double half = 0.5 * factor_lj *
-          (r6inv * (lj3[itype][jtype] * r6inv - lj4[itype][jtype]) - offset[itype][jtype]);
+      const double half = 0.5 *
+          LJBreakKernel::energy(factor_lj, r6inv, lj3[itype][jtype], lj4[itype][jtype],
+                                offset[itype][jtype]);
       eng_vdwl -= half;
       if (eflag_atom) eatom[i] -= half;
     }

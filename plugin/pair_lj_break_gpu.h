@@ -1,6 +1,6 @@
 /* -*- c++ -*- ----------------------------------------------------------
    lj/break/gpu: lj/break with its forces and breaks on the device (the
-   LAMMPS GPU package, host-built neighbour lists).  GPL-2.0, like LAMMPS.
+   LAMMPS GPU package, host-built neighbor lists).  GPL-2.0, like LAMMPS.
 ------------------------------------------------------------------------- */
 
 #ifndef LMP_PAIR_LJ_BREAK_GPU_H

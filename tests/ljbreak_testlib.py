@@ -10,6 +10,7 @@ from LAMMPS output.
 
 import contextlib
 import os
+import re
 import struct
 import subprocess
 
@@ -455,3 +456,14 @@ def tmpfs(mnt, options):
         yield mnt
     finally:
         subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+#: The source location LAMMPS appends to an error of a command: " (plugin/ljbreak_deck.cpp:157)".
+ERROR_LOCATION = re.compile(r" \([\w./-]+:\d+\)$")
+
+
+def error_lines(output):
+    """The ``ERROR`` lines of LAMMPS's output, without the source location LAMMPS appends:
+    the message alone, whether a command's error (``error->all``) or a deck's ``print``."""
+    return [ERROR_LOCATION.sub("", line) for line in output.splitlines()
+            if line.startswith("ERROR")]

@@ -16,7 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 from ljbreak_sweeplib import DECK, TINY, soil_deck
-from ljbreak_testlib import tmpfs
+from ljbreak_testlib import error_lines as errors, tmpfs
 
 ERR = "ERROR: soil_layer.in: "
 
@@ -56,10 +56,6 @@ def run_deck(folder, env=None, args=("-echo", "none"), **variables):
     values = {"size": "small", "outdir": folder / "out", "cache": folder / "cache", **variables}
     p = soil_deck(values, cwd=cwd, env=env, args=args)
     return p.returncode, p.stdout + p.stderr
-
-
-def errors(output):
-    return [line for line in output.splitlines() if line.startswith("ERROR")]
 
 
 def names(name, value):
@@ -146,7 +142,7 @@ def test_extreme_accepted_values_run(tmp_path, variables):
      "takes (2147483647)"),
     ({"dt": "1e-12"}, "t_end = 70: that is 7e+13 steps of dt = 1e-12"),
     ({"thermo_dt": "1e8"}, "thermo_dt = 1e8: that is 2e+10 steps of dt = 0.005"),
-    ({"skin": "100"}, "skin = 100: the neighbour cutoff"),
+    ({"skin": "100"}, "skin = 100: the neighbor cutoff"),
     ({"drag": "1e30"}, "drag = 1e30: fix viscous is explicit"),
     ({"removal_drag": "200"}, "removal_drag = 200: fix viscous is explicit"),
     ({"damping": "40"}, "damping = 40: the pair damping is explicit"),
@@ -155,7 +151,7 @@ def test_extreme_accepted_values_run(tmp_path, variables):
 ])
 def test_derived_quantities_are_named(tmp_path, variables, message):
     """A value that passes its own check but makes a derived quantity that LAMMPS cannot
-    take (a step count past 2^31, a box of too many neighbour bins, a cutoff past the
+    take (a step count past 2^31, a box of too many neighbor bins, a cutoff past the
     periodic images, an explicit drag that flips velocities) is refused by name in the
     checks, not by LAMMPS (or NaN) after stage 1."""
     rc, output = run_deck(tmp_path, stage="check", **variables)

@@ -14,6 +14,7 @@ import shutil
 import pytest
 
 from ljbreak_sweeplib import DECK, soil_deck
+from ljbreak_testlib import error_lines
 
 ERR = "ERROR: soil_layer.in: "
 
@@ -44,10 +45,6 @@ def run_deck(tmp_path, env=None, **variables):
             **variables}
     p = soil_deck(args, cwd=cwd, env=env, args=["-echo", "none"])
     return p.returncode, p.stdout + p.stderr
-
-
-def error_lines(output):
-    return [line for line in output.splitlines() if line.startswith("ERROR")]
 
 
 def assert_refused(tmp_path, message, **variables):
