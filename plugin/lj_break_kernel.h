@@ -27,10 +27,11 @@ namespace LJBreakKernel {
     return factor_lj * (r6inv * (lj1 * r6inv - lj2)) * r2inv;
   }
 
-  // the damping's part of the force over r, -gamma (v_ij . e_ij) / r, from vr = v_ij . r_ij
+  // what the damping -gamma (v_ij . e_ij) e_ij takes off the force over r, from
+  // vr = v_ij . r_ij: subtracted, as a negative sum would cost a sign flip per pair
   inline double damping(double gamma, double vr, double r2inv)
   {
-    return -gamma * vr * r2inv;
+    return gamma * vr * r2inv;
   }
 
   // the energy, shifted: by offset for a bond, by Pi(a) = -D for a contact

@@ -216,7 +216,7 @@ void PairLJBreak::eval()
       if (DAMP) {
         const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
             (TWO_D ? 0.0 : delz * (v[i][2] - v[j][2]));
-        fpair += LJBreakKernel::damping(gammai[jtype], vr, r2inv);
+        fpair -= LJBreakKernel::damping(gammai[jtype], vr, r2inv);
       }
 
       fxtmp += delx * fpair;

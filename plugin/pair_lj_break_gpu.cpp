@@ -183,7 +183,7 @@ void PairLJBreakGPU::unpull(int i, tagint t, int eflag, int vflag)
     if (any_damping) {
       const double vr = delx * (v[i][0] - v[j][0]) + dely * (v[i][1] - v[j][1]) +
           delz * (v[i][2] - v[j][2]);
-      fpair += LJBreakKernel::damping(gamma[itype][jtype], vr, r2inv);
+      fpair -= LJBreakKernel::damping(gamma[itype][jtype], vr, r2inv);
     }
     f[i][0] -= delx * fpair;
     f[i][1] -= dely * fpair;
@@ -250,9 +250,13 @@ void PairLJBreakGPU::init_style()
 
 /* ----------------------------------------------------------------------
    the style answers to the CPU style's name lj/break (force->pair_style):
-   restart and data files then continue on either style (read with -sf gpu
-   they come back here), and compute pair / fix adapt pair lj/break find it
-   with or without -sf gpu.  Set where LAMMPS has just stored the name.
+   restart files then continue on either style (read with -sf gpu they come
+   back here).  LAMMPS leaves no other way: write_restart writes
+   force->pair_style as it is, with no hook for a style to name itself, so
+   a restart of lj/break/gpu (like one of LAMMPS's own lj/cut/gpu) could be
+   read only where the GPU package and package gpu are, and a soil-layer
+   run could not move between a GPU and the CPU at a restart.  Set where
+   LAMMPS has just stored the name (after pair_style, after read_restart).
 ------------------------------------------------------------------------- */
 
 void PairLJBreakGPU::answer_to_cpu_name()
