@@ -21,7 +21,9 @@ namespace LJBreakKernel {
     return r2inv * r2inv * r2inv;
   }
 
-  // the conservative force over r, scaled by the special factor
+  // the conservative force over r, scaled by the special factor (in the force loop's order
+  // of products; the device's kernel takes factor_lj * r6inv first, the same number for
+  // factor_lj = 1, which every pair of an atomic system has)
   inline double fpair(double factor_lj, double r2inv, double r6inv, double lj1, double lj2)
   {
     return factor_lj * (r6inv * (lj1 * r6inv - lj2)) * r2inv;
