@@ -94,8 +94,12 @@ set_target_properties(ljbreakplugin PROPERTIES PREFIX "" SUFFIX ".so")
 target_link_libraries(ljbreakplugin PRIVATE LAMMPS::lammps MPI::MPI_CXX)
 target_compile_definitions(ljbreakplugin PRIVATE OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)
 # errors name their source as LAMMPS's do (plugin/pair_lj_break.cpp:123), not by the
-# checkout's absolute path
-target_compile_options(ljbreakplugin PRIVATE "-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=")
+# checkout's absolute path (GCC 8, Clang 10 and later)
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag("-fmacro-prefix-map=a=b" LJBREAK_HAVE_MACRO_PREFIX_MAP)
+if(LJBREAK_HAVE_MACRO_PREFIX_MAP)
+  target_compile_options(ljbreakplugin PRIVATE "-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=")
+endif()
 
 if(LJBREAK_LAMMPS STREQUAL "debian")
   # liblammps-dev lacks the bundled fmt headers that its utils.h includes (and most
