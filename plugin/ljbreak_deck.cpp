@@ -48,9 +48,9 @@
    -p ...'" is only a warning, found later as a log that cannot be opened.
    A "variable NAME getenv ENV" gives the empty text for an unset ENV, and
    choosing between two would need an "if" on its text, which a value
-   holding a space or a quote breaks before the path check can name it. "log none" closes the log
-   but nothing tells the deck which file LAMMPS opened, so only here can
-   droplog remove the default log and no other.
+   holding a space or a quote breaks before the path check can name it.
+   "log none" closes the log but nothing tells the deck which file LAMMPS
+   opened, so only here can droplog remove the default log and no other.
 ------------------------------------------------------------------------- */
 
 #include "ljbreak_deck.h"
