@@ -19,7 +19,7 @@ import pytest
 import ljbreak
 from ljbreak.deck import LOAD_LINE
 from ljbreak.dumpio import read_frames
-from ljbreak.logio import parse_log
+from ljbreak.logio import log_text, parse_log
 from ljbreak.mpirun import MPICH_YIELD, mpirun_prefix
 from ljbreak.potential import bond_energy, bond_force
 
@@ -69,7 +69,7 @@ class LammpsRun:
     def __init__(self, proc, log_path):
         self.returncode = proc.returncode
         self.output = proc.stdout + proc.stderr
-        self.log = log_path.read_text() if log_path.exists() else ""
+        self.log = log_text(log_path)
 
     def thermo(self):
         """Thermo rows of the log as a list of dicts (last run only)."""

@@ -15,6 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
+from ljbreak.logio import log_text
 from ljbreak_sweeplib import DECK, TINY, soil_deck
 from ljbreak_testlib import tmpfs
 
@@ -107,7 +108,7 @@ def test_every_magnitude(magnitude_runs, case):
     assert nothing_written(folder)
     if rc == 0:
         assert not out_of_window(value)
-        assert "soil_layer: stage = check: the parameters pass the checks" in output
+        assert "stage = check: the parameters pass the checks" in output
         return
     assert rc == 1, output[-3000:]
     found = errors(output)
@@ -232,7 +233,7 @@ def test_the_largest_seed_stacks(tmp_path):
                                        "stack_tmax": "4"})
     assert not CRASH.search(output), output[-3000:]
     # stage 1 starts (the jitter is applied), whatever the short time limit then says
-    assert "soil_layer: stage 1: computing" in output and "displace_atoms" not in "".join(
+    assert "stage 1: computing" in output and "displace_atoms" not in "".join(
         errors(output)), output[-3000:]
 
 
@@ -340,7 +341,7 @@ def test_resume_says_which_restart_and_why_not_a_later_one(tmp_path):
     said = (f"WARNING: soil_layer.in: resume = {out}: resuming from restart.{steps[-2]}; "
             f"skipped: restart.{steps[-1]} (cut short: no end-of-file mark)")
     assert said in output
-    assert said in (tmp_path / "second" / "out" / "log.lammps").read_text()
+    assert said in log_text(tmp_path / "second" / "out" / "log.lammps")
 
 
 # ------------------------------------------------------------------ 6: stage check leaves nothing
@@ -363,11 +364,11 @@ def test_stage_check_leaves_no_log_in_the_cwd(tmp_path, extra):
     assert p.returncode == (1 if extra else 0) and said in p.stdout, p.stdout[-3000:]
     assert list(cwd.iterdir()) == []
     p = run("-var", "stage", "check", "-log", "mine.log")
-    assert said in (cwd / "mine.log").read_text()
+    assert said in log_text(cwd / "mine.log")
     (cwd / "mine.log").unlink()
     # -screen none: the log is all there is, so it stays
     p = run("-var", "stage", "check", "-screen", "none")
-    assert said in (cwd / "log.lammps").read_text()
+    assert said in log_text(cwd / "log.lammps")
     (cwd / "log.lammps").unlink()
     # a misspelt variable: refused, and the log goes too
     p = run("-var", "stage", "check", "-var", "gapp", "1")
@@ -388,5 +389,5 @@ def test_droplog_spares_another_file_named_log_lammps(tmp_path):
                         "-var", "size", "small", "-var", "outdir", str(tmp_path / "o"),
                         "-var", "cache", str(tmp_path / "c")], cwd=cwd, capture_output=True,
                        text=True, env=child_env(), stdin=subprocess.DEVNULL, timeout=300)
-    assert (cwd / "log.lammps").read_text() == "x\n", p.stdout[-3000:]
+    assert log_text(cwd / "log.lammps") == "x\n", p.stdout[-3000:]
     assert os.path.exists(cwd / "old.log")

@@ -16,6 +16,8 @@ import threading
 
 import pytest
 
+from ljbreak.logio import log_text
+from ljbreak.record import read_record
 from ljbreak_testlib import FLAVOR, HANG, child_env, tmpfs
 from ljbreak_sweeplib import DECK, TINY, ljbreak, soil_deck, table_without_timing, tiny_run
 
@@ -65,7 +67,7 @@ def test_damaged_cache_entry_is_named_and_replaced(cached, tmp_path, how, nprocs
     assert len(warnings) == 1 and warnings[0].startswith(
         f"WARNING: soil_layer.in: cache: {restart} "
         + ("is damaged" if how != "no checksum" else "has no checksum file")), warnings
-    assert "soil_layer: stage 1: computing" in p.stdout
+    assert read_record(tmp_path / "out").stage1_computed
     assert_cache_invariant(cache)
     assert not (tmp_path / "out" / ".stage1.sha256").exists()
 
@@ -83,7 +85,7 @@ def test_damaged_cache_entry_stops_stage_2_by_name(cached, tmp_path, how):
     assert "stage = 2 cannot recompute it" in errors[0]
     assert restart.read_bytes() == before
     p = _lmp_tiny(tmp_path / "s1", cache, stage=1)
-    assert p.returncode == 0 and "soil_layer: stage 1: computing" in p.stdout, p.stdout[-2000:]
+    assert p.returncode == 0 and read_record(tmp_path / "s1").stage1_computed, p.stdout[-2000:]
     assert_cache_invariant(cache)
 
 
@@ -136,16 +138,16 @@ def _copy(run, tmp_path):
 
 
 def _cut_between_runs(text):
-    """The log cut right after the stage-2 run to t_remove: a complete block, a short run."""
-    marker = "soil_layer: t_remove ="
-    return text[: text.index("\n", text.rindex(marker)) + 1]
+    """The log cut right before its last run (the one after the gap's removal, to t_end):
+    complete blocks up to t_remove, a run short of t_end."""
+    return text[: text.rindex("Per MPI rank memory")]
 
 
 @pytest.mark.parametrize("fraction", [None, 0.75, 0.9])
 def test_truncated_log_is_refused_and_the_summary_kept(tiny_weak_run, tmp_path, fraction):
     rd = _copy(tiny_weak_run, tmp_path)
     log = rd / "out" / "log.lammps"
-    text = log.read_text()
+    text = log_text(log)
     log.write_text(_cut_between_runs(text) if fraction is None else text[: int(len(text) * fraction)])
     before = (rd / "summary.json").read_bytes()
     p = ljbreak("analyse", rd)
@@ -287,9 +289,7 @@ def test_two_rank_sweep_of_the_soil_deck_writes_summaries(tmp_path):
         summary = json.loads((rd / "summary.json").read_text())
         runner = json.loads((rd / "runner.json").read_text())
         assert runner["ranks"] == 2 and summary["status"] == "ok"
-        log = (rd / "out" / "log.lammps").read_text()
-        last = [line for line in log.splitlines() if line.startswith("result:")][-1]
-        assert f"broken={summary['broken_bonds']} " in last
+        assert read_record(rd / "out").result["broken"] == summary["broken_bonds"]
 
 
 def test_runner_alone_under_mpirun_writes_its_summary(tmp_path):
@@ -427,7 +427,7 @@ def test_no_cache_entry_without_its_checksum(tmp_path, fault):
     assert_cache_invariant(cache)
     again = _lmp_tiny(tmp_path / "again", cache)
     assert again.returncode == 0, again.stdout[-2000:]
-    assert "soil_layer: stage 1: computing" in again.stdout
+    assert read_record(tmp_path / "again").stage1_computed
     assert len(list(cache.glob("*.restart"))) == 1
     assert_cache_invariant(cache)
 

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ljbreak.logio import log_text
 from ljbreak_testlib import (HANG, LOAD_LINE, THERMO_EXACT, all_thermo_rows, child_env,
                              gpu_deck_head, hex_lattice_box, mpirun_prefix)
 
@@ -62,7 +63,7 @@ def broken_bonds(tmp_path, prec, seed):
                           text=True, timeout=HANG, stdin=subprocess.DEVNULL, env=env)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     assert f"{'Mixed' if prec == 'mixed' else 'Double'} Precision" in proc.stdout
-    rows = all_thermo_rows((folder / "log.lammps").read_text())
+    rows = all_thermo_rows(log_text(folder / "log.lammps"))
     return rows[-1]["c_net[2]"], rows[-1]["c_net[1]"] + rows[-1]["c_net[2]"], rows[-1]["PotEng"]
 
 
@@ -134,7 +135,7 @@ def test_breaks_are_two_sided(tmp_path, scene, nprocs):
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
     assert "Mixed Precision" in proc.stdout
     assert f"{nprocs} by 1 by 1 MPI processor grid" in proc.stdout
-    rows = all_thermo_rows((tmp_path / "log.lammps").read_text())
+    rows = all_thermo_rows(log_text(tmp_path / "log.lammps"))
     assert len(rows) == SCENES[scene]["steps"] + 1
     one_sided = [int(r["Step"]) for r in rows if r["c_ends"] != 2 * r["c_net[2]"]]
     assert not one_sided, f"steps with bonds broken at one end only: {one_sided}"

@@ -10,6 +10,7 @@ import re
 
 import pytest
 
+from ljbreak.logio import log_text
 from ljbreak_sweeplib import TINY, ljbreak, table_without_timing
 
 ARGS = [*(a for k, v in TINY.items() for a in ("--set", f"{k}={v}")),
@@ -27,7 +28,7 @@ def test_gpu_sweep_gives_the_cpu_table(tmp_path):
         for r in tables[device]:
             runner = json.loads((out / "runs" / r["run_id"] / "runner.json").read_text())
             assert runner["gpus"] == (1 if device == "gpu" else 0)
-            log = (out / "runs" / r["run_id"] / "out" / "log.lammps").read_text()
+            log = log_text(out / "runs" / r["run_id"] / "out" / "log.lammps")
             # lj/break/gpu answers to the name lj/break; its neighbour list is a full one
             on_device = re.search(r"\(1\) pair lj/break, perpetual\n\s+attributes: full", log)
             assert bool(on_device) == (device == "gpu")

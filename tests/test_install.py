@@ -15,6 +15,8 @@ import sys
 
 import pytest
 
+from ljbreak.logio import log_text, parse_log
+from ljbreak.record import read_record
 from ljbreak_testlib import FLAVOR, HANG
 from ljbreak_sweeplib import DECK, REPO, TINY
 
@@ -33,10 +35,10 @@ def run(cmd, home, cwd, **extra):
 
 def _finished(proc, outdir):
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
-    marker = (outdir / "COMPLETED").read_text()
-    assert re.search(r"^result: intact=\d+ broken=\d+", marker, re.M), marker
-    assert re.search(r"^lj/break v\S+ \(git \S+\), built for LAMMPS", (outdir / "log.lammps").read_text(),
-                     re.M)
+    rec = read_record(outdir)
+    assert rec.completed and rec.result is not None, rec.events
+    assert isinstance(rec.result["intact"], int) and isinstance(rec.result["broken"], int), rec.result
+    assert parse_log(log_text(outdir / "log.lammps")).plugin_version, "no lj/break version line"
 
 
 def assert_deck_shipped(data):

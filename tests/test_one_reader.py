@@ -27,19 +27,13 @@ REPO = Path(__file__).resolve().parents[1]
 READERS = {"record": "python/ljbreak/record.py", "log": "python/ljbreak/logio.py"}
 #: Files not yet on the readers, by kind, each still offending (an entry that no longer
 #: does must go, and no file may join): bench/ moves to the helper layer, which reads
-#: through them; these tests read logs and the deck's lines for people as text.
+#: through them.
 NOT_YET = {
     "bench/support.py": "line log", "bench/stage1.py": "line log record",
     "bench/cost_error.py": "line log", "bench/decomposition.py": "log record",
     "bench/beam.py": "record", "bench/bench_pair.py": "log", "bench/gpu_bench.py": "log",
     "bench/shear.py": "log", "bench/tension.py": "log", "bench/scaling.py": "log",
     "bench/fire_step.py": "log", "bench/validate.py": "line log",
-    "tests/ljbreak_testlib.py": "log", "tests/test_deck_hostile.py": "line log",
-    "tests/test_faults.py": "line log",
-    "tests/test_gpu_deck.py": "line", "tests/test_gpu_mixed.py": "log",
-    "tests/test_gpu_sweep.py": "log", "tests/test_install.py": "log record",
-    "tests/test_slurm.py": "line log", "tests/test_stage1.py": "line log",
-    "tests/test_sweep.py": "line log", "tests/test_sweep_stress.py": "line log",
 }
 
 FILE_WORDS = {"record": ("record.jsonl", "COMPLETED"), "log": ("log.lammps",)}

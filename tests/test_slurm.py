@@ -16,9 +16,12 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+from ljbreak.logio import last_error
+from ljbreak.record import read_record
 from ljbreak_testlib import FLAVOR, HANG, child_env
 from ljbreak.parts import whole_restart
 from ljbreak_sweeplib import (DECK, REPO, TINY, assert_same_run_table, runner_processes,
@@ -77,8 +80,8 @@ def _task_lines(folder, run_id, notes=False):
     """The outcome lines of every task that worked on ``run_id`` (``notes``: also the lines
     that say how a task starts it: the part it continues, its restart_dt)."""
     lines = []
-    for log in sorted((folder / "slurm" / "logs").glob("*.out")):
-        lines += [s for s in log.read_text().splitlines()
+    for task_output in sorted((folder / "slurm" / "logs").glob("*.out")):
+        lines += [s for s in task_output.read_text().splitlines()
                   if s.startswith(f"[slurm] {run_id}: ") and not s.startswith(f"[slurm] {run_id}: /")
                   and (notes or not re.match(r"\[slurm\] \S+: (continuing|restart_dt:) ", s))]
     return lines
@@ -135,11 +138,13 @@ def test_sweep_on_slurm_fails_cancels_resumes(cluster, tmp_path):
     assert all(" ok " in states[ids[n]] for n in ("weakA", "weakB")), text
     assert text.splitlines()[-1] == "2 ok, 1 failed, 1 unfinished of 4 runs"
     # stage 1 computed once per group: by weakA, and (badB failing) by weakB alone
-    logs = {n: (out / "runs" / rid / "out" / "log.lammps").read_text() for n, rid in ids.items()
-            if n != "longA"}
-    computing = [n for n, log in logs.items() if "\nsoil_layer: stage 1: computing" in log]
-    assert computing == ["weakA", "badB", "weakB"], computing
-    assert "\nsoil_layer: stage 1: reusing" in (long_dir / "out" / "log.lammps").read_text()
+    records = {n: read_record(out / "runs" / rid / "out") for n, rid in ids.items()}
+    computing = [n for n, rec in records.items() if rec.stage1_computed]
+    assert computing == ["weakA", "weakB"], computing
+    # badB computed it too, and failed in it: its log's error is stage 1's, no packing recorded
+    assert records["badB"].stage1 is None, records["badB"].events
+    assert "stage 1a not at rest" in (last_error(out / "runs" / ids["badB"] / "out" / "log.lammps") or "")
+    assert records["longA"].stage1 and not records["longA"].stage1_computed
     assert len(list((out / "stage1-cache").glob("*.restart"))) == 2
 
     # continue the sweep: only the cancelled run; then --retry-failed: only the failed one
@@ -268,8 +273,8 @@ def test_time_limit_in_stage_1_and_2_then_the_next_submission_continues(cluster,
     _wait_idle(cluster)
     cont, hold = (out / "runs" / ids[n] for n in ("cont", "hold"))
     assert [_summary(out, ids[n])["parts"] for n in ("cont", "hold")] == [2, 1]
-    assert f"\nsoil_layer: stage 2: continuing {cont}/part-1 from " in (cont / "out" / "log.lammps").read_text()
-    assert "\nsoil_layer: stage 1: computing" in (hold / "out" / "log.lammps").read_text()
+    assert Path(read_record(cont / "out").resumed["from"]) == cont / "part-1"
+    assert read_record(hold / "out").stage1_computed
     lines = _task_lines(out, ids["cont"], notes=True)
     # (the stopped task's own last line, if SLURM's SIGKILL let it write it, then the next's)
     assert re.fullmatch(rf"\[slurm\] {ids['cont']}: resuming part-1 from its restart\.\d+ \(part 2\)",
@@ -375,8 +380,10 @@ def test_chain_of_jobs_continues_across_a_job_end(cluster, tmp_path):
     subprocess.run(["scancel", first], env=env, check=True)
     _wait_idle(cluster)
     assert not (run / "part-1" / "COMPLETED").exists()
-    log = (run / "part-2" / "log.lammps").read_text()
-    assert f"\nsoil_layer: stage 2: continuing {run}/part-1 from {run}/part-1/restart." in log
+    resumed = read_record(run / "part-2").resumed
+    assert Path(resumed["from"]) == run / "part-1", resumed
+    assert Path(resumed["restart"]).parent == run / "part-1", resumed
+    assert Path(resumed["restart"]).name.startswith("restart."), resumed
     assert (run / "part-2" / "COMPLETED").is_file() and not (run / "part-3").exists()
     assert result(run / "part-2") == result(full)
 

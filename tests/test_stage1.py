@@ -22,6 +22,8 @@ from pathlib import Path
 
 import pytest
 
+from ljbreak.logio import log_text, timings
+from ljbreak.record import read_record
 from ljbreak_testlib import new_lammps
 from ljbreak_sweeplib import soil_deck
 
@@ -44,16 +46,24 @@ class Packing:
         rc, self.output = run_deck({"stage": 1, "outdir": folder / "out", "cache": self.cache, **variables},
                                    nprocs)
         assert rc == 0, self.output[-2000:]
-        self.log = (folder / "out" / "log.lammps").read_text()
+        self.log = log_text(folder / "out" / "log.lammps")
+        self.record = read_record(folder / "out")
         self.restart = next(self.cache.glob("stage1-*.restart"))
 
-    def value(self, prefix, key):
-        m = re.search(rf"^{re.escape(prefix)}.*?{re.escape(key)} = ([-0-9.eE+]+)", self.log, re.M)
-        assert m, prefix
-        return float(m.group(1))
+    def rest(self, part):
+        """The record's settle-to-rest event of stacking part ``part`` (1a or 1b)."""
+        found = self.record.rest(part)
+        assert found, self.record.events
+        return found
+
+    @property
+    def density(self):
+        """The packing's density relative to a perfect one, N h a/(W y_max)."""
+        return self.record.last("packing")["density"]
 
     def summary(self):
-        return [l for l in self.log.splitlines() if re.match(r"soil_layer: stage 1(a|b| packing)", l)]
+        """What the record says of the stacking: both parts at rest, and the packing."""
+        return [self.rest("1a"), self.rest("1b"), self.record.last("packing")]
 
     def coordination(self):
         """Soil-soil bonds per soil particle of the lj/break network on this packing."""
@@ -82,24 +92,23 @@ def packings(tmp_path_factory):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_stacking_ends_at_rest(packings, seed):
     p = packings["new", seed]
-    assert "time step dt_stack = 0.02 (stage 2: dt = 0.005)" in p.log
+    assert float(p.record.given["dt_stack"]) == 0.02 and float(p.record.given["dt"]) == 0.005
     assert len(re.findall(r"^Fix halt condition", p.log, re.M)) == 2
     for part in ("1a", "1b"):
-        assert 0 <= p.value(f"soil_layer: stage {part} at rest", "KE/N") < KE_REST
+        assert 0 <= p.rest(part)["ke"] < KE_REST
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_obstacle_carries_the_weight(packings, seed):
     p = packings["new", seed]
     for part, weight in (("1a", N * M * G * STACK_FACTOR), ("1b", N * M * G)):
-        assert p.value(f"soil_layer: stage {part} at rest", "obstacle reaction") == pytest.approx(weight, rel=1e-4)
+        assert p.rest(part)["reaction"] == pytest.approx(weight, rel=1e-4)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_packing_is_dense(packings, seed):
     p = packings["new", seed]
-    density = p.value("soil_layer: stage 1 packing", "N h a/(W y_max)")
-    assert 0 < density < 1
+    assert 0 < p.density < 1
     z = p.coordination()
     assert 4 < z <= 6 - 4 / ROWS
 
@@ -110,15 +119,21 @@ def test_packing_as_good_as_the_old_step(packings):
         return sum(fn(packings[name, s]) for s in SEEDS) / len(SEEDS)
 
     def density(p):
-        return p.value("soil_layer: stage 1 packing", "N h a/(W y_max)")
+        return p.density
 
     assert mean("new", density) == pytest.approx(mean("old", density), abs=DENSITY_TOL)
     assert mean("new", Packing.coordination) == pytest.approx(mean("old", Packing.coordination),
                                                               abs=COORDINATION_TOL)
     # and it is cheaper: fewer stacking steps for every seed
-    steps = {k: sum(int(s) for s in re.findall(r"for (\d+) steps", p.log)) for k, p in packings.items()}
+    steps = {k: sum(t.steps for t in timings(p.log)) for k, p in packings.items()}
     for seed in SEEDS:
         assert steps["new", seed] < steps["old", seed] / 2
+
+
+def reused(outdir, restart):
+    """The stage-1 run in ``outdir`` found ``restart`` in the cache and computed nothing."""
+    rec = read_record(outdir)
+    return rec.completed and rec.stage1 == str(restart) and not rec.stage1_computed
 
 
 def test_cache_key_has_dt_stack_not_dt(packings, tmp_path):
@@ -129,11 +144,11 @@ def test_cache_key_has_dt_stack_not_dt(packings, tmp_path):
     # another stage-2 step: the same packing
     rc, output = run_deck({"stage": 1, "seed": SEEDS[0], "dt": 0.004, "outdir": tmp_path / "o",
                            "cache": p.cache})
-    assert rc == 0 and "exists already, nothing to do" in output
+    assert rc == 0 and reused(tmp_path / "o", p.restart), output[-2000:]
     # a stiffer stage-2 bond (D > D_stack): still the same packing (stage 1 bonds at D_stack)
     rc, output = run_deck({"stage": 1, "seed": SEEDS[0], "D": 1.4, "outdir": tmp_path / "o2",
                            "cache": p.cache})
-    assert rc == 0 and "exists already, nothing to do" in output
+    assert rc == 0 and reused(tmp_path / "o2", p.restart), output[-2000:]
     assert packings["old", SEEDS[0]].restart.name != p.restart.name
 
 
@@ -160,5 +175,5 @@ def test_fine_particles_are_created_in_one_plane(tmp_path):
     both, which doubled the obstacle. One plane: obstacle_rows x W/a obstacle particles."""
     rc, output = run_deck({"stage": 1, "a": 0.5, "outdir": tmp_path / "o", "cache": tmp_path / "c"})
     assert rc == 0, output[-2000:]
-    log = (tmp_path / "o" / "log.lammps").read_text()
+    log = log_text(tmp_path / "o" / "log.lammps")
     assert re.findall(r"^ *Created (\d+) atoms", log, re.M)[0] == str(2 * round(W / 0.5))

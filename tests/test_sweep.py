@@ -12,9 +12,12 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+from ljbreak.logio import log_text
+from ljbreak.record import read_record
 from ljbreak_testlib import HANG, child_env
 from ljbreak_sweeplib import REPO, TINY, ljbreak, table_without_timing, wait_for
 
@@ -50,9 +53,9 @@ def test_two_run_sweep_end_to_end(tmp_path):
         cached[0].name, cached[0].name + ".sha256"]
     assert (cached[0].parent / (cached[0].name + ".sha256")).read_text().strip() == \
         hashlib.sha256(cached[0].read_bytes()).hexdigest()
-    logs = [(out / "runs" / r["run_id"] / "out" / "log.lammps").read_text() for r in rows]
-    # (the deck's own lines: the echoed commands contain both phrases)
-    assert [bool(re.search(r"^soil_layer: stage 1: reusing", log, re.M)) for log in logs] == [False, True]
+    records = [read_record(out / "runs" / r["run_id"] / "out") for r in rows]
+    assert [rec.stage1_computed for rec in records] == [True, False]
+    assert [Path(rec.stage1).name for rec in records] == [cached[0].name] * 2
     for r in rows:
         rd = out / "runs" / r["run_id"]
         for name in ("params.json", "runner.json", "summary.json", "series.npz",
@@ -302,8 +305,8 @@ def test_dump_without_needed_columns(tiny_weak_run, tmp_path):
 @pytest.mark.parametrize("what", ["empty dump", "truncated dump", "empty log", "truncated log"])
 def test_empty_or_truncated_files(tiny_weak_run, tmp_path, what):
     rd = _copy(tiny_weak_run, tmp_path)
-    path = rd / "out" / ("frames.lammpstrj" if "dump" in what else "log.lammps")
-    text = path.read_text()
+    frames, log = rd / "out" / "frames.lammpstrj", rd / "out" / "log.lammps"
+    path, text = (frames, frames.read_text()) if "dump" in what else (log, log_text(log))
     if what.startswith("empty"):
         path.write_text("")
     elif "dump" in what:

@@ -13,7 +13,6 @@ printed in every assertion message; LJBREAK_STRESS_SEED=N replays its choices
 import json
 import os
 import random
-import re
 import signal
 import subprocess
 import sys
@@ -21,6 +20,7 @@ import time
 
 import pytest
 
+from ljbreak.record import read_record
 from ljbreak_testlib import HANG, child_env
 from ljbreak_sweeplib import (REPO, TINY, ljbreak, runner_processes, table_without_timing,
                               wait_for)
@@ -220,6 +220,5 @@ def test_after_a_killed_stage1_run_the_next_computes_it_alone(tmp_path):
     assert sweep.wait(timeout=HANG) == 1
     others = [d for d in (folder / "runs").iterdir() if d != first]
     assert [_summary(d)["status"] for d in others] == ["ok", "ok"]
-    computed = [d.name for d in others if re.search(r"^soil_layer: stage 1: computing",
-                                                    (d / "out" / "log.lammps").read_text(), re.M)]
+    computed = [d.name for d in others if read_record(d / "out").stage1_computed]
     assert len(computed) == 1, f"stage 1 computed by {computed}"
