@@ -25,18 +25,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 #: The readers themselves.
 READERS = {"record": "python/ljbreak/record.py", "log": "python/ljbreak/logio.py"}
-#: Files not yet on the readers, by kind, each still offending (an entry that no longer
-#: does must go, and no file may join): these tests read logs and the deck's lines for
-#: people as text.
-NOT_YET = {
-    "tests/ljbreak_testlib.py": "log", "tests/test_deck_hostile.py": "line log",
-    "tests/test_faults.py": "line log",
-    "tests/test_gpu_deck.py": "line", "tests/test_gpu_mixed.py": "log",
-    "tests/test_gpu_sweep.py": "log", "tests/test_install.py": "log record",
-    "tests/test_slurm.py": "line log", "tests/test_stage1.py": "line log",
-    "tests/test_sweep.py": "line log", "tests/test_sweep_stress.py": "line log",
-}
-
 FILE_WORDS = {"record": ("record.jsonl", "COMPLETED"), "log": ("log.lammps",)}
 #: The names :mod:`ljbreak.scenario` gives those files.
 FILE_NAMES = {"record": ("RECORD", "MARKER"), "log": ("LOG",)}
@@ -113,17 +101,12 @@ def python_files():
 
 @pytest.mark.python_only
 def test_no_deck_output_is_parsed_outside_its_reader():
-    wrong, stale = [], []
+    wrong = []
     for path in python_files():
         rel = str(path.relative_to(REPO))
-        kinds = {k for k, _ in offences(path) if READERS.get(k) != rel}
-        allowed = set(NOT_YET.get(rel, "").split())
         wrong += [f"{rel}:{line}: {kind}" for kind, line in offences(path)
-                  if kind in kinds - allowed]
-        if allowed - kinds:
-            stale.append(f"{rel}: no longer reads {' '.join(sorted(allowed - kinds))}")
+                  if READERS.get(kind) != rel]
     assert not wrong, "deck outputs read outside ljbreak.record / ljbreak.logio:\n" + "\n".join(wrong)
-    assert not stale, "drop from NOT_YET:\n" + "\n".join(stale)
 
 
 OFFENDER = '''

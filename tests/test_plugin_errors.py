@@ -15,6 +15,8 @@ import textwrap
 
 import pytest
 
+from ljbreak.logio import error_lines, log_text
+
 #: Runs ``commands`` one by one in a LAMMPS instance with the plugin loaded (its log in
 #: log.lammps, no screen). Prints two JSON lines: first whether this LAMMPS has exceptions,
 #: then the text of the exception each command raised (None: none) and whether the instance
@@ -61,8 +63,7 @@ def assert_refused(tmp_path, commands, message):
     else:
         # without exceptions LAMMPS logs the error and exits 1 (error->all), never aborts
         assert p.returncode == 1, p.stdout[-2000:] + p.stderr[-2000:]
-        log = (tmp_path / "log.lammps").read_text()
-        errors = [line for line in log.splitlines() if line.startswith("ERROR")]
+        errors = error_lines(log_text(tmp_path / "log.lammps"))
         assert len(errors) == 1 and errors[0].startswith(f"ERROR: {message}"), errors
 
 
