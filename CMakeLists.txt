@@ -161,8 +161,10 @@ else()
           PATTERN "__pycache__" EXCLUDE PATTERN "*.in" EXCLUDE)
 endif()
 install(TARGETS ljbreakplugin LIBRARY DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/plugin")
-# the deck: its entry file soil_layer.in and the include files it finds beside itself
-file(GLOB LJBREAK_DECK_FILES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/inputs/*.in")
+# the deck: its entry file soil_layer.in, the include files it finds beside itself and the
+# sh rule its -var resume runs (resume_point.sh)
+file(GLOB LJBREAK_DECK_FILES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/inputs/*.in"
+     "${CMAKE_CURRENT_SOURCE_DIR}/inputs/*.sh")
 install(FILES ${LJBREAK_DECK_FILES} DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak/data")
 configure_file(python/ljbreak/_build_info.py.in "${CMAKE_BINARY_DIR}/_build_info.py" @ONLY)
 install(FILES "${CMAKE_BINARY_DIR}/_build_info.py" DESTINATION "${LJBREAK_PYTHON_DIR}/ljbreak")

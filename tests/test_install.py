@@ -42,8 +42,8 @@ def _finished(proc, outdir):
 
 
 def assert_deck_shipped(data):
-    """The installed deck: the entry file and every include file beside it, as in inputs/."""
-    files = sorted(DECK.parent.glob("*.in"))
+    """The installed deck: the entry file and every include file beside it and the resume rule, as in inputs/."""
+    files = sorted([*DECK.parent.glob("*.in"), *DECK.parent.glob("*.sh")])
     assert DECK in files and len(files) > 1
     for f in files:
         assert (data / f.name).read_text() == f.read_text(), f.name

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from ljbreak.logio import log_text
-from ljbreak.record import continue_point, read_record
+from ljbreak.record import resume_point, read_record
 from ljbreak.series import RunResults
 from ljbreak_sweeplib import killed_copy, ljbreak, table_without_timing
 from ljbreak_testlib import HANG, child_env
@@ -46,7 +46,7 @@ def test_analyse_reads_a_continued_run_as_one(tmp_path):
     p = deck(full, cache)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
     cut_back(full, tmp_path / "part-1", 1600)
-    assert continue_point(tmp_path / "part-1") == tmp_path / "part-1" / "restart.1400"
+    assert resume_point(tmp_path / "part-1") == tmp_path / "part-1" / "restart.1400"
     part2 = tmp_path / "part-2"
     p = deck(part2, cache, resume=tmp_path / "part-1")
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]

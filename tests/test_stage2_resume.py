@@ -3,8 +3,8 @@
 A TINY run (ljbreak_sweeplib) with a restart every time unit is killed (SIGKILL, its
 process group) once its first restart.<step> exists, and continued into a new outdir;
 its t_end results must equal an uninterrupted run's to the printed digits. The
-restart it continues from is the deck's rule (inputs/continue_point.in, which
-ljbreak.record.continue_point runs for Python): the deck's record and Python must name
+restart it continues from is the deck's rule (inputs/resume_point.sh, which
+ljbreak.record.resume_point runs for Python): the deck's record and Python must name
 the same one, and on folders made for it (restarts written whole, cut short, after the
 last thermo row) the one the test made the newest whole. A second case continues after
 the removal from a copy of a finished run cut back, with its newest restart half-written. What is bitwise equal
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from ljbreak.logio import log_text
-from ljbreak.record import continue_point, read_record
+from ljbreak.record import resume_point, read_record
 from ljbreak_testlib import new_lammps, pre_form_restart
 from ljbreak_sweeplib import TINY, killed_copy, soil_deck, wait_for
 
@@ -123,7 +123,7 @@ def test_killed_run_continues_to_the_same_result(tmp_path, cache, uninterrupted,
     finally:
         proc.wait()
     assert not (cut / "COMPLETED").exists(), "the run ended before it was killed"
-    point = continue_point(cut)
+    point = resume_point(cut)
     assert point is not None and point.name.startswith("restart.")
     cont = tmp_path / "cont"
     p = deck(cont, cache, nprocs, resume=cut)
@@ -143,7 +143,7 @@ def test_continues_after_the_removal_from_the_newest_whole_restart(tmp_path, cac
     log = log_text(cut / "log.lammps").splitlines(keepends=True)
     end = next(k for k, s in enumerate(log) if s.split()[:1] == ["1600"])
     (cut / "log.lammps").write_text("".join(log[:end]))
-    assert continue_point(cut) == cut / "restart.1400"
+    assert resume_point(cut) == cut / "restart.1400"
     cont = tmp_path / "cont"
     p = deck(cont, cache, resume=cut)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
@@ -166,7 +166,7 @@ def test_a_restart_cut_after_its_thermo_row_is_not_resumed_from(tmp_path, cache,
     cut = killed_copy(full, tmp_path / "cut", 1600)
     data = (cut / "restart.1600").read_bytes()
     (cut / "restart.1600").write_bytes(data[:-100])
-    assert continue_point(cut) == cut / "restart.1400"
+    assert resume_point(cut) == cut / "restart.1400"
     cont = tmp_path / "cont"
     p = deck(cont, cache, resume=cut)
     assert p.returncode == 0, (p.stdout + p.stderr)[-2000:]
@@ -255,4 +255,4 @@ def made_outdir(folder, last_row, restarts, complete=False, t0=True):
 ])
 def test_the_rule_picks_the_newest_restart_known_whole(tmp_path, last_row, restarts, extra, expected):
     out = made_outdir(tmp_path / "out", last_row, restarts, **extra)
-    assert continue_point(out) == (None if expected is None else out / f"restart.{expected}")
+    assert resume_point(out) == (None if expected is None else out / f"restart.{expected}")

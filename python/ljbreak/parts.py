@@ -20,7 +20,7 @@ from pathlib import Path
 from . import layout, scenario
 from .errors import LJBreakInputError
 from .fileio import read_json, write_atomic
-from .record import continue_point, read_record
+from .record import resume_point, read_record
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,8 @@ def joined_dumps(parts, name, where):
 # -------------------------------------------------------------------- resuming a run folder
 def whole_restart(outdir):
     """The step of the restart that ``-var resume outdir`` would continue from, or None
-    (:func:`ljbreak.record.continue_point`: the deck's rule)."""
-    restart = continue_point(outdir)
+    (:func:`ljbreak.record.resume_point`: the deck's rule)."""
+    restart = resume_point(outdir)
     return None if restart is None else int(restart.suffix[1:])
 
 

@@ -21,7 +21,7 @@ This module is also the one reader of the content of ``COMPLETED`` (the marker t
 writes last): a run folder from before the record has only that, and its
 ``parameters:``, ``stage1=`` and ``result:`` lines give what they can
 (:func:`read_record`). The restart a resumed run continues from is the deck's rule,
-``inputs/continue_point.in``, which :func:`continue_point` runs.
+``inputs/resume_point.sh``, which :func:`resume_point` runs.
 """
 
 import json
@@ -34,7 +34,7 @@ from .errors import LJBreakInputError
 from .scenario import DECK, MARKER, RECORD
 
 #: The deck's rule for the restart that ``-var resume`` continues from (a sh script).
-CONTINUE_RULE = "continue_point.in"
+RESUME_RULE = "resume_point.sh"
 
 #: The deck's variable names of the derived values that the deck's formulas use.
 DECK_NAMES = {"box_width": "Wb", "layer_thickness": "Heff"}
@@ -191,10 +191,10 @@ def read_record(outdir):
     return rec
 
 
-def continue_point(outdir, deck_folder=None):
+def resume_point(outdir, deck_folder=None):
     """The restart that ``-var resume outdir`` continues from, or None.
 
-    The deck's own rule (``inputs/continue_point.in``, which resume.in runs): the newest
+    The deck's own rule (``inputs/resume_point.sh``, which resume.in runs): the newest
     ``restart.<step>`` that the log shows reached and that ends with LAMMPS's end-of-file
     mark, in an unfinished outdir that reached stage 2b; None for a complete run, one
     stopped in stage 1, or before its first restart.
@@ -212,7 +212,7 @@ def continue_point(outdir, deck_folder=None):
     outdir = Path(outdir)
     if not outdir.is_dir():
         return None
-    rule = Path(deck_folder or DECK.parent) / CONTINUE_RULE
+    rule = Path(deck_folder or DECK.parent) / RESUME_RULE
     done = subprocess.run(["sh", str(rule), str(outdir)], capture_output=True, text=True,
                           check=False)
     m = re.search(r"^variable rstep equal (-?\d+)$", done.stdout, re.M)

@@ -1,7 +1,8 @@
-# continue_point.in -- the one rule for the restart that -var resume DIR continues from: a
-# sh script (named .in so that the deck's install, inputs/*.in, ships it), run by resume.in
-# and by Python (ljbreak.record.continue_point), so that both choose alike.
-#   sh continue_point.in DIR
+# resume_point.sh -- the one rule for the restart that -var resume DIR continues from, run
+# by resume.in and by Python (ljbreak.record.resume_point), so that both choose alike (a sh
+# script: a plain lmp without Python must choose too, and LAMMPS's input language cannot
+# list a folder).
+#   sh resume_point.sh DIR
 # The newest DIR/restart.<step> that is whole: the log shows it (a thermo row of the last
 # run at or after its step: LAMMPS writes a step's restart file before its thermo row) and
 # it ends with LAMMPS's end-of-file mark (a file cut by a kill does not; read_restart would
