@@ -218,7 +218,7 @@ def test_real_run_dump_agrees_with_thermo(tiny_weak_run):
 
 def test_real_run_fragments_and_breaks(tiny_weak_run):
     p = RunParams.from_run_dir(tiny_weak_run)
-    box = [p.W, 1e6, 1e6, 90, 90, 90]
+    box = [p.box_width, 1e6, 1e6, 90, 90, 90]
     u, cols = open_dump(tiny_weak_run / "out" / scenario.FRAMES, dt=p.dt)
     assert set(u.atoms.types) == {str(scenario.SOIL_TYPE)}      # the soil alone
     bonds = read_bond_dump(tiny_weak_run / "out" / scenario.BONDS, D=p.D, a=p.a)

@@ -1,4 +1,4 @@
-"""``ljbreak sweep --gpu G``: the Python runner and sweeps on the device (issue 13, item 3).
+"""``ljbreak sweep --gpu G``: the Python runner and sweeps on the device.
 
 The TINY soil-layer problem as a two-run sweep on the GPU package (PoCL here) and on the
 CPU styles of the same LAMMPS: the same table (outcome, broken bonds, fragments; sags to

@@ -95,7 +95,7 @@ def test_committed_run_tables_read_with_todays_names():
 
 
 @python_only
-def test_the_issue12_map_keeps_its_bond_label():
+def test_the_regime_map_keeps_its_bond_label():
     """studies/regime.py's map labels by single bonds, from old and new tables alike."""
     import sys
     sys.path.insert(0, str(REPO / "studies"))

@@ -1,4 +1,4 @@
-"""What a means: the a-scaling identities of the lj/break sheet, measured in LAMMPS (issue 12).
+"""What a means: the a-scaling identities of the lj/break sheet, measured in LAMMPS.
 
 A 2D triangular lattice of spacing a with nearest-neighbour bonds Pi(r) = D[(a/r)^12 -
 2(a/r)^6] is an isotropic sheet with bond stiffness C = Pi''(a) = 72 D/a^2, Young's modulus

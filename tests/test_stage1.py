@@ -1,4 +1,4 @@
-"""Stage 1 of inputs/soil_layer.in on its own step dt_stack (issue 12, section 3).
+"""Stage 1 of inputs/soil_layer.in on its own step dt_stack.
 
 Stage 1 only has to deliver a packing at rest, so it runs at dt_stack (0.4 of the stage-1
 bound, at most 0.02: 4x the stage-2 step) instead of dt. At the small size (W = 100, H = 10,

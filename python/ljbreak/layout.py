@@ -2,7 +2,7 @@
 
 ::
 
-    SWEEP/sweep.json        what the sweep is (deck and its hash, runs): resume checks it
+    SWEEP/sweep.json        what the sweep is (deck and its hash, runs): continuing the sweep checks it
     SWEEP/sweep.lock        held by the sweep process running in the folder
     SWEEP/stage1-cache/     the deck's stage-1 restarts, shared by all runs (-var cache)
     SWEEP/runs/ID/          one run folder (below)
@@ -20,9 +20,9 @@
     RUN/.variables.txt      LAMMPS's "info variables" output, read into runner.json, then deleted
     RUN/startup.log         what LAMMPS printed before the deck opened its own log
     RUN/stdout.txt          the runner's output
-    RUN/out/                the deck's outdir (scenario: log.lammps, dumps, COMPLETED)
-    RUN/part-1/, part-2/    earlier parts of a run a SLURM task continued (ljbreak.parts);
-                            out/ is then the last part, continued with -var resume
+    RUN/out/                the deck's outdir (scenario: record.jsonl, log.lammps, dumps, COMPLETED)
+    RUN/part-1/, part-2/    earlier parts of a run a SLURM task resumed (ljbreak.parts);
+                            out/ is then the last part, resumed with -var resume
     RUN/parts.json          those parts: folder, wall time, the restart step each ended at
     RUN/summary.json        status and the table's numbers (ljbreak.postprocess)
     RUN/series.npz          the analysis results (ljbreak.series)

@@ -39,7 +39,7 @@ from .series import RunResults
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
-#: A crack this long (in H) makes a run ``cracked`` by :func:`crack_outcome` (issue 18).
+#: A crack this long (in H) makes a run ``cracked`` by :func:`crack_outcome`.
 CRACK_MIN = 0.25
 #: Bonds born longer than this times b: counted apart, and left out of ``longest_crack_formed``.
 BORN_BELOW = 0.98
