@@ -11,8 +11,9 @@ checks that they are whole, reads the stage-2 thermo data from the log
   derived ``box_width``, ``layer_thickness`` and the last thermo time
   ``t_last`` under their own names), the table's numbers (final and peak
   sag, broken-bond fraction, fragment count, time of first break, wall
-  time, LAMMPS and plugin versions), the outcome by cracks (``crack_outcome``)
-  and whether any bond broke (``any_bond_broken``, yes/no);
+  time, LAMMPS and plugin versions), the outcome by cracks (``crack_outcome``),
+  whether any bond broke (``any_bond_broken``, yes/no) and why stage 2 ended
+  (``ended_by``: rest, fallen or t_max with ``-var t_end auto``, t_end);
 * ``series.npz``: the analysis results (:class:`ljbreak.series.RunResults`),
   which the figures and the report draw.
 
@@ -91,7 +92,7 @@ def check_dump_end(path, last_time, t_end, dump_dt, dt):
     """Raise unless the dump's last frame is the last one the deck writes before ``t_end``."""
     if not t_end - dump_dt - 0.5 * dt <= last_time <= t_end + 0.5 * dt:
         raise LJBreakInputError(
-            f"{path}: the last frame is at t = {last_time:g}, but the log ends at t_end = "
+            f"{path}: the last frame is at t = {last_time:g}, but the log ends at t = "
             f"{t_end:g} and frames come every {dump_dt:g}: the dump is truncated or belongs "
             f"to another run; not analysed")
 
@@ -191,11 +192,30 @@ def _check_finished(out, run_dir):
         raise LJBreakInputError(f"{out}: the run did not finish (no {scenario.MARKER}): {why}")
 
 
-def _check_thermo_end(log, time, p):
-    if time[-1] < p.t_end - 0.5 * p.dt:
+def end_of_run(parts, p):
+    """When and why stage 2 ended: (time, reason). The last part's record says it (its
+    ``end`` event); a run made before the deck recorded it ended at its number ``t_end``
+    (reason None).
+
+    Raises
+    ------
+    LJBreakInputError
+        A ``-var t_end auto`` run whose record does not say when it ended.
+    """
+    ended = read_record(parts[-1].folder).ended
+    if ended and ended.get("t") is not None:
+        return float(ended["t"]), ended.get("reason")
+    if p.t_end is None:
+        raise LJBreakInputError(f"{parts[-1].folder / scenario.RECORD}: a t_end auto run whose "
+                                f"record has no end event: not analysed")
+    return p.t_end, None
+
+
+def _check_thermo_end(log, time, p, t_stop):
+    if time[-1] < t_stop - 0.5 * p.dt:
         raise LJBreakInputError(
             f"{log.path}: the stage-2 thermo output ends at t = {time[-1]:g}, before "
-            f"t_end = {p.t_end:g}: the log is truncated or the run was cut short; not analysed "
+            f"its end t = {t_stop:g}: the log is truncated or the run was cut short; not analysed "
             f"(any summary.json already there is kept)")
 
 
@@ -240,7 +260,7 @@ def analyse(frames, bonds_file, obstacle_file, p, removed_count, th):
     u, columns = open_dump(frames, dt=p.dt, mass=p.m,
                            required=("id", "type", "x", "y", "z", "damage"), extra=("damage",))
     soil = u.atoms
-    check_dump_end(frames, u.trajectory[-1].time, p.t_end, p.dump_dt, p.dt)
+    check_dump_end(frames, u.trajectory[-1].time, float(th["time"][-1]), p.dump_dt, p.dt)
     # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
     box = np.array([p.box_width, 1e6, 1e6, 90, 90, 90])
     sag = MidspanSag(soil, x_mid=p.xmid, width=2 * p.a).run()
@@ -307,7 +327,8 @@ def parameter_numbers(p):
     names, the derived box width and whole-row thickness under their own."""
     return {"N": p.N, "D": p.D, "a": p.a, "m": p.m, "W": p.W, "H": p.H, "box_width": p.box_width,
             "layer_thickness": p.layer_thickness, "g": p.g, "gap": p.gap,
-            "t_remove": p.t_remove, "t_end": p.t_end, "dt_stack": p.dt_stack}
+            "t_remove": p.t_remove, "t_end": "auto" if p.t_end is None else p.t_end,
+            "t_max": p.t_max, "dt_stack": p.dt_stack}
 
 
 def run_facts(run_dir, logs, parts):
@@ -341,7 +362,8 @@ def read_run(run_dir):
     logs = [read_log(part.folder / scenario.LOG, allow_truncated=part is not parts[-1])
             for part in parts]
     th = joined_thermo(logs, parts, p.dt)
-    _check_thermo_end(logs[-1], th["time"], p)
+    t_stop, _ = end_of_run(parts, p)
+    _check_thermo_end(logs[-1], th["time"], p, t_stop)
     return p, parts, logs, th
 
 
@@ -382,6 +404,7 @@ def summarize_run(run_dir, write=True):
         **numbers,
         **removal_energies(th, after_removal(logs, p), p, numbers.get("work_gravity")),
     }
+    summary["ended_by"] = end_of_run(parts, p)[1]
     summary["crack_outcome"] = crack_outcome(summary)
     summary["any_bond_broken"] = "yes" if summary["broken_bonds"] > 0 else "no"
     if write:

@@ -14,7 +14,10 @@ as text; ``derived``: the values it computed, numbers: ``box_width``,
 ``removal`` (at ``t_remove``: ``t``, ``intact``, ``broken``, ``sag``, ``weight``,
 ``reaction``, ``removed``), ``resume`` (a run continued with ``-var resume``:
 ``from``, ``restart``, ``step``, ``t``, ``skipped``), ``result`` (at ``t_end``:
-``intact``, ``broken``, ``broken_fraction``, ``sag``, ``released``) and ``completed``.
+``intact``, ``broken``, ``broken_fraction``, ``sag``, ``released``), ``end`` (how stage 2
+ended, just before ``result``: ``reason``, one of ``rest``, ``fallen``, ``t_max`` with
+``-var t_end auto``, ``t_end`` with a number; ``t``; ``frozen``, the soil particles frozen
+below the floor) and ``completed``.
 The deck's ``soil_layer: ...`` log lines say the same for people; no code parses them.
 
 This module is also the one reader of the content of ``COMPLETED`` (the marker the deck
@@ -105,6 +108,20 @@ class Record:
         """At ``t_end``: ``intact``, ``broken``, ``broken_fraction``, ``sag``, ``released``."""
         event = self.last("result")
         return event and {k: v for k, v in event.items() if k != "event"}
+
+    @property
+    def ended(self):
+        """How stage 2 ended (``reason``, ``t``, ``frozen``), or None: not recorded (a run
+        made before the deck recorded it, or one that did not reach its end)."""
+        event = self.last("end")
+        return event and {k: v for k, v in event.items() if k != "event"}
+
+    @property
+    def ended_by(self):
+        """Why stage 2 ended: ``rest`` or ``fallen`` (``-var t_end auto``: the outcome
+        settled), ``t_max`` (auto's cap), ``t_end`` (a number t_end); None: not recorded."""
+        event = self.last("end")
+        return event and event.get("reason")
 
     @property
     def resumed(self):

@@ -39,7 +39,12 @@ class RunParams:
         Soil particles.
     gap, xmid : float
         Width of the removed part of the obstacle and its centre (midspan).
-    t_remove, t_end, dump_dt, g : float
+    t_remove, dump_dt, g : float
+    t_end : float or None
+        The end of stage 2 as given; None for ``-var t_end auto`` (the run's record says
+        when and why it ended: :attr:`ljbreak.record.Record.ended`).
+    t_max : float or None
+        With ``t_end auto``, the latest end (None: a run made before the deck had it).
     bond_form : float
         The t = 0 network bonds the pairs closer than ``bond_form * b`` (1 for a run made
         before the deck had the variable).
@@ -68,11 +73,14 @@ class RunParams:
     dt_stack: float = None
     W: float = None
     H: float = None
+    t_max: float = None
 
     #: field to the deck's variable that holds it
     DECK_NAMES = {"box_width": "Wb", "layer_thickness": "Heff"}
     #: fields that a run made before the deck had their variable lacks (their default holds)
-    OPTIONAL = ("bond_form", "dt_stack", "W", "H")
+    OPTIONAL = ("bond_form", "dt_stack", "W", "H", "t_max")
+    #: the word a field may hold instead of a number (read as None)
+    WORDS = {"t_end": "auto"}
 
     @classmethod
     def from_variables(cls, variables, source="the run's variables"):
@@ -87,6 +95,9 @@ class RunParams:
         for name in cls.__dataclass_fields__:
             deck_name = cls.DECK_NAMES.get(name, name)
             if deck_name not in variables and name in cls.OPTIONAL:
+                continue
+            if name in cls.WORDS and str(variables.get(deck_name)) == cls.WORDS[name]:
+                values[name] = None
                 continue
             try:
                 values[name] = float(variables[deck_name])

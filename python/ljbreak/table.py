@@ -26,7 +26,7 @@ METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragment
            "broken_support", "cracks", "longest_crack", "longest_crack_formed", "born_near_b",
            "first_crack_time", "work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
            "released_after_removal", "fracture_work", "a", "m", "box_width", "layer_thickness",
-           "N", "g", "dt_stack", "t_last",
+           "N", "g", "dt_stack", "t_last", "ended_by",
            "wall_time", "lammps_version", "plugin_version")
 
 #: What each column of results.csv holds (LJ units: lengths in the bond length scale, energies
@@ -67,10 +67,17 @@ GLOSSARY = {
     "box_width": "width of the periodic window (W rounded to whole particles)",
     "layer_thickness": "thickness of the layer (H rounded to whole rows)",
     "N": "soil particles", "g": "gravity of stage 2", "dt_stack": "stage-1 time step",
-    "t_last": "time of the last thermo row (t_end, unless the run stopped early)",
+    "t_last": "time of the last thermo row (t_end, unless the run stopped early; with "
+              "t_end auto, when it ended)",
+    "ended_by": "why stage 2 ended: rest (settled: no new broken bond and little kinetic "
+                "energy over the settle window) or fallen (the midspan past the floor) with "
+                "t_end auto, t_max (auto's cap), t_end (a number t_end); empty: a run made "
+                "before the deck recorded it",
+    "t_max": "with t_end auto, the latest end of stage 2 (-var t_max)",
     "W": "width of the periodic window asked for (-var W; the box's is box_width)",
     "H": "thickness of the layer asked for (-var H; the whole rows' is layer_thickness)",
-    "t_end": "end time of stage 2 asked for (-var t_end; the last thermo row's is t_last)",
+    "t_end": "end time of stage 2 asked for (-var t_end, or auto; the last thermo row's is "
+             "t_last)",
     "wall_time": "seconds the run took (both stages)",
     "lammps_version": "LAMMPS version of the run", "plugin_version": "lj/break plugin version",
     "reason": "why a run failed (empty when ok)",
