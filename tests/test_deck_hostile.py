@@ -138,7 +138,9 @@ def test_extreme_accepted_values_run(tmp_path, variables):
 @pytest.mark.parametrize("variables,message", [
     ({"pit": "1e8"}, "pit = 1e8: the stage-2 box"),
     ({"g": "1e30"}, "dt = 0.005: beyond the stage-1 bound"),    # a fall that hard: by name
-    ({"t_end": "1e7"}, "pit = "),
+    # (a long t_end no longer makes the pit too deep: its default stops at 10 (gap + 2 H) + 2 a)
+    ({"t_end": "1e7", "pit": "1e9"}, "pit = 1e9: the stage-2 box"),
+    ({"t_end": "auto", "t_max": "1e8"}, "t_max = 1e8: that is 2e+10 steps of dt = 0.005"),
     ({"t_end": "1e8"}, "t_end = 1e8: that is 2e+10 steps of dt = 0.005, more than a LAMMPS run "
      "takes (2147483647)"),
     ({"dt": "1e-12"}, "t_end = 70: that is 7e+13 steps of dt = 1e-12"),
