@@ -9,6 +9,9 @@
     scripts/with-lammps debian python studies/ensemble.py run-quasistatic-long   # gap 18, drag, t_end 110
     scripts/with-lammps debian python studies/ensemble.py run-quasistatic-200    # gap 18, drag, t_end 200
     scripts/with-lammps debian python studies/ensemble.py run-form         # gap 12, bonds formed < 0.98 b
+    scripts/with-lammps debian python studies/ensemble.py run-auto         # gaps 12, 18 with t_end auto
+    scripts/with-lammps debian python studies/ensemble.py run-auto-reference   # the same to t_end 300
+    scripts/with-lammps debian python studies/ensemble.py run-collapse     # gap 18 in other units, and g x 2
     scripts/with-lammps debian python studies/ensemble.py analyse [--docs] # run table -> numbers, figure
     scripts/with-lammps debian python studies/ensemble.py quick            # the suite's smoke test
 
@@ -39,6 +42,13 @@ run-quasistatic-200: regime_quasistatic_200_gap18.toml (the same to t_end = 200,
   labels still change) -> docs/data/regime_quasistatic_200.csv.
 run-form: regime_form_gap12.toml (gap 12 with the network formed only below 0.98 b,
   -var bond_form 0.98) -> docs/data/regime_form.csv.
+run-auto: regime_auto_gap*.toml (gaps 12 and 18, packings 1001-1012, the ensemble's D, with
+  -var t_end auto) -> docs/data/regime_auto.csv.
+run-auto-reference: regime_auto_reference_gap*.toml (the same scenes to a fixed t_end = 300)
+  -> docs/data/regime_auto_reference.csv.
+run-collapse: regime_collapse_*.toml (run-auto's gap-18 scene with the time, energy or length
+  unit changed, every dimensionless group kept, and with g x 2 alone; packings 1001-1010,
+  t_end auto) -> docs/data/regime_collapse.csv.
 analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
   a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
   balanced accuracy and MCC with intervals against the baselines (always the majority; the
@@ -46,7 +56,11 @@ analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln
   with the crack threshold and without the bonds born within 2 % of b; the energies per gap.
   With the tables of run-quasistatic and run-size: the dynamic factor (D50 quasi-static /
   sudden, packings paired) and D50/a^2 against H/a; with run-long's, the labels at t_end = 70
-  against 110; with run-form's, D50 with the network formed below 0.98 b. Writes OUT/ensemble.md and
+  against 110; with run-form's, D50 with the network formed below 0.98 b; with run-auto's
+  and run-auto-reference's, the labels at the automatic end against the fixed long run's
+  (and the ensemble's t_end 70 against it), each difference, and the wall times; with
+  run-collapse's, D50 of each variant over run-auto's at gap 18 (packings paired) against the
+  ratio declared in its sweep file. Writes OUT/ensemble.md and
   OUT/regime_ensemble.png (docs/data/ and docs/ with --docs).
 quick: one packing, two D at one gap, run and analysed in DIR (no docs written).
 """
@@ -63,18 +77,18 @@ from ljbreak import boundary
 from ljbreak.boundary import fmt_interval
 from ljbreak.lab.common import REPO, report_check, study_args
 from ljbreak.table import read_rows, read_typed_rows
-from regime_table import (THRESHOLDS, analyse, d50, flag, interval, markdown, paired_ratio, predictions, scaled_d50,
-                          size_exponent, t_end_dependence, t_end_markdown)
+from regime_table import (THRESHOLDS, analyse, auto_dependence, auto_markdown, d50, flag, interval, markdown,
+                          paired_ratio, predictions, scaled_d50, size_exponent, t_end_dependence, t_end_markdown)
 
 DATA = REPO / "docs" / "data"
 SWEEPS = REPO / "inputs" / "sweeps"
-RUN_COLUMNS = ("seed", "D", "a", "m", "W", "H", "box_width", "layer_thickness", "gap", "t_end", "t_last",
+RUN_COLUMNS = ("sweep", "seed", "D", "a", "m", "W", "H", "box_width", "layer_thickness", "gap", "t_end", "t_last",
                "dt_stack", "status", "any_bond_broken",
                "crack_outcome", "broken_soil", "broken_support", "cracks", "longest_crack",
                "longest_crack_formed", "born_near_b", "first_break_time", "first_crack_time",
                "final_sag", "peak_sag", "fragments", "broken_bonds", "work_gravity",
                "elastic_change", "kinetic_end", "kinetic_peak", "released_after_removal",
-               "fracture_work", "wall_time", "lammps_version", "plugin_version")
+               "fracture_work", "ended_by", "wall_time", "lammps_version", "plugin_version")
 
 
 #: command -> (its sweep files, the run table it writes)
@@ -88,6 +102,10 @@ STUDY_FILES = {
     "run-quasistatic-long": ([SWEEPS / "regime_quasistatic_long_gap18.toml"], DATA / "regime_quasistatic_long.csv"),
     "run-quasistatic-200": ([SWEEPS / "regime_quasistatic_200_gap18.toml"], DATA / "regime_quasistatic_200.csv"),
     "run-form": ([SWEEPS / "regime_form_gap12.toml"], DATA / "regime_form.csv"),
+    "run-auto": (sorted(SWEEPS.glob("regime_auto_gap*.toml")), DATA / "regime_auto.csv"),
+    "run-auto-reference": (sorted(SWEEPS.glob("regime_auto_reference_gap*.toml")),
+                           DATA / "regime_auto_reference.csv"),
+    "run-collapse": (sorted(SWEEPS.glob("regime_collapse_*.toml")), DATA / "regime_collapse.csv"),
     "quick": ([SWEEPS / "regime_ensemble_quick.toml"], DATA / "regime_ensemble.csv"),
 }
 
@@ -114,7 +132,7 @@ def run_sweeps(out, jobs, files):
         rc = subprocess.run([sys.executable, "-m", "ljbreak", "sweep", str(folder), "--file", str(f),
                              "-j", str(jobs), "--no-report"]).returncode
         for r in read_rows(folder / "results.csv"):      # as text: the table keeps their digits
-            rows.append({**r, "sweep_rc": rc})
+            rows.append({**r, "sweep": f.stem, "sweep_rc": rc})
     return rows, time.time() - t
 
 
@@ -181,7 +199,65 @@ def side_studies(runs, res):
                "'diverged' counts pairs whose first bond broke at different times before t = 70:", "",
                t_end_markdown(res["t_end"]).rstrip(), "",
                "Diverged: " + ", ".join(f"gap {g}: {v['diverged']}" for g, v in res["t_end"].items()) + "."]
+    md += auto_study(runs, res)
+    md += collapse_study(res)
     return "\n".join(md) + ("\n" if md else "")
+
+
+def auto_study(runs, res):
+    """The runs ended with -var t_end auto against the same scenes to a fixed t_end = 300
+    (run-auto's and run-auto-reference's tables), and the ensemble's t_end 70 against the
+    same reference, into ``res``; markdown lines."""
+    auto, reference = STUDY_FILES["run-auto"][1], STUDY_FILES["run-auto-reference"][1]
+    if not auto.exists() or not reference.exists():
+        return []
+    res["t_end auto"] = dep = auto_dependence(read_typed_rows(auto), read_typed_rows(reference), runs)
+    return ["", "Ended when settled (-var t_end auto: at rest over 3 bending periods with no new break, or "
+            "fallen past the floor; t_max = 1020 the cap) against the same scenes to a fixed t_end = 300 "
+            "(packings 1001-1012, the ensemble's D), and the ensemble's t_end = 70 against the same "
+            "reference. Times are t (the removal at 20):", "", auto_markdown(dep).rstrip()]
+
+
+#: run-collapse's variants: sweep file stem -> (what changes, D50 / D50 of run-auto's gap 18
+#: declared in the sweep file before the runs)
+COLLAPSE = {"regime_collapse_time": ("time unit x sqrt 2: m x 2, g / 2, times x sqrt 2", 1.0),
+            "regime_collapse_energy": ("energy unit x 2: D, D_stack x 2, g x 2, times / sqrt 2", 2.0),
+            "regime_collapse_length": ("length unit x 2: a, W, H, gap x 2, D, D_stack x 4, g x 2", 4.0),
+            "regime_collapse_gravity": ("g x 2 alone (stage 1's compaction too)", 2.0)}
+
+
+def collapse_study(res):
+    """D50 of each run-collapse variant over D50 of run-auto's gap-18 runs on the same
+    packings (paired), for cracked and broke-through, against the declared ratio, into
+    ``res``; markdown lines."""
+    table, auto = STUDY_FILES["run-collapse"][1], STUDY_FILES["run-auto"][1]
+    if not table.exists() or not auto.exists():
+        return []
+    rows = finished_runs(table)
+    base = [r for r in finished_runs(auto) if r["gap"] == 18]
+    res["collapse"] = study = {}
+    md = ["", "Dimensional collapse (t_end auto, packings paired with run-auto's gap-18 runs): D50 of each "
+          "variant over the gap-18 D50, against the ratio declared before the runs:", "",
+          "| variant | runs | declared | cracked: measured | within? | broke through: measured | within? |",
+          "|---|---|---|---|---|---|---|"]
+    for stem, (what, declared) in COLLAPSE.items():
+        variant = [r for r in rows if r["sweep"] == stem]
+        if not variant:
+            continue
+        seeds = {r["seed"] for r in variant}
+        study[stem] = entry = dict(what=what, declared=declared, runs=len(variant))
+        cells = []
+        for outcome in ("cracked", "broke-through"):
+            try:
+                v = paired_ratio(variant, [r for r in base if r["seed"] in seeds], outcome)
+                v["within"] = bool(v["low"] <= declared <= v["high"])
+                cells += [fmt_interval(v), "yes" if v["within"] else "no"]
+            except ValueError as err:
+                v = dict(error=str(err))
+                cells += [fmt_interval(v), "—"]
+            entry[outcome] = v
+        md.append(f"| {what} | {len(variant)} | {declared:g} | " + " | ".join(cells) + " |")
+    return md
 
 
 def bond_form_study(runs, res):

@@ -340,3 +340,88 @@ def scaled_d50(rows, outcome="cracked"):
         except ValueError as err:
             out[a] = dict(error=str(err), H_over_a=float(rs[0]["layer_thickness"]) / a, runs=len(rs))
     return out
+
+
+def _d50_or_error(rows, outcome):
+    try:
+        return interval(rows, lambda x: d50(x, outcome))
+    except ValueError as err:
+        return dict(error=str(err))
+
+
+def auto_dependence(auto, reference, fixed=None):
+    """Runs ended with ``-var t_end auto`` (``auto``) against the same scenes to one fixed,
+    long t_end (``reference``), per gap: how each ended (``ended_by``) and when, the labels
+    (crack_outcome) that differ and each difference, D50 of each outcome from both, and the
+    wall time of each; with ``fixed`` (the same scenes to a shorter fixed t_end, the
+    ensemble's 70) the same counts for it against the reference."""
+    def key(r):
+        return r["seed"], r["gap"], float(r["D"])
+
+    ref = {key(r): r for r in reference if r["status"] == "ok"}
+    short = {key(r): r for r in fixed or () if r["status"] == "ok"}
+    out = {}
+    for gap in sorted({r["gap"] for r in auto}):
+        pairs = [(r, ref[key(r)]) for r in auto if r["status"] == "ok" and r["gap"] == gap and key(r) in ref]
+        t_ref = max(float(lg["t_last"]) for _, lg in pairs)
+        ends = {}
+        for a, _ in pairs:
+            ends.setdefault(a["ended_by"], []).append(float(a["t_last"]))
+        g = dict(runs=len(pairs), t_reference=t_ref,
+                 failed=sum(r["status"] != "ok" for r in auto if r["gap"] == gap),
+                 ended_by={k: dict(runs=len(v), t_median=statistics.median(v), t_max=max(v))
+                           for k, v in sorted(ends.items())},
+                 later_than_reference=sum(float(a["t_last"]) > t_ref for a, _ in pairs),
+                 differences=[dict(seed=a["seed"], D=float(a["D"]), auto=a["crack_outcome"],
+                                   reference=lg["crack_outcome"], ended_by=a["ended_by"],
+                                   t_auto=float(a["t_last"]), broken_auto=int(a["broken_bonds"]),
+                                   broken_reference=int(lg["broken_bonds"]))
+                              for a, lg in pairs if a["crack_outcome"] != lg["crack_outcome"]],
+                 wall_auto=sum(float(a["wall_time"]) for a, _ in pairs),
+                 wall_reference=sum(float(lg["wall_time"]) for _, lg in pairs))
+        for outcome in ("cracked", "broke-through"):
+            g[f"D50 {outcome}, auto"] = _d50_or_error([a for a, _ in pairs], outcome)
+            g[f"D50 {outcome}, reference"] = _d50_or_error([lg for _, lg in pairs], outcome)
+        short_pairs = [(short[key(lg)], lg) for _, lg in pairs if key(lg) in short]
+        if short_pairs:
+            g["fixed"] = dict(runs=len(short_pairs), t_end=float(short_pairs[0][0]["t_last"]),
+                              differences=sum(s["crack_outcome"] != lg["crack_outcome"] for s, lg in short_pairs),
+                              wall=sum(float(s["wall_time"]) for s, _ in short_pairs))
+            for outcome in ("cracked", "broke-through"):
+                g[f"D50 {outcome}, fixed"] = _d50_or_error([s for s, _ in short_pairs], outcome)
+        out[gap] = g
+    return out
+
+
+def auto_markdown(dep):
+    """:func:`auto_dependence` as tables: the ends, the labels, the D50 and the wall times,
+    then each difference."""
+    md = ["| gap | runs | ended by: rest (median t, latest) | fallen (median t, latest) | t_max | "
+          "labels ≠ reference (auto) | labels ≠ reference (t_end 70) | reference t_end |",
+          "|---|---|---|---|---|---|---|---|"]
+    for gap, g in dep.items():
+        e = g["ended_by"]
+
+        def ended(k):
+            return f"{e[k]['runs']} ({e[k]['t_median']:.0f}, {e[k]['t_max']:.0f})" if k in e else "0"
+        fixed = g.get("fixed")
+        md.append(f"| {gap} | {g['runs']} | {ended('rest')} | {ended('fallen')} | "
+                  f"{e.get('t_max', {}).get('runs', 0)} | {len(g['differences'])} | "
+                  f"{fixed['differences'] if fixed else '—'} | {g['t_reference']:g} |")
+    md += ["", "| gap | D50 cracked: auto | reference | t_end 70 | D50 broke through: auto | reference | "
+           "t_end 70 | wall time auto / reference (t_end 70), s |", "|---|---|---|---|---|---|---|---|"]
+    for gap, g in dep.items():
+        fixed = g.get("fixed")
+        md.append(f"| {gap} | " + " | ".join(fmt_interval(g[f"D50 {o}, {w}"]) if f"D50 {o}, {w}" in g else "—"
+                                             for o in ("cracked", "broke-through")
+                                             for w in ("auto", "reference", "fixed"))
+                  + f" | {g['wall_auto']:.0f} / {g['wall_reference']:.0f}"
+                  + (f" ({fixed['wall']:.0f})" if fixed else "") + " |")
+    diffs = [(gap, d) for gap, g in dep.items() for d in g["differences"]]
+    if diffs:
+        md += ["", "The runs whose label at the automatic end differs from the reference's:", "",
+               "| gap | packing | D | auto | reference | ended by, at t | broken bonds: auto, reference |",
+               "|---|---|---|---|---|---|---|"]
+        md += [f"| {gap} | {d['seed']} | {d['D']:g} | {d['auto']} | {d['reference']} | {d['ended_by']}, "
+               f"{d['t_auto']:g} | {d['broken_auto']}, {d['broken_reference']} |" for gap, d in diffs]
+    return "\n".join(md) + "\n"

@@ -167,6 +167,48 @@ def test_t_end_dependence_counts_the_labels_a_longer_run_changes():
 
 
 @python_only
+def test_auto_dependence_lists_each_label_the_automatic_end_changes():
+    """The reference (t_end 300) cracks gap-24 packings up to 1.2 D_k; the automatic end reads
+    the same, except two runs that ended at rest early and stayed intact: exactly those are
+    listed, with their ends; the t_end-70 runs (cracked only below D_k) differ wherever the
+    reference cracked late; D50 of each outcome is the reference's within its interval."""
+    fixed, preds = ensemble()
+    dk = {(p["seed"], p["gap"]): float(p["D_static"]) for p in preds}
+    reference, auto = [], []
+    for r in fixed:
+        r.update(t_last="70", ended_by="t_end", wall_time="2", broken_bonds="3")
+        late = r["gap"] == 24 and dk[r["seed"], 24] <= float(r["D"]) < 1.2 * dk[r["seed"], 24]
+        ref = {**r, "t_last": "300", "wall_time": "10"}
+        if late:
+            ref.update(crack_outcome="cracked")
+        reference.append(ref)
+        fallen = ref["crack_outcome"] == "broke-through"
+        auto.append({**ref, "ended_by": "fallen" if fallen else "rest", "t_last": "90" if fallen else "150",
+                     "wall_time": "4"})
+    missed = [a for a, r in zip(auto, fixed) if r["gap"] == 24 and a["crack_outcome"] != r["crack_outcome"]][:2]
+    for a in missed:
+        a.update(crack_outcome="intact", t_last="120", broken_bonds="1")
+    dep = regime_table.auto_dependence(auto, reference, fixed)
+    assert len(missed) == 2
+    assert [(d["seed"], d["D"]) for d in dep[24]["differences"]] == [(a["seed"], float(a["D"])) for a in missed]
+    assert all(d["auto"] == "intact" and d["reference"] == "cracked" and d["t_auto"] == 120
+               for d in dep[24]["differences"])
+    assert dep[12]["differences"] == []
+    late = sum(r["gap"] == 24 and dk[r["seed"], 24] <= float(r["D"]) < 1.2 * dk[r["seed"], 24] for r in fixed)
+    assert dep[24]["fixed"]["differences"] == late > 2 and dep[12]["fixed"]["differences"] == 0
+    n = len(D_GRID) * 20
+    assert dep[24]["runs"] == n and dep[24]["wall_auto"] == 4 * n and dep[24]["wall_reference"] == 10 * n
+    ends = dep[12]["ended_by"]
+    assert sum(e["runs"] for e in ends.values()) == n and ends["rest"]["t_max"] == 150
+    assert dep[24]["later_than_reference"] == 0 and dep[24]["t_reference"] == 300
+    truth = 1.2 * np.median([dk[p["seed"], 24] for p in preds if p["gap"] == 24])
+    v = dep[24]["D50 cracked, reference"]
+    assert v["low"] <= truth <= v["high"], (v, truth)
+    table = regime_table.auto_markdown(dep)
+    assert f"| 24 | {n} | " in table and "| 24 | " + missed[0]["seed"] + " | " in table
+
+
+@python_only
 def test_size_exponent_recovers_a_known_power():
     """Grains a = 0.5, 1, 2 with D50/a^2 = c (H/a)^p built in: p recovered within its
     interval for p = 1/2 (an energy criterion) and p = 0 (a strength one), and the two told
