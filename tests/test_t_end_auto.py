@@ -19,7 +19,7 @@ from ljbreak.dumpio import read_frames, scan_dump
 from ljbreak.logio import read_log
 from ljbreak.postprocess import stage2_thermo, summarize_run
 from ljbreak.record import read_record
-from ljbreak_sweeplib import soil_deck
+from ljbreak_sweeplib import killed_copy, soil_deck
 from ljbreak_testlib import error_lines
 
 ERR = "ERROR: soil_layer.in: "
@@ -28,9 +28,9 @@ SMALL = {"size": "small", "dump_bonds": "yes"}
 WIDE_WEAK = {**SMALL, "preset": "weak", "gap": "40"}
 
 
-def run(tmp_path, name, **variables):
+def run(tmp_path, name, nprocs=1, **variables):
     out = tmp_path / name
-    p = soil_deck({**variables, "outdir": out, "cache": tmp_path / "cache"}, cwd=tmp_path)
+    p = soil_deck({**variables, "outdir": out, "cache": tmp_path / "cache"}, nprocs=nprocs, cwd=tmp_path)
     assert p.returncode == 0, (p.stdout + p.stderr)[-3000:]
     return out
 
@@ -132,3 +132,46 @@ def test_a_t_end_far_past_the_fall_stays_in_its_box(tmp_path):
     still = (frames[-1]["x"] == frames[-2]["x"]) & (y == frames[-2]["y"])
     assert still.sum() >= ended["frozen"]
     assert y.max() < index.bounds[0][1][1]
+
+
+def test_resumed_runs_end_as_the_runs_they_continue(tmp_path):
+    """Resumed from a restart after the floor went live, the weak layer ends by fallen at the
+    same frame with the broken bonds of the run it continues (to the impact's chaos); resumed before its end, the strong layer ends by
+    rest with the same label, no earlier (its settle window begins anew at the restart)."""
+    weak = run(tmp_path, "weak", **WIDE_WEAK, t_end="auto", restart_dt="100.5")
+    ended = read_record(weak).ended
+    assert ended["reason"] == "fallen" and ended["t"] > 100.5, ended    # restart.20100 after the floor
+    cut = killed_copy(weak, tmp_path / "weak_cut", 20100)
+    cont = run(tmp_path, "weak_cont", **WIDE_WEAK, t_end="auto", restart_dt="100.5", resume=cut)
+    rec = read_record(cont)
+    assert rec.resumed["step"] == 20100
+    assert rec.ended["reason"] == "fallen" and rec.ended["t"] == ended["t"], rec.ended
+    # read_restart's setup rebuilds the neighbor lists (the last bits of the force sums move,
+    # test_stage2_resume), and a fragment's impact on the floor amplifies them: 275 against 273
+    # broken bonds was seen
+    full = read_record(weak).result["broken"]
+    assert abs(rec.result["broken"] - full) <= 0.02 * full, (rec.result, full)
+    assert rec.ended["frozen"] > 0
+
+    strong = run(tmp_path, "strong", **SMALL, t_end="auto")
+    ended = read_record(strong).ended
+    assert ended["reason"] == "rest", ended
+    steps = sorted(int(p.suffix[1:]) for p in strong.glob("restart.*") if p.suffix[1:].isdigit())
+    before = max(s for s in steps if s * 0.005 < ended["t"] and s * 0.005 > 20)
+    cut = killed_copy(strong, tmp_path / "strong_cut", before)
+    cont = run(tmp_path, "strong_cont", **SMALL, t_end="auto", resume=cut)
+    rec = read_record(cont)
+    assert rec.ended["reason"] == "rest" and rec.ended["t"] >= ended["t"], (rec.ended, ended)
+    a, b = summarize_run(strong, write=False), summarize_run(cont, write=False)
+    assert a["crack_outcome"] == b["crack_outcome"] and a["broken_bonds"] == b["broken_bonds"]
+
+
+def test_two_ranks_end_as_one(tmp_path):
+    """The halts, the armed floor and the dynamic groups on 2 ranks: the weak layer falls,
+    is frozen and ends at the frame and with the broken bonds of 1 rank (the decomposition
+    moves the last bits; the impact may amplify them, as a restart's do)."""
+    one = read_record(run(tmp_path, "one", **WIDE_WEAK, t_end="auto"))
+    two = read_record(run(tmp_path, "two", nprocs=2, **WIDE_WEAK, t_end="auto"))
+    assert two.ended["reason"] == one.ended["reason"] == "fallen"
+    assert two.ended["t"] == one.ended["t"] and two.ended["frozen"] > 0
+    assert abs(two.result["broken"] - one.result["broken"]) <= 0.02 * one.result["broken"]
