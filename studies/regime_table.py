@@ -116,6 +116,50 @@ def baseline_scores(rows, outcome):
     return out
 
 
+def cross_validated(rows, outcome):
+    """The empirical fits that know D and the gap, each refitted with one whole packing
+    left out and scored on it: a logistic in ln D and ln gap, and a threshold on D/gap^k.
+    Returns name -> (predictions in the order of ``rows``, the in-sample fit for the
+    record); {} with fewer than 2 packings."""
+    seeds = [r["seed"] for r in rows]
+    if len(set(seeds)) < 2:
+        return {}
+    D = np.array([float(r["D"]) for r in rows])
+    gap = np.array([float(r["gap"]) for r in rows])
+    y = np.array([flag(r, outcome) for r in rows])
+    X = np.column_stack([np.log(D), np.log(gap)])
+
+    def logistic(train):
+        return boundary.fit_logistic_features(X[train], y[train])
+
+    def power(train):
+        return boundary.fit_power_threshold(D[train], gap[train], y[train])
+
+    w, (k, cut) = logistic(np.ones(len(rows), bool)), power(np.ones(len(rows), bool))
+    return {
+        "logistic in ln D, ln gap": (boundary.leave_one_group_out(
+            seeds, logistic, lambda m, test: boundary.predict_logistic(m, X[test])),
+            dict(intercept=w[0], ln_D=w[1], ln_gap=w[2])),
+        "threshold on D/gap^k": (boundary.leave_one_group_out(
+            seeds, power, lambda m, test: np.log(D[test]) - m[0] * np.log(gap[test]) < m[1]),
+            dict(k=k, threshold=float(np.exp(cut)))),
+    }
+
+
+def cross_validated_scores(rows, outcome, fits):
+    """:func:`cross_validated`'s predictions scored, with intervals over packings (the
+    predictions held fixed: each was made without its packing)."""
+    out = {}
+    for name, (pred, fit) in fits.items():
+        table = [dict(seed=r["seed"], p=bool(q), y=flag(r, outcome)) for r, q in zip(rows, pred)]
+
+        def s(rs, what):
+            return boundary.scores([r["p"] for r in rs], [r["y"] for r in rs])[what]
+        out[name] = {what: interval(table, lambda rs, w=what: s(rs, w)) for what in ("balanced_accuracy", "mcc")}
+        out[name]["fit"] = fit
+    return out
+
+
 def ceiling_scores(rows, outcome):
     """Scores of "outcome iff D < the gap's measured D50", fitted on the same runs (the gap's
     majority where its fraction never crosses 1/2): about the best that a rule knowing only D
@@ -179,7 +223,7 @@ def analyse(runs, preds):
         p = key[(r["seed"], r["gap"])]
         rows.append({**r, **{k: v for k, v in p.items() if k not in ("seed", "gap")}})
     res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
-               gaps={}, rules={}, baselines={}, ceiling={}, mcnemar={})
+               gaps={}, rules={}, baselines={}, cross_validated={}, ceiling={}, mcnemar={})
     for gap in sorted({r["gap"] for r in rows}):
         res["gaps"][gap] = gap_summary([r for r in rows if r["gap"] == gap])
     for outcome, rules in (("cracked", RULES), ("broke-through", TEAROFF)):
@@ -187,14 +231,19 @@ def analyse(runs, preds):
             res["rules"][f"{name} → {outcome}"] = rule_scores(rows, col, outcome)
         res["baselines"][outcome] = baseline_scores(rows, outcome)
         res["ceiling"][outcome] = ceiling_scores(rows, outcome)
+        fits = cross_validated(rows, outcome)
+        res["cross_validated"][outcome] = cross_validated_scores(rows, outcome, fits)
         best = max(res["baselines"][outcome].items(), key=lambda kv: kv[1]["balanced_accuracy"]["estimate"])
         table = [dict(D=float(r["D"]), gap_over_H=float(r["gap_over_H"]), y=flag(r, outcome)) for r in rows]
         observed = np.array([t["y"] for t in table])
-        base_pred = baseline_prediction(table, best[0])
+        against = {best[0]: baseline_prediction(table, best[0])}
+        if fits:
+            against["cross-validated logistic"] = fits["logistic in ln D, ln gap"][0]
         for name, col in rules.items():
             rule_pred = np.array([float(r["D"]) < float(r[col]) for r in rows])
-            res["mcnemar"][f"{name} vs {best[0]} ({outcome})"] = boundary.mcnemar(
-                rule_pred == observed, base_pred == observed)
+            for other, pred in against.items():
+                res["mcnemar"][f"{name} vs {other} ({outcome})"] = boundary.mcnemar(
+                    rule_pred == observed, pred == observed)
     return res
 
 
@@ -214,10 +263,16 @@ def markdown(res):
         for name, s in bases.items():
             md.append(f"| baseline ({outcome}): {name} | {fmt_interval(s['balanced_accuracy'])} | "
                       f"{fmt_interval(s['mcc'])} |")
+    for outcome, fits in res["cross_validated"].items():
+        for name, s in fits.items():
+            fit = ", ".join(f"{k} = {v:.3g}" for k, v in s["fit"].items())
+            md.append(f"| cross-validated ({outcome}): {name}, one packing left out ({fit} on all) | "
+                      f"{fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
     for outcome, s in res["ceiling"].items():
         md.append(f"| reference, in sample ({outcome}): D < the gap's measured D50 | "
                   f"{fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
-    md += ["", "| McNemar: rule vs best baseline | runs only the rule gets right | only the baseline | p |",
+    md += ["", "| McNemar: rule vs best baseline, and vs the cross-validated logistic | runs only the rule gets "
+           "right | only the other | p |",
            "|---|---|---|---|"]
     md += [f"| {k} | {b} | {c} | {p:.3g} |" for k, (b, c, p) in res["mcnemar"].items()]
     md += ["", "D50 of 'cracked' against the crack threshold (in H; 0 = any broken soil-soil bond), "

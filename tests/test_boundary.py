@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from ljbreak.boundary import (baseline_prediction, baselines, best_threshold, cluster_bootstrap, crossing_d50,
-                              fit_logistic, fmt_interval, mcnemar, scores)
+                              fit_logistic, fit_logistic_features, fit_power_threshold, fmt_interval,
+                              leave_one_group_out, mcnemar, predict_logistic, scores)
 
 pytestmark = pytest.mark.python_only
 
@@ -138,3 +139,38 @@ def test_crossing_d50_and_fmt_interval():
     assert crossing_d50(D, y) == pytest.approx(0.4, rel=0.05)
     assert fmt_interval(dict(estimate=0.41234, low=0.3, high=0.5)) == "0.412 [0.3, 0.5]"
     assert fmt_interval(dict(error="none")) == "no boundary"
+
+
+def test_two_feature_logistic_recovers_its_coefficients():
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(20000, 2))
+    w = np.array([0.5, -2.0, 1.0])
+    y = rng.random(20000) < 1 / (1 + np.exp(-(w[0] + X @ w[1:])))
+    fit = fit_logistic_features(X, y)
+    assert np.allclose(fit, w, atol=0.08), fit
+    assert np.mean(predict_logistic(fit, X) == (w[0] + X @ w[1:] > 0)) > 0.98
+    # separable data stay finite and separate
+    sep = fit_logistic_features(X, X[:, 0] > 0.3)
+    assert np.all(np.isfinite(sep)) and np.mean(predict_logistic(sep, X) == (X[:, 0] > 0.3)) > 0.998
+
+
+def test_power_threshold_finds_the_exponent_of_a_known_boundary():
+    rng = np.random.default_rng(5)
+    gap = rng.choice([12.0, 18.0, 24.0, 36.0], 4000)
+    D = np.exp(rng.uniform(np.log(0.05), np.log(3.0), 4000))
+    k, cut = fit_power_threshold(D, gap, D / gap ** 1.5 < 0.004)
+    assert k == pytest.approx(1.5, abs=0.05) and np.exp(cut) == pytest.approx(0.004, rel=0.05)
+    # a boundary in D alone: k = 0
+    assert fit_power_threshold(D, gap, D < 0.4)[0] == 0
+
+
+def test_leave_one_group_out_never_sees_the_group_it_predicts():
+    groups = np.repeat(np.arange(5), 10)
+    seen = []
+
+    def fit(train):
+        seen.append(set(groups[train]))
+        return set(groups[train])
+    pred = leave_one_group_out(groups, fit, lambda model, test: np.isin(groups[test], list(model)))
+    assert not pred.any()                       # no group was in its own training set
+    assert seen == [set(range(5)) - {g} for g in range(5)]

@@ -80,7 +80,8 @@ def test_oracle_rule_perfect_and_blind_rule_at_chance():
     majority = res["baselines"]["cracked"]["always the majority"]
     assert majority["balanced_accuracy"]["estimate"] == 0.5
     # the oracle gets right every run that the best baseline gets wrong, never the reverse
-    (only_rule, only_base, p), = [v for k, v in res["mcnemar"].items() if k.startswith("static bending vs")]
+    (only_rule, only_base, p), = [v for k, v in res["mcnemar"].items()
+                                  if k.startswith("static bending vs") and "cross-validated" not in k]
     assert only_base == 0 and only_rule > 0 and p < 0.05
 
 
@@ -206,6 +207,30 @@ def test_auto_dependence_lists_each_label_the_automatic_end_changes():
     assert v["low"] <= truth <= v["high"], (v, truth)
     table = regime_table.auto_markdown(dep)
     assert f"| 24 | {n} | " in table and "| 24 | " + missed[0]["seed"] + " | " in table
+
+
+@python_only
+def test_cross_validated_fits_score_high_on_a_boundary_in_d_and_gap_and_chance_without_one():
+    """The synthetic packings crack below D_k, centred 0.4 at gap 12 and 0.9 at gap 24: the
+    fits that know D and gap, each scored on packings it never saw, get nearly all runs
+    right; on labels shuffled across the runs they score about 1/2."""
+    runs, preds = ensemble()
+    res = analyse(runs, preds)
+    for name in ("logistic in ln D, ln gap", "threshold on D/gap^k"):
+        s = res["cross_validated"]["cracked"][name]
+        assert s["balanced_accuracy"]["estimate"] > 0.85, (name, s)
+    # the boundary moves with the gap (0.9/0.4 = 2^k, k = 1.17; on a D grid a range of k
+    # separates as well, and the fit takes the smallest)
+    assert res["cross_validated"]["cracked"]["threshold on D/gap^k"]["fit"]["k"] > 0.5
+    assert "vs cross-validated logistic (cracked)" in " ".join(res["mcnemar"])
+    rng = np.random.default_rng(7)
+    outcomes = [r["crack_outcome"] for r in runs]
+    rng.shuffle(outcomes)
+    shuffled = [{**r, "crack_outcome": o} for r, o in zip(runs, outcomes)]
+    fits = regime_table.cross_validated(shuffled, "cracked")
+    scored = regime_table.cross_validated_scores(shuffled, "cracked", fits)
+    for name, s in scored.items():
+        assert 0.4 < s["balanced_accuracy"]["estimate"] < 0.6, (name, s)
 
 
 @python_only

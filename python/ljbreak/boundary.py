@@ -156,6 +156,66 @@ def baselines(rows, outcome, keys=("D", "gap_over_H")):
     return out
 
 
+def fit_logistic_features(X, y, ridge=1e-6, iterations=100):
+    """Logistic regression of ``y`` on the columns of ``X`` with an intercept (Newton's
+    method, a tiny ridge on the slopes so that separable data stay finite). Returns the
+    coefficients, intercept first."""
+    X = np.column_stack([np.ones(len(X)), np.asarray(X, dtype=float)])
+    y = np.asarray(y, dtype=float)
+    w = np.zeros(X.shape[1])
+    penalty = np.full(X.shape[1], ridge)
+    penalty[0] = 0.0
+    for _ in range(iterations):
+        p = 1 / (1 + np.exp(-np.clip(X @ w, -30, 30)))
+        grad = X.T @ (p - y) + penalty * w
+        hess = (X * (p * (1 - p))[:, None]).T @ X + np.diag(penalty + 1e-12)
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if np.max(np.abs(step)) < 1e-10:
+            break
+    return w
+
+
+def predict_logistic(w, X):
+    """The class (probability above 1/2) of :func:`fit_logistic_features`'s model."""
+    return w[0] + np.asarray(X, dtype=float) @ w[1:] > 0
+
+
+def fit_power_threshold(D, x, y, exponents=np.arange(0.0, 4.0001, 0.02)):
+    """The rule "y iff D / x^k < c" with the highest balanced accuracy over the exponents
+    ``k`` and every cut ``c``. Returns ``(k, ln c)``."""
+    lnD, lnx = np.log(np.asarray(D, dtype=float)), np.log(np.asarray(x, dtype=float))
+    y = np.asarray(y, dtype=bool)
+    pos, neg = y.sum(), (~y).sum()
+    best = (-1.0, 0.0, 0.0)
+    for k in exponents:
+        v = lnD - k * lnx
+        order = np.argsort(v, kind="stable")
+        vs, ys = v[order], y[order]
+        # predicted positive: the first i values (cut between i-1 and i), i = 0..n
+        tp = np.concatenate([[0], np.cumsum(ys)])
+        fp = np.concatenate([[0], np.cumsum(~ys)])
+        ba = 0.5 * ((tp / pos if pos else 1.0) + ((neg - fp) / neg if neg else 1.0))
+        valid = np.concatenate([[True], vs[1:] > vs[:-1], [True]])
+        i = int(np.argmax(np.where(valid, ba, -1.0)))
+        cut = vs[0] - 1 if i == 0 else vs[-1] + 1 if i == len(vs) else 0.5 * (vs[i - 1] + vs[i])
+        if ba[i] > best[0] + 1e-12:
+            best = (float(ba[i]), float(k), float(cut))
+    return best[1], best[2]
+
+
+def leave_one_group_out(groups, fit, predict):
+    """Cross-validated predictions: for each group, ``fit(train_mask)`` on the others and
+    ``predict(model, test_mask)`` on it. Returns the predictions, in the order of
+    ``groups``."""
+    groups = np.asarray(groups)
+    out = np.zeros(groups.size, dtype=bool)
+    for g in np.unique(groups):
+        test = groups == g
+        out[test] = predict(fit(~test), test)
+    return out
+
+
 def mcnemar(correct_a, correct_b):
     """Exact two-sided McNemar test: do rules A and B differ in how many runs they get
     right? Uses only the runs where exactly one of them is right. Returns ``(b, c, p)``:
