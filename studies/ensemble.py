@@ -191,6 +191,7 @@ def side_studies(runs, res):
         res["size exponent"] = size_exponent(rows)
         md += ["", f"D50/a² ∝ (H/a)^p: p = {fmt_interval(res['size exponent'], 2)} (0: a strength criterion; "
                "1/2: an energy one)."]
+        md += size_in_grains(rows, res)
     md += bond_form_study(runs, res)
     long = STUDY_FILES["run-long"][1]
     if long.exists():
@@ -202,6 +203,29 @@ def side_studies(runs, res):
     md += auto_study(runs, res)
     md += collapse_study(res)
     return "\n".join(md) + ("\n" if md else "")
+
+
+#: the crack threshold fixed in grains for the size study: H/4 of the a = 1 layer (12 rows)
+SIZE_GRAINS = 2.6
+
+
+def size_in_grains(rows, res):
+    """The size study's local slopes, and everything again with the crack threshold fixed at
+    SIZE_GRAINS a instead of H/4 (which is 1.3 grains at a = 2), into ``res``; markdown."""
+    res["size local slopes"] = size_exponent(rows, local=True)
+    res["size, grains"] = scaled = scaled_d50(rows, grains=SIZE_GRAINS)
+    res["size exponent, grains"] = size_exponent(rows, grains=SIZE_GRAINS)
+    res["size local slopes, grains"] = size_exponent(rows, local=True, grains=SIZE_GRAINS)
+    hs = [f"{h:.1f}" for h in sorted(v["H_over_a"] for v in scaled.values())]     # the slopes' order
+    pairs = [f"{a} → {b}" for a, b in zip(hs, hs[1:])]
+    md = ["", "The slope between neighbouring sizes (H/a " + ", ".join(pairs) + "): " +
+          ", ".join(fmt_interval(v, 2) for v in res["size local slopes"]) + ".", "",
+          f"With the crack threshold fixed in grains ({SIZE_GRAINS:g} a, H/4 of the a = 1 layer) instead of H/4:", "",
+          "| a | H/a | runs | D50 / a² |", "|---|---|---|---|"]
+    md += [f"| {a:g} | {v['H_over_a']:.1f} | {v['runs']} | {fmt_interval(v)} |" for a, v in scaled.items()]
+    md += ["", f"p = {fmt_interval(res['size exponent, grains'], 2)}; between neighbouring sizes " +
+           ", ".join(fmt_interval(v, 2) for v in res["size local slopes, grains"]) + "."]
+    return md
 
 
 def auto_study(runs, res):

@@ -59,10 +59,13 @@ def predictions(packings):
     return out
 
 
-def flag(row, outcome, threshold=None, formed=False, by=None):
+def flag(row, outcome, threshold=None, formed=False, by=None, grains=None):
     """The run's outcome as a bool: ``cracked`` (any crack of at least ``threshold`` H, or
-    broke through; with ``by``: a crack of the declared length by that time, as if the run
-    had ended there) or ``broke-through``."""
+    with ``grains`` of at least that many a, or broke through; with ``by``: a crack of the
+    declared length by that time, as if the run had ended there) or ``broke-through``."""
+    if grains is not None and outcome == "cracked":
+        return (row["crack_outcome"] == "broke-through"
+                or float(row["longest_crack"]) >= grains * float(row.get("a") or 1))
     if by is not None:
         return row["first_crack_time"] not in ("", None) and float(row["first_crack_time"]) <= by
     if outcome == "broke-through":
@@ -160,10 +163,11 @@ def cross_validated_scores(rows, outcome, fits):
     return out
 
 
-def ceiling_scores(rows, outcome):
+def in_sample_reference_scores(rows, outcome):
     """Scores of "outcome iff D < the gap's measured D50", fitted on the same runs (the gap's
-    majority where its fraction never crosses 1/2): about the best that a rule knowing only D
-    and the gap can do on these runs, for reference; with bootstrap intervals (refitted)."""
+    majority where its fraction never crosses 1/2): what a rule knowing only D and the gap
+    gets in sample, for reference (not a ceiling: a rule knowing each packing's critical D
+    would score 1); with bootstrap intervals (refitted)."""
     def predict(rs):
         out = []
         for gap in sorted({r["gap"] for r in rs}):
@@ -223,14 +227,14 @@ def analyse(runs, preds):
         p = key[(r["seed"], r["gap"])]
         rows.append({**r, **{k: v for k, v in p.items() if k not in ("seed", "gap")}})
     res = dict(runs=len(rows), failed=len(runs) - len(rows), packings=len({r["seed"] for r in rows}),
-               gaps={}, rules={}, baselines={}, cross_validated={}, ceiling={}, mcnemar={})
+               gaps={}, rules={}, baselines={}, cross_validated={}, in_sample_reference={}, mcnemar={})
     for gap in sorted({r["gap"] for r in rows}):
         res["gaps"][gap] = gap_summary([r for r in rows if r["gap"] == gap])
     for outcome, rules in (("cracked", RULES), ("broke-through", TEAROFF)):
         for name, col in rules.items():
             res["rules"][f"{name} → {outcome}"] = rule_scores(rows, col, outcome)
         res["baselines"][outcome] = baseline_scores(rows, outcome)
-        res["ceiling"][outcome] = ceiling_scores(rows, outcome)
+        res["in_sample_reference"][outcome] = in_sample_reference_scores(rows, outcome)
         fits = cross_validated(rows, outcome)
         res["cross_validated"][outcome] = cross_validated_scores(rows, outcome, fits)
         best = max(res["baselines"][outcome].items(), key=lambda kv: kv[1]["balanced_accuracy"]["estimate"])
@@ -268,7 +272,7 @@ def markdown(res):
             fit = ", ".join(f"{k} = {v:.3g}" for k, v in s["fit"].items())
             md.append(f"| cross-validated ({outcome}): {name}, one packing left out ({fit} on all) | "
                       f"{fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
-    for outcome, s in res["ceiling"].items():
+    for outcome, s in res["in_sample_reference"].items():
         md.append(f"| reference, in sample ({outcome}): D < the gap's measured D50 | "
                   f"{fmt_interval(s['balanced_accuracy'])} | {fmt_interval(s['mcc'])} |")
     md += ["", "| McNemar: rule vs best baseline, and vs the cross-validated logistic | runs only the rule gets "
@@ -364,33 +368,53 @@ def paired_ratio(first, second, outcome="cracked", **kw):
     return interval(rows, ratio)
 
 
-def size_exponent(rows, outcome="cracked"):
+def _size_points(rs, outcome, **kw):
+    """ln(H/a) and ln(D50/a^2) at each grain size of ``rs``."""
+    x, y = [], []
+    for a in sorted({float(r["a"]) for r in rs}):
+        sub = [{**r, "D": float(r["D"]) / a ** 2} for r in rs if float(r["a"]) == a]
+        x.append(math.log(float(sub[0]["layer_thickness"]) / a))
+        y.append(math.log(d50(sub, outcome, **kw)))
+    return x, y
+
+
+def size_exponent(rows, outcome="cracked", local=False, **kw):
     """The exponent p of D50/a^2 ∝ (H/a)^p over the grain sizes a of ``rows`` (least squares
     in logs), with a 95 % interval from resampling packings (each a's packings its own:
     stacked at another a, a seed makes another packing). 0: a strength criterion; 1/2: an
-    energy (fracture-mechanics) one, with a crack length ∝ H."""
+    energy (fracture-mechanics) one, with a crack length ∝ H. With ``local``: the slope
+    between each pair of neighbouring sizes instead, a list from the smallest H/a; ``kw``
+    as :func:`flag`'s (``grains``: the crack threshold in a, not in H)."""
     rows = [{**r, "_packing": f"{float(r['a']):g}:{r['seed']}"} for r in rows]
 
-    def slope(rs):
-        x, y = [], []
-        for a in sorted({float(r["a"]) for r in rs}):
-            sub = [{**r, "D": float(r["D"]) / a ** 2} for r in rs if float(r["a"]) == a]
-            x.append(math.log(float(sub[0]["layer_thickness"]) / a))
-            y.append(math.log(d50(sub, outcome)))
+    def slope(rs, i=None):
+        x, y = _size_points(rs, outcome, **kw)
         if len(x) < 2:
             raise ValueError("size_exponent: one grain size")
-        return float(np.polyfit(x, y, 1)[0])
-    est, low, high, used = boundary.cluster_bootstrap(rows, slope, cluster="_packing", n=RESAMPLES, rng=18)
-    return dict(estimate=est, low=low, high=high, resamples=used)
+        if i is None:
+            return float(np.polyfit(x, y, 1)[0])
+        order = np.argsort(x)
+        j, k = order[i], order[i + 1]
+        return float((y[k] - y[j]) / (x[k] - x[j]))
+    if not local:
+        est, low, high, used = boundary.cluster_bootstrap(rows, slope, cluster="_packing", n=RESAMPLES, rng=18)
+        return dict(estimate=est, low=low, high=high, resamples=used)
+    out = []
+    for i in range(len({float(r["a"]) for r in rows}) - 1):
+        est, low, high, used = boundary.cluster_bootstrap(rows, lambda rs, i=i: slope(rs, i), cluster="_packing",
+                                                          n=RESAMPLES, rng=18)
+        out.append(dict(estimate=est, low=low, high=high, resamples=used))
+    return out
 
 
-def scaled_d50(rows, outcome="cracked"):
-    """Per grain size a: D50 / a^2 with its interval (the runs' D in units of a^2)."""
+def scaled_d50(rows, outcome="cracked", **kw):
+    """Per grain size a: D50 / a^2 with its interval (the runs' D in units of a^2); ``kw`` as
+    :func:`flag`'s."""
     out = {}
     for a in sorted({float(r["a"]) for r in rows}):
         rs = [{**r, "D": float(r["D"]) / a ** 2} for r in rows if float(r["a"]) == a]
         try:
-            out[a] = dict(interval(rs, lambda x: d50(x, outcome)), H_over_a=float(rs[0]["layer_thickness"]) / a,
+            out[a] = dict(interval(rs, lambda x: d50(x, outcome, **kw)), H_over_a=float(rs[0]["layer_thickness"]) / a,
                           runs=len(rs))
         except ValueError as err:
             out[a] = dict(error=str(err), H_over_a=float(rs[0]["layer_thickness"]) / a, runs=len(rs))

@@ -252,14 +252,33 @@ def test_size_exponent_recovers_a_known_power():
 
 
 @python_only
-def test_ceiling_between_the_baselines_and_the_oracle():
+def test_local_size_slopes_and_a_threshold_in_grains():
+    """A bent curve, p = 1/2 from a = 2 to 1 and 0 from 1 to 0.5 (H/a rising): the local
+    slopes are those, the overall one between; a crack 3 a long counts at 2.6 grains whatever
+    H, at H/4 only where 3 a >= H/4."""
+    base = [r for r in ensemble(d50=(0.4, 0.9))[0] if r["gap"] == 12]
+    rows = []
+    for a, lift in ((2.0, 1.0), (1.0, 2 ** 0.5), (0.5, 2 ** 0.5)):
+        rows += [{**r, "D": str(float(r["D"]) * a ** 2 * lift), "a": str(a), "seed": f"{a}-{r['seed']}",
+                  "layer_thickness": str(H)} for r in base]
+    slopes = regime_table.size_exponent(rows, local=True)        # H/a = 5, 10, 20
+    assert [v["estimate"] for v in slopes] == pytest.approx([0.5, 0.0], abs=1e-9)
+    assert 0.0 < regime_table.size_exponent(rows)["estimate"] < 0.5
+    row = dict(crack_outcome="intact", longest_crack="3", a="1", layer_thickness="20")
+    assert flag(row, "cracked", grains=2.6) and not flag(row, "cracked", threshold=0.25)
+    assert not flag({**row, "a": "2"}, "cracked", grains=2.6)
+    assert flag({**row, "crack_outcome": "broke-through", "longest_crack": "0"}, "cracked", grains=2.6)
+
+
+@python_only
+def test_in_sample_reference_between_the_baselines_and_the_oracle():
     """D < the gap's own measured D50 beats a threshold on D that ignores the gap, and stays
     below the oracle that knows each packing's D_k (the packings' spread is what it lacks)."""
     runs, preds = ensemble(d50=(0.4, 0.9))
     res = analyse(runs, preds)
-    ceiling = res["ceiling"]["cracked"]["balanced_accuracy"]["estimate"]
+    reference = res["in_sample_reference"]["cracked"]["balanced_accuracy"]["estimate"]
     on_d = [v for k, v in res["baselines"]["cracked"].items() if k.startswith("threshold on D")][0]
-    assert on_d["balanced_accuracy"]["estimate"] < ceiling < 1.0
+    assert on_d["balanced_accuracy"]["estimate"] < reference < 1.0
     assert res["rules"]["static bending → cracked"]["balanced_accuracy"]["estimate"] == 1.0
     assert "reference, in sample (cracked)" in markdown(res)
 
