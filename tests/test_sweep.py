@@ -409,3 +409,20 @@ def test_a_row_keeps_the_values_given_beside_the_derived_ones():
     assert (today["W"], today["H"], today["t_end"]) == ("30", "4", "30")
     assert (today["box_width"], today["layer_thickness"], today["t_last"]) == \
         ("30", "3.4641", "29.99")
+
+
+def test_a_sweep_with_t_end_auto_records_how_each_run_ended(tmp_path):
+    """t_end auto through a sweep (the TINY scene: the weak layer breaks through and falls, the
+    strong one stands): each row says why its run ended, as its record does, and its t_last
+    is when."""
+    out = tmp_path / "sweep"
+    p = ljbreak("sweep", out, *SET, "--set", "t_end=auto", "--set", "t_max=200",
+                "--grid", "preset=weak,strong", "-j", "2", "--no-movie", "--no-report")
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = table_without_timing(out / "results.csv")
+    assert [r["t_end"] for r in rows] == ["auto", "auto"] and all(r["status"] == "ok" for r in rows)
+    for r in rows:
+        ended = read_record(out / "runs" / r["run_id"] / "out").ended
+        assert r["ended_by"] == ended["reason"]
+        assert float(r["t_last"]) == pytest.approx(ended["t"]) and float(r["t_last"]) < 200
+    assert [(r["ended_by"], r["crack_outcome"]) for r in rows] == [("fallen", "broke-through"), ("rest", "intact")]
