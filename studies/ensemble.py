@@ -106,7 +106,7 @@ STUDY_FILES = {
     "run-auto-reference": (sorted(SWEEPS.glob("regime_auto_reference_gap*.toml")),
                            DATA / "regime_auto_reference.csv"),
     "run-collapse": (sorted(SWEEPS.glob("regime_collapse_*.toml")), DATA / "regime_collapse.csv"),
-    "quick": ([SWEEPS / "regime_ensemble_quick.toml"], DATA / "regime_ensemble.csv"),
+    "quick": ([SWEEPS / "regime_ensemble_quick.toml", SWEEPS / "regime_auto_quick.toml"], DATA / "regime_ensemble.csv"),
 }
 
 
@@ -367,6 +367,9 @@ def checks(runs, res):
     """What the results are held to: every run ended, every D50 and score in its range."""
     failed = [f"{r.get('seed')} D {r.get('D')} gap {r.get('gap')}: {r['status']}" for r in runs if r["status"] != "ok"]
     values = {"runs analysed": (res["runs"], 1, 10 ** 6)}
+    for gap, g in res.get("t_end auto", {}).items():
+        settled = sum(v["runs"] for k, v in g["ended_by"].items() if k in ("rest", "fallen"))
+        values[f"t_end auto, gap {gap}: runs ended settled, of {g['runs']}"] = (settled, g["runs"], g["runs"])
     for gap, g in res["gaps"].items():
         for outcome in ("cracked", "broke-through"):
             v = g[f"D50 {outcome}"]
@@ -402,9 +405,14 @@ def main():
         if args.command != "quick":
             return 0
     runs = read_typed_rows(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
+    auto = [r for r in runs if r.get("sweep") == "regime_auto_quick"]
+    runs = [r for r in runs if r not in auto]
     preds = read_typed_rows(DATA / "regime_predictions.csv")
     res = analyse(runs, preds)
     md = markdown(res) + (side_studies(runs, res) if args.command == "analyse" else "")
+    if auto:        # quick: the same runs ended when settled, against t_end 70 (the chain, not the science)
+        res["t_end auto"] = auto_dependence(auto, runs)
+        md += "\nThe same runs with t_end auto, against t_end 70:\n\n" + auto_markdown(res["t_end auto"])
     where, figdir = (DATA, REPO / "docs") if args.docs else (out, out)
     (where / "ensemble.md").write_text(md)
     (out / "ensemble.json").write_text(json.dumps(res, indent=1, default=str))
