@@ -476,8 +476,8 @@ def auto_markdown(dep):
     """:func:`auto_dependence` as tables: the ends, the labels, the D50 and the wall times,
     then each difference."""
     md = ["| gap | runs | ended by: rest (median t, latest) | fallen (median t, latest) | t_max | "
-          "labels ≠ reference (auto) | labels ≠ reference (t_end 70) | reference t_end |",
-          "|---|---|---|---|---|---|---|---|"]
+          "labels ≠ reference (auto) | labels ≠ reference (t_end 70) | reference t_end | auto ended after it |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for gap, g in dep.items():
         e = g["ended_by"]
 
@@ -486,7 +486,7 @@ def auto_markdown(dep):
         fixed = g.get("fixed")
         md.append(f"| {gap} | {g['runs']} | {ended('rest')} | {ended('fallen')} | "
                   f"{e.get('t_max', {}).get('runs', 0)} | {len(g['differences'])} | "
-                  f"{fixed['differences'] if fixed else '—'} | {g['t_reference']:g} |")
+                  f"{fixed['differences'] if fixed else '—'} | {g['t_reference']:g} | {g['later_than_reference']} |")
     md += ["", "| gap | D50 cracked: auto | reference | t_end 70 | D50 broke through: auto | reference | "
            "t_end 70 | wall time auto / reference (t_end 70), s |", "|---|---|---|---|---|---|---|---|"]
     for gap, g in dep.items():
