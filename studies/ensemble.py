@@ -12,6 +12,7 @@
     scripts/with-lammps debian python studies/ensemble.py run-auto         # gaps 12, 18 with t_end auto
     scripts/with-lammps debian python studies/ensemble.py run-auto-reference   # the same to t_end 300
     scripts/with-lammps debian python studies/ensemble.py run-collapse     # gap 18 in other units, and g x 2
+    scripts/with-lammps debian python studies/ensemble.py run-box          # gap 36 at W = 100, 150, 200
     scripts/with-lammps debian python studies/ensemble.py analyse [--docs] # run table -> numbers, figure
     scripts/with-lammps debian python studies/ensemble.py quick            # the suite's smoke test
 
@@ -49,6 +50,8 @@ run-auto-reference: regime_auto_reference_gap*.toml (the same scenes to a fixed 
 run-collapse: regime_collapse_*.toml (run-auto's gap-18 scene with the time, energy or length
   unit changed, every dimensionless group kept, and with g x 2 alone; packings 1001-1010,
   t_end auto) -> docs/data/regime_collapse.csv.
+run-box: regime_box_W*.toml (gap 36 at W = 100, 150 and 200, 10 packings, t_end auto) ->
+  docs/data/regime_box.csv.
 analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
   a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
   balanced accuracy and MCC with intervals against the baselines (always the majority; the
@@ -60,7 +63,7 @@ analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln
   and run-auto-reference's, the labels at the automatic end against the fixed long run's
   (and the ensemble's t_end 70 against it), each difference, and the wall times; with
   run-collapse's, D50 of each variant over run-auto's at gap 18 (packings paired) against the
-  ratio declared in its sweep file. Writes OUT/ensemble.md and
+  ratio declared in its sweep file; with run-box's, D50 at each W over W = 100's. Writes OUT/ensemble.md and
   OUT/regime_ensemble.png (docs/data/ and docs/ with --docs).
 quick: one packing, two D at one gap, run and analysed in DIR (no docs written).
 """
@@ -106,6 +109,7 @@ STUDY_FILES = {
     "run-auto-reference": (sorted(SWEEPS.glob("regime_auto_reference_gap*.toml")),
                            DATA / "regime_auto_reference.csv"),
     "run-collapse": (sorted(SWEEPS.glob("regime_collapse_*.toml")), DATA / "regime_collapse.csv"),
+    "run-box": (sorted(SWEEPS.glob("regime_box_W*.toml")), DATA / "regime_box.csv"),
     "quick": ([SWEEPS / "regime_ensemble_quick.toml", SWEEPS / "regime_auto_quick.toml"], DATA / "regime_ensemble.csv"),
 }
 
@@ -202,6 +206,7 @@ def side_studies(runs, res):
                "Diverged: " + ", ".join(f"gap {g}: {v['diverged']}" for g, v in res["t_end"].items()) + "."]
     md += auto_study(runs, res)
     md += collapse_study(res)
+    md += box_study(res)
     return "\n".join(md) + ("\n" if md else "")
 
 
@@ -282,6 +287,32 @@ def collapse_study(res):
             entry[outcome] = v
         md.append(f"| {what} | {len(variant)} | {declared:g} | " + " | ".join(cells) + " |")
     return md
+
+
+def box_study(res):
+    """D50 of each outcome at gap 36 against the periodic window W (run-box's table; the
+    packings of each W are their own), and its ratio to W = 100's, declared 1; markdown."""
+    table = STUDY_FILES["run-box"][1]
+    if not table.exists():
+        return []
+    rows = finished_runs(table)
+    res["box"] = study = {}
+    md = ["", "The box: gap 36 at three periodic windows W (t_end auto, 10 packings each, not paired across W); "
+          "declared before the runs: D50 the same at every W (ratio 1):", "",
+          "| W | gap/W | runs | D50 cracked | broke through |", "|---|---|---|---|---|"]
+    for W in sorted({float(r["W"]) for r in rows}):
+        rs = [r for r in rows if float(r["W"]) == W]
+        study[W] = {o: _interval_or_error(rs, o) for o in ("cracked", "broke-through")}
+        md.append(f"| {W:g} | {36 / W:.2f} | {len(rs)} | " + " | ".join(fmt_interval(study[W][o])
+                                                                      for o in ("cracked", "broke-through")) + " |")
+    return md
+
+
+def _interval_or_error(rows, outcome):
+    try:
+        return interval(rows, lambda x: d50(x, outcome))
+    except ValueError as err:
+        return dict(error=str(err))
 
 
 def bond_form_study(runs, res):
