@@ -303,7 +303,7 @@ def box_study(res):
     for W in sorted({float(r["W"]) for r in rows}):
         rs = [r for r in rows if float(r["W"]) == W]
         study[W] = {o: _interval_or_error(rs, o) for o in ("cracked", "broke-through")}
-        md.append(f"| {W:g} | {36 / W:.2f} | {len(rs)} | " + " | ".join(fmt_interval(study[W][o])
+        md.append(f"| {W:g} | {float(rs[0]['gap']) / W:.2f} | {len(rs)} | " + " | ".join(fmt_interval(study[W][o])
                                                                       for o in ("cracked", "broke-through")) + " |")
     return md
 
