@@ -61,27 +61,33 @@ def test_outcome_by_cracks_and_any_bond_broken_apart():
 
 @python_only
 def test_committed_run_tables_read_with_todays_names():
-    """The committed regime tables (old column ``outcome``; derived values written over W, H
-    and t_end) read through the one loader: ``any_bond_broken`` from ``outcome`` (intact: no;
-    cracked, broke-through: yes), agreeing with broken_bonds; W, H, t_end under the names of
-    what they held (box_width, layer_thickness: whole rows, t_last), every other column as
-    it was."""
+    """The committed regime tables of before the rename (old column ``outcome``; derived
+    values written over W, H and t_end) read through the one loader: ``any_bond_broken``
+    from ``outcome`` (intact: no; cracked, broke-through: yes), agreeing with broken_bonds;
+    W, H, t_end under the names of what they held (box_width, layer_thickness: whole rows,
+    t_last), every other column as it was. The tables written since (a layer_thickness
+    column) read as they are."""
     from ljbreak.table import read_rows, upgrade_row
     derived = {"W": "box_width", "H": "layer_thickness", "t_end": "t_last"}
     tables = sorted((REPO / "docs" / "data").glob("regime_*.csv"))
     tables = [t for t in tables if "predictions" not in t.name]
-    assert len(tables) >= 5
+    before = []
     for path in tables:
         with open(path, newline="") as f:
             raw = list(csv.DictReader(f))
         rows = read_rows(path)
         assert len(rows) == len(raw) > 0
+        if "layer_thickness" in raw[0]:
+            assert rows == raw, path
+            continue
+        before.append(path)
         for old, new in zip(raw, rows):
             assert "outcome" not in new and not set(derived) & set(new)
             assert {k: v for k, v in new.items() if k != "any_bond_broken"} == \
                 {derived.get(k, k): v for k, v in old.items() if k != "outcome"}
             if old["status"] == "ok":
                 assert new["any_bond_broken"] == ("yes" if int(old["broken_bonds"]) else "no"), path
+    assert len(before) >= 5
     long = read_rows(REPO / "docs" / "data" / "regime_long.csv")[0]
     assert float(long["layer_thickness"]) == pytest.approx(12 * math.sqrt(3) / 2, rel=1e-5)
     # a table with today's names is left as it is: its W, H, t_end are the values given
