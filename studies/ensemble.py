@@ -80,8 +80,9 @@ from ljbreak import boundary
 from ljbreak.boundary import fmt_interval
 from ljbreak.lab.common import REPO, report_check, study_args
 from ljbreak.table import read_rows, read_typed_rows
-from regime_table import (THRESHOLDS, analyse, auto_dependence, auto_markdown, d50, flag, interval, markdown,
-                          paired_ratio, predictions, scaled_d50, size_exponent, t_end_dependence, t_end_markdown)
+from regime_table import (THRESHOLDS, analyse, auto_dependence, auto_markdown, d50, d50_interval, flag, interval,
+                          markdown, paired_ratio, predictions, scaled_d50, size_exponent, t_end_dependence,
+                          t_end_markdown)
 
 DATA = REPO / "docs" / "data"
 SWEEPS = REPO / "inputs" / "sweeps"
@@ -302,17 +303,10 @@ def box_study(res):
           "| W | gap/W | runs | D50 cracked | broke through |", "|---|---|---|---|---|"]
     for W in sorted({float(r["W"]) for r in rows}):
         rs = [r for r in rows if float(r["W"]) == W]
-        study[W] = {o: _interval_or_error(rs, o) for o in ("cracked", "broke-through")}
+        study[W] = {o: d50_interval(rs, o) for o in ("cracked", "broke-through")}
         md.append(f"| {W:g} | {float(rs[0]['gap']) / W:.2f} | {len(rs)} | " + " | ".join(fmt_interval(study[W][o])
                                                                       for o in ("cracked", "broke-through")) + " |")
     return md
-
-
-def _interval_or_error(rows, outcome):
-    try:
-        return interval(rows, lambda x: d50(x, outcome))
-    except ValueError as err:
-        return dict(error=str(err))
 
 
 def bond_form_study(runs, res):

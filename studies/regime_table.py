@@ -322,10 +322,7 @@ def t_end_dependence(short, long):
         for outcome in ("cracked", "broke-through"):
             g[f"{outcome}: labels changed"] = sum(flag(s, outcome) != flag(lg, outcome) for s, lg in pairs)
             for t, rs in ends.items():
-                try:
-                    g[f"D50 {outcome} at t_end {t:g}"] = interval(rs, lambda x, o=outcome: d50(x, o))
-                except ValueError as err:
-                    g[f"D50 {outcome} at t_end {t:g}"] = dict(error=str(err))
+                g[f"D50 {outcome} at t_end {t:g}"] = d50_interval(rs, outcome)
         for t in (t for t in LONG_TIMES if t <= g["t_end"]):
             g[f"D50 by t {t:g}"] = d50_or_none(ends[g["t_end"]], "cracked", by=t)
         out[gap] = g
@@ -421,9 +418,11 @@ def scaled_d50(rows, outcome="cracked", **kw):
     return out
 
 
-def _d50_or_error(rows, outcome):
+def d50_interval(rows, outcome, **kw):
+    """D50 of ``outcome`` with its interval (:func:`interval`), or ``{"error": why}`` where the
+    runs place no boundary (``kw`` as :func:`flag`'s)."""
     try:
-        return interval(rows, lambda x: d50(x, outcome))
+        return interval(rows, lambda x: d50(x, outcome, **kw))
     except ValueError as err:
         return dict(error=str(err))
 
@@ -459,15 +458,15 @@ def auto_dependence(auto, reference, fixed=None):
                  wall_auto=sum(float(a["wall_time"]) for a, _ in pairs),
                  wall_reference=sum(float(lg["wall_time"]) for _, lg in pairs))
         for outcome in ("cracked", "broke-through"):
-            g[f"D50 {outcome}, auto"] = _d50_or_error([a for a, _ in pairs], outcome)
-            g[f"D50 {outcome}, reference"] = _d50_or_error([lg for _, lg in pairs], outcome)
+            g[f"D50 {outcome}, auto"] = d50_interval([a for a, _ in pairs], outcome)
+            g[f"D50 {outcome}, reference"] = d50_interval([lg for _, lg in pairs], outcome)
         short_pairs = [(short[key(lg)], lg) for _, lg in pairs if key(lg) in short]
         if short_pairs:
             g["fixed"] = dict(runs=len(short_pairs), t_end=float(short_pairs[0][0]["t_last"]),
                               differences=sum(s["crack_outcome"] != lg["crack_outcome"] for s, lg in short_pairs),
                               wall=sum(float(s["wall_time"]) for s, _ in short_pairs))
             for outcome in ("cracked", "broke-through"):
-                g[f"D50 {outcome}, fixed"] = _d50_or_error([s for s, _ in short_pairs], outcome)
+                g[f"D50 {outcome}, fixed"] = d50_interval([s for s, _ in short_pairs], outcome)
         out[gap] = g
     return out
 
