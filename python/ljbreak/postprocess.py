@@ -352,8 +352,8 @@ def run_facts(run_dir, logs, parts):
 
 
 def read_run(run_dir):
-    """A finished run folder's parameters, parts and their logs, and its stage-2 thermo
-    rows joined over the parts (checked to reach ``t_end``)."""
+    """A finished run folder's parameters, parts and their logs, its stage-2 thermo rows
+    joined over the parts (checked to reach its end), and that end (:func:`end_of_run`)."""
     out = layout.outdir(run_dir)
     _check_finished(out, run_dir)
     p = RunParams.from_run_dir(run_dir)
@@ -362,9 +362,9 @@ def read_run(run_dir):
     logs = [read_log(part.folder / scenario.LOG, allow_truncated=part is not parts[-1])
             for part in parts]
     th = joined_thermo(logs, parts, p.dt)
-    t_stop, _ = end_of_run(parts, p)
-    _check_thermo_end(logs[-1], th["time"], p, t_stop)
-    return p, parts, logs, th
+    end = end_of_run(parts, p)
+    _check_thermo_end(logs[-1], th["time"], p, end[0])
+    return p, parts, logs, th, end
 
 
 def summarize_run(run_dir, write=True):
@@ -388,7 +388,7 @@ def summarize_run(run_dir, write=True):
         are missing, empty, truncated or lack columns.
     """
     run_dir = Path(run_dir)
-    p, parts, logs, th = read_run(run_dir)
+    p, parts, logs, th, end = read_run(run_dir)
     # the gap is removed in the part that ran through t_remove
     removed = next((r for r in (read_record(part.folder).removed for part in parts)
                     if r is not None), None)
@@ -404,7 +404,7 @@ def summarize_run(run_dir, write=True):
         **numbers,
         **removal_energies(th, after_removal(logs, p), p, numbers.get("work_gravity")),
     }
-    summary["ended_by"] = end_of_run(parts, p)[1]
+    summary["ended_by"] = end[1]
     summary["crack_outcome"] = crack_outcome(summary)
     summary["any_bond_broken"] = "yes" if summary["broken_bonds"] > 0 else "no"
     if write:

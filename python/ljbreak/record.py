@@ -78,6 +78,11 @@ class Record:
         return next((e for e in self.events if e.get("event") == "rest" and e.get("stage") == stage),
                     None)
 
+    def _fields(self, name, *drop):
+        """The last ``name`` event's fields but its name (and ``drop``), or None."""
+        event = self.last(name)
+        return event and {k: v for k, v in event.items() if k not in ("event", *drop)}
+
     @property
     def stage1(self):
         """The stage-1 restart (the cache entry) the run used, or None."""
@@ -94,8 +99,7 @@ class Record:
     def at_removal(self):
         """The state at ``t_remove`` (``t``, ``intact``, ``broken``, ``sag``, ``weight``,
         ``reaction``), or None: the run did not remove the gap (a resumed part after it)."""
-        event = self.last("removal")
-        return event and {k: v for k, v in event.items() if k not in ("event", "removed")}
+        return self._fields("removal", "removed")
 
     @property
     def removed(self):
@@ -106,22 +110,20 @@ class Record:
     @property
     def result(self):
         """At ``t_end``: ``intact``, ``broken``, ``broken_fraction``, ``sag``, ``released``."""
-        event = self.last("result")
-        return event and {k: v for k, v in event.items() if k != "event"}
+        return self._fields("result")
 
     @property
     def ended(self):
         """How stage 2 ended (``reason``, ``t``, ``frozen``), or None: not recorded (a run
         made before the deck recorded it, or one that did not reach its end)."""
-        event = self.last("end")
-        return event and {k: v for k, v in event.items() if k != "event"}
+        return self._fields("end")
 
     @property
     def ended_by(self):
         """Why stage 2 ended: ``rest`` or ``fallen`` (``-var t_end auto``: the outcome
         settled), ``t_max`` (auto's cap), ``t_end`` (a number t_end); None: not recorded."""
-        event = self.last("end")
-        return event and event.get("reason")
+        ended = self.ended
+        return ended and ended.get("reason")
 
     @property
     def resumed(self):
