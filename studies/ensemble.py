@@ -431,7 +431,7 @@ def main():
             return 0
     runs = read_typed_rows(DATA / "regime_ensemble.csv" if args.command == "analyse" else out / "regime_ensemble.csv")
     auto = [r for r in runs if r.get("sweep") == "regime_auto_quick"]
-    runs = [r for r in runs if r not in auto]
+    runs = [r for r in runs if r.get("sweep") != "regime_auto_quick"]
     preds = read_typed_rows(DATA / "regime_predictions.csv")
     res = analyse(runs, preds)
     md = markdown(res) + (side_studies(runs, res) if args.command == "analyse" else "")
