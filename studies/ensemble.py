@@ -13,6 +13,7 @@
     scripts/with-lammps debian python studies/ensemble.py run-auto-reference   # the same to t_end 300
     scripts/with-lammps debian python studies/ensemble.py run-collapse     # gap 18 in other units, and g x 2
     scripts/with-lammps debian python studies/ensemble.py run-box          # gap 36 at W = 100, 150, 200
+    scripts/with-lammps debian python studies/ensemble.py run-rate         # gap 18, a trapdoor over T = 2-200
     scripts/with-lammps debian python studies/ensemble.py analyse [--docs] # run table -> numbers, figure
     scripts/with-lammps debian python studies/ensemble.py quick            # the suite's smoke test
 
@@ -52,6 +53,9 @@ run-collapse: regime_collapse_*.toml (run-auto's gap-18 scene with the time, ene
   t_end auto) -> docs/data/regime_collapse.csv.
 run-box: regime_box_W*.toml (gap 36 at W = 100, 150 and 200, 10 packings, t_end auto) ->
   docs/data/regime_box.csv.
+run-rate: regime_rate_T*.toml (run-auto's gap-18 scene, packings 1001-1010, the obstacle lowered
+  as a trapdoor by 2 a over removal_time T = 2, 20, 60, 200, no drag, t_end auto) ->
+  docs/data/regime_rate.csv; declared in docs/data/regime_rate_predictions.md.
 analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
   a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
   balanced accuracy and MCC with intervals against the baselines (always the majority; the
@@ -111,6 +115,7 @@ STUDY_FILES = {
                            DATA / "regime_auto_reference.csv"),
     "run-collapse": (sorted(SWEEPS.glob("regime_collapse_*.toml")), DATA / "regime_collapse.csv"),
     "run-box": (sorted(SWEEPS.glob("regime_box_W*.toml")), DATA / "regime_box.csv"),
+    "run-rate": (sorted(SWEEPS.glob("regime_rate_T*.toml")), DATA / "regime_rate.csv"),
     "quick": ([SWEEPS / "regime_ensemble_quick.toml", SWEEPS / "regime_auto_quick.toml"], DATA / "regime_ensemble.csv"),
 }
 
