@@ -14,6 +14,8 @@
     scripts/with-lammps debian python studies/ensemble.py run-collapse     # gap 18 in other units, and g x 2
     scripts/with-lammps debian python studies/ensemble.py run-box          # gap 36 at W = 100, 150, 200
     scripts/with-lammps debian python studies/ensemble.py run-rate         # gap 18, a trapdoor over T = 2-200
+    scripts/with-lammps current python studies/ensemble.py predict-heldout [--docs]  # the held-out test's predictions
+    scripts/with-lammps debian python studies/ensemble.py run-heldout      # new gaps, H and g, new packings
     scripts/with-lammps debian python studies/ensemble.py analyse [--docs] # run table -> numbers, figure
     scripts/with-lammps debian python studies/ensemble.py quick            # the suite's smoke test
 
@@ -56,6 +58,11 @@ run-box: regime_box_W*.toml (gap 36 at W = 100, 150 and 200, 10 packings, t_end 
 run-rate: regime_rate_T*.toml (run-auto's gap-18 scene, packings 1001-1010, the obstacle lowered
   as a trapdoor by 2 a over removal_time T = 2, 20, 60, 200, no drag, t_end auto) ->
   docs/data/regime_rate.csv; declared in docs/data/regime_rate_predictions.md.
+predict-heldout: the held-out test's D50 per scene of regime_heldout_*.toml from the physical
+  model (regime_table.beam_d50) and the empirical fits refitted on the ensemble (and on the
+  tables read when settled) -> docs/data/regime_heldout_predictions.csv (with --docs).
+run-heldout: regime_heldout_*.toml (gaps 15 and 30, 8 rows at gap 24, g = 0.035 at gap 24;
+  packings 1021-1030, t_end auto) -> docs/data/regime_heldout.csv.
 analyse: per gap, P(cracked | D) and P(broke through | D) fitted (logistic in ln D), D50 with
   a 95 % interval from a bootstrap over packings, against each prediction's D50; each rule's
   balanced accuracy and MCC with intervals against the baselines (always the majority; the
@@ -74,9 +81,11 @@ quick: one packing, two D at one gap, run and analysed in DIR (no docs written).
 
 import csv
 import json
+import math
 import subprocess
 import sys
 import time
+import tomllib
 
 import numpy as np
 
@@ -84,6 +93,7 @@ from ljbreak import boundary
 from ljbreak.boundary import fmt_interval
 from ljbreak.lab.common import REPO, report_check, study_args
 from ljbreak.table import read_rows, read_typed_rows
+import regime_table
 from regime_table import (THRESHOLDS, analyse, auto_dependence, auto_markdown, d50, d50_interval, flag, interval,
                           markdown, paired_ratio, predictions, scaled_d50, size_exponent, t_end_dependence,
                           t_end_markdown)
@@ -116,6 +126,7 @@ STUDY_FILES = {
     "run-collapse": (sorted(SWEEPS.glob("regime_collapse_*.toml")), DATA / "regime_collapse.csv"),
     "run-box": (sorted(SWEEPS.glob("regime_box_W*.toml")), DATA / "regime_box.csv"),
     "run-rate": (sorted(SWEEPS.glob("regime_rate_T*.toml")), DATA / "regime_rate.csv"),
+    "run-heldout": (sorted(SWEEPS.glob("regime_heldout_*.toml")), DATA / "regime_heldout.csv"),
     "quick": ([SWEEPS / "regime_ensemble_quick.toml", SWEEPS / "regime_auto_quick.toml"], DATA / "regime_ensemble.csv"),
 }
 
@@ -351,6 +362,39 @@ def bond_form_study(runs, res):
     return md
 
 
+def heldout_scenes():
+    """The held-out scenes: sweep stem -> (gap, layer thickness in whole rows, g), from the
+    sweep files (what they set beyond the ensemble's small size)."""
+    out = {}
+    for path in STUDY_FILES["run-heldout"][0]:
+        spec = tomllib.loads(path.read_text())["set"]
+        h = math.sqrt(3) / 2
+        out[path.stem] = (float(spec["gap"]), round(float(spec.get("H", 10)) / h) * h, float(spec.get("g", 0.02)))
+    return out
+
+
+def heldout_predictions():
+    """Per held-out scene, the D50 of cracked that each competitor predicts: the physical
+    model (LEFM size exponent 1/2, and 0), and the two empirical fits refitted on the
+    ensemble's table (t_end 70) and on the tables read when settled (run-auto's gaps 12 and
+    18, run-long's 24 and 36 to t_end 110); docs/data/regime_heldout_predictions.md."""
+    scenes = heldout_scenes()
+    gaps = sorted({gap for gap, _, _ in scenes.values()})
+    fits = {"ensemble": regime_table.empirical_d50(finished_runs(DATA / "regime_ensemble.csv"), "cracked", gaps),
+            "settled": regime_table.empirical_d50(finished_runs(STUDY_FILES["run-auto"][1]) +
+                                                  finished_runs(STUDY_FILES["run-long"][1]), "cracked", gaps)}
+    rows = []
+    for stem, (gap, H, g) in scenes.items():
+        row = dict(scene=stem, gap=gap, layer_thickness=round(H, 4), g=g, gap_over_H=round(gap / H, 3),
+                   D50_model=round(regime_table.beam_d50(gap, H, g), 4),
+                   D50_model_strength=round(regime_table.beam_d50(gap, H, g, size=0), 4))
+        for table, fit in fits.items():
+            row[f"D50_logistic_{table}"] = round(fit["logistic in ln D, ln gap"][gap], 4)
+            row[f"D50_power_{table}"] = round(fit["threshold on D/gap^k"][gap], 4)
+        rows.append(row)
+    return rows
+
+
 def figure(runs, preds, res, path):
     import matplotlib
     matplotlib.use("Agg")
@@ -418,8 +462,14 @@ def table_path(committed, out, docs):
 
 
 def main():
-    args, out = study_args(__doc__, "command", [*STUDY_FILES, "predict", "analyse"], REPO / "build" / "ensemble",
+    args, out = study_args(__doc__, "command", [*STUDY_FILES, "predict", "predict-heldout", "analyse"], REPO / "build" / "ensemble",
                            "predict, pilot, run*, analyse: write the committed tables and figure (docs/, docs/data/)")
+    if args.command == "predict-heldout":
+        preds = heldout_predictions()
+        where = table_path(DATA / "regime_heldout_predictions.csv", out, args.docs)
+        write_csv(where, preds, list(preds[0]))
+        print(f"ensemble: {len(preds)} held-out predictions written to {where}")
+        return 0
     if args.command == "predict":
         preds = predictions(read_typed_rows(DATA / "packings.csv", upgrade=False))
         where = table_path(DATA / "regime_predictions.csv", out, args.docs)

@@ -503,3 +503,63 @@ def auto_markdown(dep):
         md += [f"| {gap} | {d['seed']} | {d['D']:g} | {d['auto']} | {d['reference']} | {d['ended_by']}, "
                f"{d['t_auto']:g} | {d['broken_auto']}, {d['broken_reference']} |" for gap, d in diffs]
     return "\n".join(md) + "\n"
+
+
+def bending_period(D, gap, H, a=1.0, m=1.0):
+    """The deck's period of the clamped span's first bending mode, T1 = 5.44 gap²/(H a)
+    √(m a²/(72 D)) (inputs/checks.in, the clock of t_end auto)."""
+    return 5.44 * gap ** 2 / (H * a) * math.sqrt(m * a ** 2 / (72 * D))
+
+
+def ramp_amplification(x):
+    """The peak response of an undamped oscillator to a load ramped on linearly over ``x``
+    of its periods, over its static response: 1 + |sin(π x)|/(π x), 2 at x = 0 (the sudden
+    load), → 1 as x grows."""
+    if x <= 0:
+        return 2.0
+    return 1.0 + abs(math.sin(math.pi * x)) / (math.pi * x)
+
+
+def ramp_d50(ramp_time, d50_quasistatic, period, iterations=200):
+    """The D50 that a removal ramped over ``ramp_time(D)`` gives when the bonds break at the
+    peak bending stress: the fixed point of D = D50_qs · ramp_amplification(ramp_time(D) /
+    period(D)) (docs/data/regime_rate_predictions.md), by damped iteration from D50_qs."""
+    D = d50_quasistatic
+    for _ in range(iterations):
+        D = 0.5 * D + 0.5 * d50_quasistatic * ramp_amplification(ramp_time(D) / period(D))
+    return D
+
+
+#: the held-out test's physical model (docs/data/regime_heldout_predictions.md): the
+#: quasi-static D50 at gap 18 (the drag study read at t = 200), the layer thickness and g it
+#: was measured at, the bonded support's clamp offset in layer thicknesses (docs/beam.md), the
+#: sudden load's factor and the LEFM size exponent
+BEAM_MODEL = dict(d50_quasistatic=0.182, gap=18.0, H=10.3923, g=0.02, clamp=0.39, sudden=2.0, size=0.5)
+
+
+def beam_d50(gap, H, g, size=None, model=BEAM_MODEL):
+    """The held-out test's physical model: D50 of cracked after the sudden removal for a
+    clamped beam of effective span gap + 2 c H under its own weight, whose nominal bending
+    strength at the clamps scales as (H/a)^-size (0: a strength criterion; 1/2: LEFM),
+    measured once, quasi-statically, at one span:
+
+        D50 = sudden · D50_qs · (g/g0) · ((gap + 2cH)/(gap0 + 2cH0))² · (H0/H)^(1 - size)
+
+    (docs/data/regime_heldout_predictions.md derives it)."""
+    m = model
+    p = m["size"] if size is None else size
+    span = (gap + 2 * m["clamp"] * H) / (m["gap"] + 2 * m["clamp"] * m["H"])
+    return m["sudden"] * m["d50_quasistatic"] * (g / m["g"]) * span ** 2 * (m["H"] / H) ** (1 - p)
+
+
+def empirical_d50(rows, outcome, gaps):
+    """The two empirical fits of :func:`cross_validated`, fitted on all of ``rows`` (no
+    packing left out), as a D50 at each of ``gaps``: name -> {gap: D50}. Both know D and
+    the gap only."""
+    D = np.array([float(r["D"]) for r in rows])
+    gap = np.array([float(r["gap"]) for r in rows])
+    y = np.array([flag(r, outcome) for r in rows])
+    w = boundary.fit_logistic_features(np.column_stack([np.log(D), np.log(gap)]), y)
+    k, cut = boundary.fit_power_threshold(D, gap, y)
+    return {"logistic in ln D, ln gap": {G: float(np.exp(-(w[0] + w[2] * math.log(G)) / w[1])) for G in gaps},
+            "threshold on D/gap^k": {G: float(np.exp(cut) * G ** k) for G in gaps}}
