@@ -42,10 +42,10 @@ for flavor in "${flavors[@]}"; do
     rm -f "$xml"
     tests=(tests)
     [[ $flavor != gpu ]] || tests=(tests/test_gpu*.py)
-    echo "[test] $flavor: python -m pytest ${tests[*]} -ra $*"
+    echo "[test] $flavor: python -m pytest ${tests[*]} -ra --durations=25 $*"
     start=$SECONDS
     rc=0
-    scripts/with-lammps "$flavor" python -m pytest "${tests[@]}" -ra --junitxml="$xml" "$@" || rc=$?
+    scripts/with-lammps "$flavor" python -m pytest "${tests[@]}" -ra --durations=25 --junitxml="$xml" "$@" || rc=$?
     echo "[test] $flavor: $((SECONDS - start)) s"
     # Counts from the JUnit report; a missing report (pytest crashed) counts as nothing.
     read -r passed nfailed skipped < <(.venv/"$flavor"/bin/python - "$xml" <<'PY'

@@ -224,6 +224,8 @@ def side_studies(runs, res):
     md += auto_study(runs, res)
     md += collapse_study(res)
     md += box_study(res)
+    md += rate_study(res)
+    md += heldout_study(res)
     return "\n".join(md) + ("\n" if md else "")
 
 
@@ -323,6 +325,171 @@ def box_study(res):
         md.append(f"| {W:g} | {float(rs[0]['gap']) / W:.2f} | {len(rs)} | " + " | ".join(fmt_interval(study[W][o])
                                                                       for o in ("cracked", "broke-through")) + " |")
     return md
+
+
+#: run-rate's model (docs/data/regime_rate_predictions.md): the quasi-static D50 at gap 18,
+#: the intact spans' static sag times D, the trapdoor's travel, and the scene's gap and H
+RATE_MODEL = dict(d50_quasistatic=0.182, sag_D=0.176, travel=2.0, gap=18.0, H=10.3923)
+#: the D50 of cracked declared for each removal_time before the runs (the same file)
+RATE_DECLARED = {2.0: 0.364, 20.0: 0.358, 60.0: 0.302, 200.0: 0.186}
+
+
+def rate_competitors(T):
+    """D50 of cracked after a trapdoor removal over ``T`` by the declared model (the ramp
+    over the time the trapdoor takes to pass the span's static sag) and its two competitors
+    (the ramp over T; no rate effect at all, the sudden factor 2)."""
+    m = RATE_MODEL
+
+    def period(D):
+        return regime_table.bending_period(D, m["gap"], m["H"])
+    return {"model: ramp over T sag/d": regime_table.ramp_d50(lambda D: T * m["sag_D"] / D / m["travel"],
+                                                              m["d50_quasistatic"], period),
+            "ramp over T": regime_table.ramp_d50(lambda D: T, m["d50_quasistatic"], period),
+            "no rate effect": 2 * m["d50_quasistatic"]}
+
+
+def rate_study(res):
+    """D50 against the trapdoor's removal time (run-rate's table; T = 0: run-auto's gap-18 runs
+    on the same packings), against the declared ramp model and its competitors, into
+    ``res``; markdown lines."""
+    table, auto = STUDY_FILES["run-rate"][1], STUDY_FILES["run-auto"][1]
+    if not table.exists() or not auto.exists():
+        return []
+    rows = finished_runs(table)
+    seeds = {r["seed"] for r in rows}
+    series = {0.0: [r for r in finished_runs(auto) if r["gap"] == 18 and r["seed"] in seeds]}
+    for r in rows:
+        series.setdefault(float(r["sweep"].rsplit("_T", 1)[1]), []).append(r)
+    res["rate"] = {"removal times": {}, "log error": {}}
+    study, m = res["rate"]["removal times"], RATE_MODEL
+    md = ["", "Rate without damping: gap 18, packings 1001-1010, the obstacle lowered as an unbonded trapdoor by "
+          f"{m['travel']:g} a over the removal time T (T = 0: run-auto's sudden removal on the same packings), "
+          "t_end auto; D50 of cracked against the ramp model declared before the runs "
+          "(docs/data/regime_rate_predictions.md) and its competitors. T1: the span's bending period at the "
+          "measured D50; t_r = T sag/d, the time the trapdoor takes to pass the static sag:", "",
+          "| T | runs | D50 cracked | D50 broke through | T/T1 | t_r/T1 | declared | within? | ramp over T | "
+          "no rate effect |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for T in sorted(series):
+        rs = series[T]
+        v = d50_interval(rs, "cracked")
+        entry = dict(runs=len(rs), cracked=v, broke=d50_interval(rs, "broke-through"))
+        if T and "error" not in v:
+            D = v["estimate"]
+            period = regime_table.bending_period(D, m["gap"], m["H"])
+            entry.update(T_over_T1=T / period, ramp_over_T1=T * m["sag_D"] / D / m["travel"] / period,
+                         declared=RATE_DECLARED.get(T), **rate_competitors(T))
+            entry["within"] = bool(v["low"] <= entry["declared"] <= v["high"])
+        study[T] = entry
+        if T == 0:
+            md.append(f"| 0 (sudden) | {len(rs)} | {fmt_interval(v)} | {fmt_interval(entry['broke'])} | 0 | 0 | "
+                      f"{2 * m['d50_quasistatic']:.3g} | {'yes' if v['low'] <= 2 * m['d50_quasistatic'] <= v['high'] else 'no'} | — | — |")
+            continue
+        md.append(f"| {T:g} | {len(rs)} | {fmt_interval(v)} | {fmt_interval(entry['broke'])} | "
+                  f"{entry.get('T_over_T1', float('nan')):.2f} | {entry.get('ramp_over_T1', float('nan')):.2f} | "
+                  f"{RATE_DECLARED.get(T, float('nan')):.3g} | {'yes' if entry.get('within') else 'no'} | "
+                  f"{entry.get('ramp over T', float('nan')):.3g} | {entry.get('no rate effect', float('nan')):.3g} |")
+    timed = [T for T in sorted(study) if T and "declared" in study[T]]
+    errors = res["rate"]["log error"]
+    for name in ("model: ramp over T sag/d", "ramp over T", "no rate effect"):
+        errors[name] = sum(abs(math.log(study[T][name] / study[T]["cracked"]["estimate"])) for T in timed)
+    md += ["", "Summed |ln(predicted/measured)| over the timed removals: " + "; ".join(
+        f"{name} {e:.3f}" for name, e in errors.items()) +
+           f". Inside the measured interval: {sum(study[T]['within'] for T in timed)} of {len(timed)} (declared: 3)."]
+    return md
+
+
+#: the held-out test's competitors: prediction-table column -> name (the first is the model)
+HELDOUT_COMPETITORS = {"D50_model": "physical model (LEFM size exponent 1/2)",
+                       "D50_logistic_ensemble": "logistic in ln D, ln gap (ensemble)",
+                       "D50_power_ensemble": "threshold on D/gap^k (ensemble)",
+                       "D50_logistic_settled": "logistic in ln D, ln gap (settled tables)",
+                       "D50_power_settled": "threshold on D/gap^k (settled tables)",
+                       "D50_model_strength": "strength variant of the model (size exponent 0), not in the criterion"}
+
+
+def heldout_study(res):
+    """The held-out test (docs/data/regime_heldout_predictions.md): per scene the measured D50
+    against each competitor's, and each competitor's rule "cracked iff D < its D50" scored on
+    every held-out run, with McNemar against the model, into ``res``; markdown lines."""
+    table, pred_table = STUDY_FILES["run-heldout"][1], DATA / "regime_heldout_predictions.csv"
+    if not table.exists():
+        return []
+    rows = finished_runs(table)
+    preds = {p["scene"]: p for p in read_typed_rows(pred_table, upgrade=False)}
+    res["held-out"] = study = {"scenes": {}, "scores": {}}
+    md = ["", "The held-out test: four new scenes on packings 1021-1030 (t_end auto), D50 of cracked measured "
+          "against each competitor's, declared before the runs:", "",
+          "| scene | runs | measured D50 | " + " | ".join(HELDOUT_COMPETITORS.values()) + " |",
+          "|---|---|---|" + "---|" * len(HELDOUT_COMPETITORS)]
+    for scene in preds:
+        rs = [r for r in rows if r["sweep"] == scene]
+        v = d50_interval(rs, "cracked")
+        cells = []
+        for col in HELDOUT_COMPETITORS:
+            D = float(preds[scene][col])
+            inside = "error" not in v and v["low"] <= D <= v["high"]
+            cells.append(f"{D:.3g}" + (" (in)" if inside else ""))
+        study["scenes"][scene] = dict(runs=len(rs), measured=v, inside={
+            c: "error" not in v and v["low"] <= float(preds[scene][c]) <= v["high"] for c in HELDOUT_COMPETITORS})
+        md.append(f"| {scene.removeprefix('regime_heldout_')} | {len(rs)} | {fmt_interval(v)} | " + " | ".join(cells) + " |")
+    observed = [flag(r, "cracked") for r in rows]
+    right = {}
+    for col, name in HELDOUT_COMPETITORS.items():
+        predicted = [float(r["D"]) < float(preds[r["sweep"]][col]) for r in rows]
+        right[col] = [p == o for p, o in zip(predicted, observed)]
+        scored = [dict(seed=r["seed"], p=p, y=o) for r, p, o in zip(rows, predicted, observed)]
+        study["scores"][col] = {w: interval(scored, lambda t, w=w: boundary.scores([x["p"] for x in t],
+                                                                                    [x["y"] for x in t])[w])
+                                for w in ("balanced_accuracy", "mcc")}
+    md += ["", "Each competitor's rule scored on all held-out runs (95 % intervals over packings; McNemar: runs "
+           "only the model gets right against runs only the competitor does):", "",
+           "| competitor | balanced accuracy | MCC | McNemar against the model |", "|---|---|---|---|"]
+    model = next(iter(HELDOUT_COMPETITORS))
+    for col, name in HELDOUT_COMPETITORS.items():
+        s_ = study["scores"][col]
+        mc = "—" if col == model else "{} against {}, p = {:.2g}".format(*boundary.mcnemar(right[model], right[col]))
+        md.append(f"| {name} | {fmt_interval(s_['balanced_accuracy'])} | {fmt_interval(s_['mcc'])} | {mc} |")
+    fits = [c for c in HELDOUT_COMPETITORS if c not in (model, "D50_model_strength")]
+    ba = {c: study["scores"][c]["balanced_accuracy"]["estimate"] for c in HELDOUT_COMPETITORS}
+    study["clears the bar"] = all(ba[model] >= ba[c] for c in fits)
+    study["places the boundary"] = sum(s["inside"][model] for s in study["scenes"].values())
+    md += ["", f"Declared criterion 1, the physics clears the bar (balanced accuracy at least each fit's): "
+           f"{'yes' if study['clears the bar'] else 'no'}. Criterion 2, the model's D50 inside the measured "
+           f"interval in at least 3 of 4 scenes: {study['places the boundary']} of {len(study['scenes'])}."]
+    return md
+
+
+def rate_figure(res, path):
+    """D50 of cracked against the trapdoor's removal time, with the declared model and its
+    competitors, and the sudden and quasi-static (drag) limits as bands."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    study = res["rate"]["removal times"]
+    timed = [T for T in sorted(study) if T > 0 and "declared" in study[T]]
+    fig, ax = plt.subplots(figsize=(5.2, 3.6))
+    sudden = study.get(0.0, {}).get("cracked", {})
+    if "estimate" in sudden:
+        ax.axhspan(sudden["low"], sudden["high"], color="tab:red", alpha=0.15, label="sudden removal (T = 0)")
+    ax.axhspan(0.163, 0.201, color="tab:blue", alpha=0.15, label="quasi-static, drag (t = 200)")
+    Ts = np.geomspace(1, 400, 120)
+    curves = [rate_competitors(T) for T in Ts]
+    for name, style in (("model: ramp over T sag/d", "k-"), ("ramp over T", "k--"), ("no rate effect", "k:")):
+        ax.plot(Ts, [c[name] for c in curves], style, lw=1, label=name if name != "model: ramp over T sag/d"
+                else "declared model: ramp over T sag/d")
+    ax.errorbar(timed, [study[T]["cracked"]["estimate"] for T in timed],
+                yerr=[[study[T]["cracked"]["estimate"] - study[T]["cracked"]["low"] for T in timed],
+                      [study[T]["cracked"]["high"] - study[T]["cracked"]["estimate"] for T in timed]],
+                fmt="o", color="tab:orange", capsize=3, label="measured D50 (cracked), 95 %")
+    ax.set_xscale("log")
+    ax.set_xlabel("removal time T (trapdoor travel 2a)")
+    ax.set_ylabel("D50 of cracked")
+    ax.set_title("gap 18: removal rate without damping", fontsize=9)
+    ax.legend(fontsize=6.5, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def bond_form_study(runs, res):
@@ -497,6 +664,8 @@ def main():
     (where / "ensemble.md").write_text(md)
     (out / "ensemble.json").write_text(json.dumps(res, indent=1, default=str))
     figure(runs, preds, res, figdir / "regime_ensemble.png")
+    if "rate" in res:
+        rate_figure(res, figdir / "regime_rate.png")
     print(md)
     values, failed = checks(runs, res)
     return report_check(out, "ensemble", values, failed)
