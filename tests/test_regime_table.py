@@ -296,3 +296,90 @@ def test_typed_rows_read_numbers_as_numbers(tmp_path):
     assert row["status"] == "ok" and row["plugin_version"] == "0.1.0 (git 1)"
     plain, = read_typed_rows(path, upgrade=False)
     assert plain == row
+
+
+@python_only
+def test_ramp_amplification_limits_and_the_ramp_d50_fixed_point():
+    daf = regime_table.ramp_amplification
+    assert daf(0) == 2.0 and daf(1e-9) == pytest.approx(2.0)
+    # a ramp of whole periods leaves the oscillator at rest: no overshoot
+    assert daf(1.0) == pytest.approx(1.0, abs=1e-12) and daf(3.0) == pytest.approx(1.0, abs=1e-12)
+    assert 1.0 < daf(0.5) < 2.0 and daf(100.5) == pytest.approx(1.0, abs=0.01)
+
+    def period(D):
+        return regime_table.bending_period(D, 18, 10.39)
+    for T in (1.0, 20.0, 60.0, 200.0):
+        D = regime_table.ramp_d50(lambda d, T=T: T * 0.176 / d / 2, 0.182, period)
+        assert D == pytest.approx(0.182 * daf(T * 0.176 / D / 2 / period(D)), rel=1e-6)
+    # the deck's T1 (inputs/checks.in) at D = 1, gap 18, 12 rows
+    assert period(1.0) == pytest.approx(5.44 * 18 ** 2 / 10.39 / np.sqrt(72))
+
+
+@python_only
+def test_beam_model_scales_with_g_span_and_thickness():
+    m = regime_table.BEAM_MODEL
+    at_reference = regime_table.beam_d50(m["gap"], m["H"], m["g"])
+    assert at_reference == pytest.approx(m["sudden"] * m["d50_quasistatic"])
+    assert regime_table.beam_d50(m["gap"], m["H"], 2 * m["g"]) == pytest.approx(2 * at_reference)
+    span = (30 + 2 * m["clamp"] * m["H"]) / (m["gap"] + 2 * m["clamp"] * m["H"])
+    assert regime_table.beam_d50(30, m["H"], m["g"]) == pytest.approx(at_reference * span ** 2)
+    # the thickness: through the span's clamp offset and as H^-(1 - size)
+    H = 2 * m["H"]
+    span = (m["gap"] + 2 * m["clamp"] * H) / (m["gap"] + 2 * m["clamp"] * m["H"])
+    for p in (0.0, 0.5):
+        assert regime_table.beam_d50(m["gap"], H, m["g"], size=p) == pytest.approx(
+            at_reference * span ** 2 * 0.5 ** (1 - p))
+
+
+@python_only
+def test_empirical_d50_recovers_a_known_power_law_boundary():
+    """Packings crack below D_k(gap) = 0.02 gap^1.5 exp(0.1 z_k): both fits place D50 near
+    0.02 gap^1.5 at a gap they were not fitted on."""
+    rng = np.random.default_rng(7)
+    runs = []
+    for k in range(20):
+        z = rng.standard_normal()
+        for gap in (12, 18, 24, 36):
+            dk = 0.02 * gap ** 1.5 * np.exp(0.1 * z)
+            runs += [dict(seed=str(k), gap=gap, D=str(D), layer_thickness=str(H), status="ok",
+                          crack_outcome="cracked" if D < dk else "intact")
+                     for D in np.geomspace(0.2, 8, 16)]
+    fits = regime_table.empirical_d50(runs, "cracked", [15, 30])
+    for name, at in fits.items():
+        for gap, D in at.items():
+            assert D == pytest.approx(0.02 * gap ** 1.5, rel=0.12), (name, gap)
+
+
+def _heldout_runs(truth_column, rng):
+    """Synthetic held-out runs on the committed scenes and D grids whose packings crack below
+    the D50 of ``truth_column`` of the committed predictions, times exp(0.2 z_k)."""
+    ensemble_study = study_module("ensemble")
+    preds = {p["scene"]: p for p in ensemble_study.read_typed_rows(
+        ensemble_study.DATA / "regime_heldout_predictions.csv", upgrade=False)}
+    z = rng.standard_normal(10)
+    runs = []
+    for scene, p in preds.items():
+        for k in range(10):
+            dk = float(p[truth_column]) * np.exp(0.2 * z[k])
+            runs += [dict(sweep=scene, seed=str(k), D=str(D), gap=p["gap"], status="ok",
+                          crack_outcome="cracked" if D < dk else "intact")
+                     for D in np.geomspace(0.1, 2.0, 30)]
+    return runs
+
+
+@python_only
+@pytest.mark.parametrize("truth, clears", [("D50_model", True), ("D50_logistic_ensemble", False)])
+def test_heldout_scoring_finds_the_competitor_that_knows_the_truth(tmp_path, monkeypatch, truth, clears):
+    ensemble_study = study_module("ensemble")
+    table = tmp_path / "regime_heldout.csv"
+    ensemble_study.write_csv(table, _heldout_runs(truth, np.random.default_rng(5)), ensemble_study.RUN_COLUMNS)
+    monkeypatch.setitem(ensemble_study.STUDY_FILES, "run-heldout", ([], table))
+    monkeypatch.setattr(ensemble_study.regime_table, "RESAMPLES", 40)   # estimates exact, intervals rough
+    res = {}
+    ensemble_study.heldout_study(res)
+    study = res["held-out"]
+    assert study["clears the bar"] is clears
+    best = max(study["scores"], key=lambda c: study["scores"][c]["balanced_accuracy"]["estimate"])
+    assert study["scores"][truth]["balanced_accuracy"]["estimate"] == study["scores"][best]["balanced_accuracy"]["estimate"]
+    assert study["places the boundary"] == (4 if clears else sum(
+        s["inside"]["D50_model"] for s in study["scenes"].values()))
