@@ -37,16 +37,37 @@ else
     summary+=("lint FAILED")
     failed=1
 fi
-for flavor in "${flavors[@]}"; do
-    xml=$results/$flavor.xml
-    rm -f "$xml"
-    tests=(tests)
+# The suites of the flavours side by side (LJBREAK_TEST_SERIAL=1: one after the other): most
+# tests run LAMMPS on one rank, so one suite alone leaves a core of a 2-core machine idle.
+# Each has its own log, JUnit report and pytest temporary folder, and writes no pytest cache,
+# so they share no state (every test works in its own tmp_path); the logs are printed whole
+# once all have ended.
+run_suite() {
+    local flavor=$1 tests=(tests) start=$SECONDS rc=0
+    shift
     [[ $flavor != gpu ]] || tests=(tests/test_gpu*.py)
     echo "[test] $flavor: python -m pytest ${tests[*]} -ra --durations=25 $*"
-    start=$SECONDS
-    rc=0
-    scripts/with-lammps "$flavor" python -m pytest "${tests[@]}" -ra --durations=25 --junitxml="$xml" "$@" || rc=$?
+    scripts/with-lammps "$flavor" python -m pytest "${tests[@]}" -ra --durations=25 -p no:cacheprovider \
+        --basetemp="${TMPDIR:-/tmp}/ljbreak-pytest-$flavor" --junitxml="$results/$flavor.xml" "$@" || rc=$?
     echo "[test] $flavor: $((SECONDS - start)) s"
+    echo "$rc" > "$results/$flavor.rc"
+}
+pids=()
+for flavor in "${flavors[@]}"; do
+    rm -f "$results/$flavor.xml" "$results/$flavor.rc"
+    if [[ ${LJBREAK_TEST_SERIAL:-0} == 1 ]]; then
+        run_suite "$flavor" "$@" 2>&1 | tee "$results/$flavor.log"
+    else
+        echo "[test] $flavor: started, its log: $results/$flavor.log"
+        run_suite "$flavor" "$@" > "$results/$flavor.log" 2>&1 &
+        pids+=($!)
+    fi
+done
+for pid in "${pids[@]}"; do wait "$pid" || true; done
+for flavor in "${flavors[@]}"; do
+    xml=$results/$flavor.xml
+    [[ ${LJBREAK_TEST_SERIAL:-0} == 1 ]] || { echo "===== [test] $flavor: its log"; cat "$results/$flavor.log"; }
+    rc=$(cat "$results/$flavor.rc" 2>/dev/null || echo 1)
     # Counts from the JUnit report; a missing report (pytest crashed) counts as nothing.
     read -r passed nfailed skipped < <(.venv/"$flavor"/bin/python - "$xml" <<'PY'
 import sys
