@@ -31,6 +31,7 @@ QUICK = {
     "decomposition.py": (BENCH, ["--quick"], "debian"),
     "ensemble.py": (STUDIES, ["quick", "-j", "2"], "debian"),
     "fire_step.py": (STUDIES, ["--quick"], "debian"),
+    "lab.py": (STUDIES, ["--quick"], "current"),
     "regime.py": (STUDIES, ["map-quick", "-j", "2"], "debian"),
     "scaling.py": (BENCH, ["--quick"], "current"),
     "shear.py": (STUDIES, ["--quick"], "debian"),

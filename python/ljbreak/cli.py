@@ -12,6 +12,9 @@ Commands:
                                             soil_layer.in -var outdir OUT), or of a folder
                                             of such outdirs
     ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
+    ljbreak calibrate FILE --density RHO --a A --sigma-t S [--E E] [--ucs U] --H H --gap G
+                                            a soil and scene in SI -> the deck's -var set and
+                                            its units, as a sweep file (docs/calibration.md)
     ljbreak check FILE...                   check LAMMPS dumps and logs
     ljbreak variables [--deck DECK]         the deck's overridable variables
     ljbreak status OUT                      each run: queued, running, ok, failed
@@ -268,6 +271,33 @@ def cmd_analyse(args):
     return 0
 
 
+def cmd_calibrate(args):
+    import shlex
+
+    from . import calibrate as cal
+    from .fileio import write_atomic
+    from .loader import CHECKOUT
+
+    q = cal.quantity
+    targets = {k: q(v, "stress", f"--{k.replace('_', '-')}") for k, v in
+               (("E", args.E), ("sigma_t", args.sigma_t), ("ucs", args.ucs)) if v is not None}
+    lab = cal.Lab.read(args.lab or (CHECKOUT or Path.cwd()) / "docs" / "data" / "lab_summary.csv")
+    result = cal.calibrate(
+        q(args.density, "density", "--density"), q(args.a, "length", "--a"), targets,
+        q(args.gravity, "acceleration", "--gravity"), q(args.H, "length", "--H"),
+        q(args.gap, "length", "--gap"), W=q(args.W, "length", "--W") if args.W else None,
+        duration=q(args.duration, "time", "--duration") if args.duration else None,
+        match=args.match, poisson=args.poisson, lab=lab, D=args.lj_D, a_lj=args.lj_a, m=args.lj_m)
+    given = {k: v for k, v in vars(args).items() if v is not None and k not in ("func", "command", "file")}
+    command = shlex.join(["ljbreak", "calibrate", args.file,
+                          *[w for k, v in given.items() for w in (f"--{k.replace('_', '-')}", str(v))]])
+    write_atomic(args.file, cal.sweep_text(result, command))
+    print("\n".join(cal.report_lines(result)))
+    print(f"[ljbreak] constants: {lab.source} (D = a = 1, {lab.packings} packings); "
+          f"sweep file: {args.file} (ljbreak sweep OUT --file {args.file})")
+    return 0
+
+
 def _check_file(path, require):
     """One line on one file for ``check``; LJBreakInputError if it is damaged."""
     from .dumpio import read_bond_dump, scan_dump
@@ -433,6 +463,25 @@ def parser():
     s = sub.add_parser("analyse", help="post-process one run folder")
     s.add_argument("run_dir")
     s.set_defaults(func=cmd_analyse)
+    s = sub.add_parser("calibrate", help="a soil and scene in SI -> the deck's values and units")
+    s.add_argument("file", help="the sweep file to write (.toml)")
+    s.add_argument("--density", required=True, help="the soil's density, e.g. '1800 kg/m3'")
+    s.add_argument("--a", "--grain", dest="a", required=True, help="the particle size (bond length), e.g. '0.4 m'")
+    s.add_argument("--E", help="Young's modulus, e.g. '30 MPa'")
+    s.add_argument("--sigma-t", dest="sigma_t", help="tensile strength, e.g. '30 kPa'")
+    s.add_argument("--ucs", help="unconfined compressive strength, e.g. '150 kPa'")
+    s.add_argument("--poisson", type=float, help="the soil's Poisson's ratio (compared, not matched)")
+    s.add_argument("--match", choices=["E", "sigma_t", "ucs"], help="the stress target that fixes D")
+    s.add_argument("--gravity", default="9.81 m/s2", help="default '9.81 m/s2'")
+    s.add_argument("--H", required=True, help="the layer's thickness, e.g. '5 m'")
+    s.add_argument("--gap", required=True, help="the cavity's width, e.g. '8 m'")
+    s.add_argument("--W", help="the periodic window (default 10/3 gap, at least gap + 4 H)")
+    s.add_argument("--duration", help="time after the removal (default a free fall of 2.5 H)")
+    s.add_argument("--lab", help="the lab table (default docs/data/lab_summary.csv)")
+    for name in ("D", "a", "m"):
+        s.add_argument(f"--lj-{name}", dest=f"lj_{name}", type=float, default=1.0,
+                       help=f"the deck's {name} (the LJ unit system is free; default 1)")
+    s.set_defaults(func=cmd_calibrate)
     s = sub.add_parser("check", help="check LAMMPS dump and log files")
     s.add_argument("files", nargs="+")
     s.add_argument("--require", action="append", default=[], metavar="COLUMN",

@@ -369,7 +369,7 @@ def string_variable(deck, name):
     return ""
 
 
-def check_names(names, deck, reserved=()):
+def check_names(names, deck, reserved=(), declared=()):
     """Raise if a name is not an index variable of the deck.
 
     Parameters
@@ -379,6 +379,9 @@ def check_names(names, deck, reserved=()):
     deck : str or os.PathLike
     reserved : iterable of str
         Names the sweep sets itself (e.g. ``outdir``); setting them is an error.
+    declared : iterable of str
+        Names of the user's own that the runs declare with ``extra_vars`` (the deck lets
+        them pass: a calibration's units, ljbreak.units).
 
     Raises
     ------
@@ -388,7 +391,7 @@ def check_names(names, deck, reserved=()):
     import difflib
 
     known = deck_variables(deck)
-    bad = [n for n in names if n not in known]
+    bad = [n for n in names if n not in known and n not in set(declared)]
     if bad:
         hints = []
         for n in bad:

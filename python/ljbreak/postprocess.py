@@ -37,6 +37,7 @@ from .parts import joined_dumps, run_parts
 from .record import read_record
 from .runparams import RunParams
 from .series import RunResults
+from .units import run_units, si_values
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
@@ -407,6 +408,10 @@ def summarize_run(run_dir, write=True):
     summary["ended_by"] = end[1]
     summary["crack_outcome"] = crack_outcome(summary)
     summary["any_bond_broken"] = "yes" if summary["broken_bonds"] > 0 else "no"
+    units = run_units(summary["params"])      # a calibrated run (ljbreak calibrate) only
+    if units:
+        summary["units"] = units
+        summary["si"] = si_values(summary, units)
     if write:
         results.save(run_dir / layout.SERIES)
         _write_json(run_dir / layout.SUMMARY, summary)

@@ -24,6 +24,7 @@ from .record import read_record
 from .sweep import Sweep
 from .table import GLOSSARY, METRICS, read_table, write_table
 from .text import plural
+from .units import SI_COLUMNS, UNIT_VARS, describe, run_units
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",
@@ -214,8 +215,13 @@ def sections(folder, figs, title, runs=None):
     folder = Path(folder)
     runs = collect(folder) if runs is None else runs
     rows = runs.rows
-    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS, *METRICS)] if rows else []
-    cols = ["name", *params, *COLUMNS[1:]]
+    # a calibration's own variables are not parameters of the physics: its units are a line
+    # below, and the SI values of the shown results stand beside them
+    hidden = ("run_id", "reason", *COLUMNS, *METRICS, *SI_COLUMNS, *UNIT_VARS, "extra_vars")
+    params = [c for c in rows[0] if c not in hidden] if rows else []
+    si = [c for c in SI_COLUMNS if rows and c in rows[0] and SI_COLUMNS[c][0] in COLUMNS]
+    cols = ["name", *params, *COLUMNS[1:], *si]
+    calibrations = sorted({describe(u) for u in map(run_units, rows) if u})
     versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
                        if r.get("status") == "ok"})
     rel = lambda p: str(Path(p).relative_to(folder))  # noqa: E731
@@ -226,6 +232,8 @@ def sections(folder, figs, title, runs=None):
                   "time, t = 0 at the start of stage 2). Sag: drop of the midspan, positive down. "
                   f"Fragments: clusters of at least {MIN_FRAGMENT} soil particles joined by "
                   f"intact bonds."),
+            *[("p", f"Calibrated (ljbreak calibrate): one LJ unit is {c}; the columns ending in "
+                    "_m and _s are in metres and seconds.") for c in calibrations],
             ("h", 2, "Results"),
             ("table", cols, [[str(r.get(c, "")) for c in cols] for r in rows]),
             ("p", "The columns:"),

@@ -146,7 +146,8 @@ class Sweep:
     def __init__(self, folder, runs, deck=scenario.DECK, nprocs=1, stage1_vars=None, gpus=0):
         deck = Path(deck).resolve()
         runs = list(runs)
-        check_names(sorted({k for r in runs for k in r.vars}), deck, reserved=scenario.RESERVED)
+        check_names(sorted({k for r in runs for k in r.vars}), deck, reserved=scenario.RESERVED,
+                    declared={w for r in runs for w in r.vars.get("extra_vars", "").split()})
         self._describe(folder, runs, deck, nprocs, gpus,
                        stage1_vars or scenario.stage1_variables(deck), deck_hash(deck))
         self._check_folder()

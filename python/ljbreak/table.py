@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .errors import LJBreakInputError
 from .fileio import write_atomic
+from .units import SI_COLUMNS, run_units
 
 #: Columns of results.csv after the parameters.
 METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragments",
@@ -82,6 +83,10 @@ GLOSSARY = {
     "lammps_version": "LAMMPS version of the run", "plugin_version": "lj/break plugin version",
     "reason": "why a run failed (empty when ok)",
 }
+
+# a calibrated sweep's SI columns (ljbreak.units): the LJ column's value in m, s or J/m
+GLOSSARY.update({column: f"{name} in SI ({unit}), from the run's calibration (ljbreak calibrate)"
+                 for column, (name, unit) in SI_COLUMNS.items()})
 
 #: Old column name -> (today's name, the old value -> today's).
 RENAMED = {"outcome": ("any_bond_broken", lambda v: "" if v == "" else
@@ -170,11 +175,12 @@ def rows(runs, summaries):
     params = []
     for r in runs:
         params += [k for k in r.vars if k not in params]
-    return [row(r.run_id, r.name, {k: r.vars.get(k, "") for k in params}, s)
+    si = any(run_units(r.vars) for r in runs)   # the SI columns, when a run carries units
+    return [row(r.run_id, r.name, {k: r.vars.get(k, "") for k in params}, s, si)
             for r, s in zip(runs, summaries)]
 
 
-def row(run_id, name, params, summary):
+def row(run_id, name, params, summary, si=False):
     """One row of the table: the run, its parameter columns, its metrics.
 
     Parameters
@@ -184,10 +190,15 @@ def row(run_id, name, params, summary):
         The parameter columns, in their order.
     summary : dict or None
         The run's summary (None: not finished).
+    si : bool
+        Add the SI columns (:data:`ljbreak.units.SI_COLUMNS`, empty where the summary has
+        no ``si``).
     """
     summary = summary or {"status": "pending"}
     out = {"run_id": run_id, "name": name, "status": summary.get("status"), **params}
     out.update({k: _cell(summary_value(summary, k)) for k in METRICS})
+    if si:
+        out.update({k: _cell((summary.get("si") or {}).get(k)) for k in SI_COLUMNS})
     out["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
     return out
 

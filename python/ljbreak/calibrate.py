@@ -1,0 +1,291 @@
+"""``ljbreak calibrate``: from a real soil and scene, in SI, to the deck's ``-var`` set and the
+table of units (docs/calibration.md).
+
+The model has two material parameters, D and a, and every stress it makes is a constant of
+the packing times D/a² (2D: force per length, studies/lab.py checks the scaling). So a given
+grain size a fixes the length unit, one stress target fixes D, the density fixes the mass
+unit, and these three fix the time unit and the gravity in LJ units. What the model cannot
+do is match two stresses whose ratio is not its own (E/sigma_t, UCS/sigma_t are constants of
+the potential and the packing) or Poisson's ratio (a constant of the packing): those are
+reported as mismatches with their factor, and two stress targets whose ratio the model
+cannot reach are refused unless one of them is named with ``--match``.
+
+The dimensionless constants are those of the virtual laboratory (``docs/data/lab_summary.csv``,
+studies/lab.py), at its reference case D = a = 1. 2D is plane strain: the model's E is the
+plane-strain modulus E/(1 - nu²) of the soil (nu the soil's, if given, else the one the
+model's 2D ratio implies, nu_2D/(1 + nu_2D)).
+"""
+
+import csv
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import LJBreakInputError
+from .units import EXTRA_VARS, UNIT_VARS
+
+#: Accepted units by quantity: unit -> factor to SI.
+UNITS = {
+    "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3},
+    "stress": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9},
+    "density": {"kg/m3": 1.0, "kg/m^3": 1.0, "g/cm3": 1e3, "g/cm^3": 1e3, "t/m3": 1e3},
+    "acceleration": {"m/s2": 1.0, "m/s^2": 1.0},
+    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0},
+}
+#: The stress targets: name -> (the lab's quantity, what it is).
+TARGETS = {"E": ("E", "Young's modulus"), "sigma_t": ("sigma_t", "tensile strength"),
+           "ucs": ("ucs", "unconfined compressive strength")}
+#: The order in which a target is matched when the model reaches both (strength first: the
+#: deck's question is whether the layer breaks).
+MATCH_ORDER = ("sigma_t", "ucs", "E")
+#: The stacking load of the lab's specimens, m g a / D (stage 1b) and times stack_factor 10 (1a).
+LAB_LOAD, LAB_STACK_LOAD = 0.02, 0.2
+#: The deck's default time step and removal time, in units of a sqrt(m/D).
+DT, T_REMOVE = 0.005, 20.0
+#: The fewest rows of a layer (below, the packing is a few chains, not a layer).
+MIN_ROWS = 4
+#: The deck's max_particles default.
+MAX_PARTICLES = 1_000_000
+SQ3 = math.sqrt(3.0)
+
+
+def quantity(text, kind, name):
+    """``"30 kPa"`` -> 30000.0: a value with its unit, in SI; errors name the value.
+
+    Raises
+    ------
+    LJBreakInputError
+        No unit, an unknown unit, not a number, or not finite and > 0.
+    """
+    m = re.fullmatch(r"\s*([-+0-9.eE]+)\s*([A-Za-z/^0-9]*)\s*", str(text))
+    units = UNITS[kind]
+    if not m:
+        raise LJBreakInputError(f"{name} = {text!r}: not a number with a unit (e.g. 1 {next(iter(units))})")
+    number, unit = m.groups()
+    if not unit:
+        raise LJBreakInputError(f"{name} = {text!r}: units missing; give one of {', '.join(units)} "
+                                f"(e.g. {number} {next(iter(units))})")
+    if unit not in units:
+        raise LJBreakInputError(f"{name} = {text!r}: unknown unit {unit!r} for a {kind}; "
+                                f"give one of {', '.join(units)}")
+    try:
+        value = float(number) * units[unit]
+    except ValueError:
+        raise LJBreakInputError(f"{name} = {text!r}: {number!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise LJBreakInputError(f"{name} = {text!r}: must be > 0")
+    return value
+
+
+@dataclass
+class Lab:
+    """The virtual laboratory's constants at one case: quantity -> (mean, low, high)."""
+
+    values: dict
+    source: str
+    packings: int = 0
+
+    @classmethod
+    def read(cls, path, D=1.0, a=1.0):
+        """The case (D, a) of a ``lab_summary.csv`` (studies/lab.py)."""
+        path = Path(path)
+        if not path.is_file():
+            raise LJBreakInputError(f"{path}: no virtual-laboratory table (studies/lab.py --docs "
+                                    f"writes docs/data/lab_summary.csv); give --lab FILE")
+        with open(path, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if float(r["D"]) == D and float(r["a"]) == a]
+        if not rows:
+            raise LJBreakInputError(f"{path}: no rows for the case D = {D:g}, a = {a:g}")
+        values = {r["quantity"]: (float(r["mean"]), float(r["low"]), float(r["high"])) for r in rows}
+        missing = [k for k in ("E", "sigma_t", "ucs", "nu") if k not in values]
+        if missing:
+            raise LJBreakInputError(f"{path}: the case D = {D:g}, a = {a:g} lacks {', '.join(missing)}")
+        return cls(values, str(path), int(rows[0]["packings"]))
+
+
+@dataclass
+class Calibration:
+    """What ``ljbreak calibrate`` found: the deck's values, the units, the mismatches."""
+
+    deck: dict
+    units: dict
+    matched: str
+    mismatches: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    rows: int = 0
+    particles: int = 0
+
+
+def plane_strain(E, nu):
+    """The 2D model's modulus for a soil of Young's modulus E and Poisson's ratio nu."""
+    return E / (1 - nu * nu)
+
+
+def choose_match(targets, lab, match):
+    """The target that fixes D: ``match``, or the first of MATCH_ORDER given when the model
+    reaches every ratio of the given targets within the lab's interval; else a named error."""
+    given = [k for k in MATCH_ORDER if k in targets]
+    if not given:
+        raise LJBreakInputError("no stress target: give one or two of --E, --sigma-t, --ucs")
+    if match is not None:
+        if match not in targets:
+            raise LJBreakInputError(f"--match {match}: that target was not given "
+                                    f"(given: {', '.join(given)})")
+        return match
+    first = given[0]
+    for other in given[1:]:
+        asked = targets[other] / targets[first]
+        mean, lo, hi = ratio_interval(lab, other, first)
+        if not lo <= asked <= hi:
+            raise LJBreakInputError(
+                f"{other}/{first} = {asked:.4g} asked: unreachable, the model's is {mean:.4g} "
+                f"[{lo:.4g}, {hi:.4g}] whatever D and a (both stresses scale as D/a²); choose the one "
+                f"to match with --match {first} or --match {other} (the other is then off by "
+                f"x{mean / asked:.3g} or x{asked / mean:.3g})")
+    return first
+
+
+def ratio_interval(lab, num, den):
+    """The model's num/den (lab quantities) with an interval from the two means' intervals
+    (the widest ratio of their ends: conservative, the lab's tables hold no joint interval)."""
+    n, d = lab.values[TARGETS[num][0]], lab.values[TARGETS[den][0]]
+    return n[0] / d[0], n[1] / d[2], n[2] / d[1]
+
+
+def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match=None,
+              poisson=None, lab=None, D=1.0, a_lj=1.0, m=1.0, max_particles=MAX_PARTICLES):
+    """The deck's values and units for a soil and scene (every input in SI).
+
+    Parameters
+    ----------
+    density : float
+        kg/m³.
+    a : float
+        The particle size (the bond length), m: the model's grain.
+    targets : dict
+        Some of ``E``, ``sigma_t``, ``ucs`` in Pa.
+    gravity : float
+        m/s².
+    H, gap : float
+        The layer's thickness and the cavity's width, m.
+    W : float, optional
+        The periodic window, m (default: 10/3 gap, the deck's ratio, at least gap + 4 H).
+    duration : float, optional
+        Seconds to run after the removal (default: a free fall of 2.5 H, the deck's default).
+    match : str, optional
+        The target that fixes D (:func:`choose_match`).
+    poisson : float, optional
+        The soil's Poisson's ratio (compared with the model's; sets the plane-strain E).
+    lab : Lab
+    D, a_lj, m : float
+        The LJ values of D, a and m (the LJ unit system is free: 1, 1, 1 by default).
+    max_particles : int
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    LJBreakInputError
+        A value out of range, a scene the deck cannot hold, targets it cannot reach.
+    """
+    for name, value in (("density", density), ("a", a), ("gravity", gravity), ("H", H), ("gap", gap),
+                        ("D", D), ("a_lj", a_lj), ("m", m), *targets.items()):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise LJBreakInputError(f"{name} = {value!r}: must be a number > 0")
+    if poisson is not None and not -1 < poisson < 0.5:
+        raise LJBreakInputError(f"poisson = {poisson!r}: a soil's Poisson's ratio lies in (-1, 0.5)")
+    nu2d = lab.values["nu"][0]
+    nu_soil = poisson if poisson is not None else nu2d / (1 + nu2d)
+    goal = dict(targets)
+    if "E" in goal:
+        goal["E"] = plane_strain(goal["E"], nu_soil)
+    matched = choose_match(goal, lab, match)
+    L = a / a_lj
+    stress = goal[matched] / (lab.values[TARGETS[matched][0]][0] * D / a_lj ** 2)
+    energy = stress * L * L                                  # J per metre of depth
+    mass = density * L * L / (m * 2 / (SQ3 * a_lj ** 2))     # the deck's density, 2m/(sqrt3 a^2)
+    time = L * math.sqrt(mass / energy)
+    units = dict(length=L, time=time, mass=mass, energy=energy, stress=stress)
+    cal = Calibration({}, units, matched)
+    g = gravity * time ** 2 / L
+    H_lj, gap_lj = H / L, gap / L
+    W_lj = W / L if W is not None else max(10 / 3 * gap_lj, gap_lj + 4 * H_lj)
+    cal.rows = round(H_lj / (a_lj * SQ3 / 2))
+    cal.particles = round(W_lj / a_lj) * (cal.rows + 2)      # soil and the obstacle's 2 rows
+    if cal.rows < MIN_ROWS:
+        raise LJBreakInputError(f"H = {H:g} m is {cal.rows} rows of a = {a:g} m: a layer needs at least "
+                                f"{MIN_ROWS}; give a smaller a (at most {H / (MIN_ROWS * SQ3 / 2):.3g} m)")
+    if cal.particles > max_particles:
+        raise LJBreakInputError(f"the scene (W = {W_lj * L:g} m, H = {H:g} m) at a = {a:g} m is {cal.particles:,} "
+                                f"particles, more than max_particles {max_particles:,}: give a larger a "
+                                f"(about {a * math.sqrt(cal.particles / max_particles):.3g} m) or a smaller scene")
+    if gap_lj >= W_lj - 2 * a_lj:
+        raise LJBreakInputError(f"gap = {gap:g} m: must be narrower than the window W = {W_lj * L:g} m "
+                                f"less 2 a, so that supports remain")
+    fall = duration / time if duration is not None else math.sqrt(5 * H_lj / g)
+    load = m * g * a_lj / D
+    stack_factor = max(1.0, LAB_STACK_LOAD / load)
+    cal.deck = dict(D=D, D_stack=D, a=a_lj, m=m, g=g, stack_factor=stack_factor, W=W_lj, H=H_lj,
+                    gap=gap_lj, dt=DT * a_lj * math.sqrt(m / D), t_remove=T_REMOVE * a_lj * math.sqrt(m / D),
+                    t_end=T_REMOVE * a_lj * math.sqrt(m / D) + fall, ke_rest=1e-12 * D,
+                    extra_vars=EXTRA_VARS, **{f"unit_{k}": v for k, v in units.items()})
+    for other in targets:
+        if other != matched:
+            model = lab.values[TARGETS[other][0]][0] * D / a_lj ** 2 * stress
+            cal.mismatches.append((other, goal[other], model,
+                                   f"{TARGETS[other][1]}: asked {fmt_si(goal[other], 'Pa')}"
+                                   + (" (plane strain)" if other == "E" else "")
+                                   + f", the model gives {fmt_si(model, 'Pa')} at the matched "
+                                   f"{matched}: x{model / goal[other]:.3g}"))
+    nu_lo, nu_hi = lab.values["nu"][1:]
+    if poisson is not None:
+        asked2d = poisson / (1 - poisson)
+        cal.mismatches.append(("nu", asked2d, nu2d, f"Poisson's ratio: asked {poisson:g} (2D plane strain "
+                               f"{asked2d:.3g}), the model's is fixed by the packing at {nu2d:.3g} "
+                               f"[{nu_lo:.3g}, {nu_hi:.3g}] (plane strain {nu2d / (1 + nu2d):.3g})"))
+    if load * cal.rows > 2 * LAB_LOAD * 12 or load > LAB_STACK_LOAD:
+        cal.notes.append(f"the layer's weight per bond, m g a/D = {load:.3g} over {cal.rows} rows, exceeds the "
+                         f"lab specimens' {LAB_LOAD:g} over 12: the packing under it is not the lab's, "
+                         "so E and sigma_t may differ from the lab's constants (run studies/lab.py at it)")
+    return cal
+
+
+def fmt_si(value, unit):
+    """``30000, 'Pa'`` -> ``30 kPa``."""
+    for factor, prefix in ((1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m")):
+        if abs(value) >= factor:
+            return f"{value / factor:.4g} {prefix}{unit}"
+    return f"{value:.4g} {unit}"
+
+
+def sweep_text(cal, command):
+    """The sweep file (TOML, :mod:`ljbreak.plan`'s format) of a calibration, units as comments too."""
+    lines = [f"# {command}", "# ljbreak calibrate: the deck's values for a soil and scene given in SI",
+             "# (docs/calibration.md). One LJ unit is:"]
+    lines += [f"#   {k:7s} {v:.6g} {UNIT_VARS['unit_' + k]}" for k, v in cal.units.items()]
+    lines += [f"# matched: {cal.matched}; {cal.rows} rows, about {cal.particles:,} particles"]
+    lines += [f"# cannot match: {text}" for *_, text in cal.mismatches]
+    lines += [f"# note: {n}" for n in cal.notes]
+    lines += ["#   ljbreak sweep OUT --file THIS_FILE", "[set]"]
+    for k, v in cal.deck.items():
+        lines.append(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v:.10g}")
+    return "\n".join(lines) + "\n"
+
+
+def report_lines(cal):
+    """What ``ljbreak calibrate`` prints: the -var set, the units, what it cannot match."""
+    out = ["deck variables (-var NAME VALUE):"]
+    out += [f"  {k} = {v}" if isinstance(v, str) else f"  {k} = {v:.6g}" for k, v in cal.deck.items()
+            if not k.startswith("unit_") and k != "extra_vars"]
+    out += ["units (one LJ unit in SI; 2D: mass and energy per metre of depth):"]
+    out += [f"  {k:7s} {v:.6g} {UNIT_VARS['unit_' + k]}" for k, v in cal.units.items()]
+    dt_s, t_s = cal.deck["dt"] * cal.units["time"], cal.deck["t_end"] * cal.units["time"]
+    out += [f"  dt = {dt_s:.4g} s, t_end = {t_s:.4g} s, D = {cal.deck['D'] * cal.units['energy']:.4g} J/m, "
+            f"m = {cal.deck['m'] * cal.units['mass']:.4g} kg/m per particle",
+            f"matched: {cal.matched}; {cal.rows} rows, about {cal.particles:,} particles"]
+    out += [f"cannot match: {text}" for *_, text in cal.mismatches]
+    out += [f"note: {n}" for n in cal.notes]
+    return out

@@ -1,0 +1,192 @@
+"""Virtual laboratory tests on the deck's own 2D packings, at any D and a (studies/lab.py,
+the round trip of ``ljbreak calibrate``; docs/calibration.md).
+
+A specimen is the deck's stage-1 packing of the small size made geometrically similar at
+(D, a): W = 100 a, H = 10 a (12 rows), m = 1, D_stack = D, and gravity g = 0.02 D/(m a), so
+that the stacking load per bond m g a/D and every time in units of tau = a sqrt(m/D) are
+those of the deck's small size at D = a = 1 (``ke_rest`` and ``stack_tmax`` scale with them).
+The tests then run at rates and damping given in those units, so a material that obeys the
+scaling E, sigma ∝ D/a² gives the same E a²/D at every (D, a): what studies/lab.py checks.
+
+* :func:`tension_test`: uniaxial tension along x (the periodic axis), free surfaces top and
+  bottom: E (chord over 0-1 % strain, as studies/tension.py), the initial slope E0, the
+  strength sigma_t, Poisson's ratio nu.
+* :func:`compression_test`: compression along y between two platens (the bottom and the
+  top 1.2 a of the specimen, held in y, free in x), the periodic x held at a lateral stress
+  (0: unconfined, the UCS; > 0: the biaxial test) by a Berendsen barostat on x.
+"""
+
+import math
+import statistics
+
+from .common import run_deck
+from .packing import bonded_packing, thermo_rows
+from ljbreak.logio import log_text
+
+#: The lab specimen in units of a (the deck's small size) and its stacking load m g a / D.
+SPECIMEN = dict(W=100.0, H=10.0, load=0.02)
+#: Rates and damping in units of tau = a sqrt(m/D): the tension rate of docs/data/packings.md
+#: (3e-3, near the supports' 1-2e-3 in the deck), the pair damping of studies/tension.py.
+RATE, GAMMA, DT = 3e-3, 0.5, 0.005
+#: The chord over which E and nu are fitted (studies/tension.py's), and the initial slope's.
+STRAIN_FIT, STRAIN_E0 = 0.01, 0.002
+
+
+def tau(D, a, m=1.0):
+    """The time unit a sqrt(m/D) of a specimen at (D, a, m)."""
+    return a * math.sqrt(m / D)
+
+
+def stacking_vars(seed, D=1.0, a=1.0, m=1.0):
+    """The deck's ``-var`` set of a specimen's stage 1 at (D, a, m), geometrically similar to
+    the small size at D = a = m = 1 (whose values it reproduces exactly there)."""
+    return dict(stage=1, size="small", seed=seed, a=a, m=m, D_stack=D, W=SPECIMEN["W"] * a,
+                H=SPECIMEN["H"] * a, g=SPECIMEN["load"] * D / (m * a), ke_rest=1e-12 * D,
+                stack_tmax=2000 * tau(D, a, m))
+
+
+def specimen(work, seed, D=1.0, a=1.0, m=1.0, stage1=None):
+    """The stage-1 restart of a specimen (computed once into work/cache), its deck variables.
+
+    ``stage1`` overrides variables of :func:`stacking_vars` (the calibrated g and
+    stack_factor of ``ljbreak calibrate``'s round trip); every value is in the cache key.
+    """
+    variables = dict(stacking_vars(seed, D, a, m), **(stage1 or {}))
+    tag = "_".join(f"{k}{variables[k]:.6g}" for k in ("a", "m", "D_stack", "g")) + f"_seed{seed}"
+    if "stack_factor" in variables:
+        tag += f"_sf{variables['stack_factor']:.6g}"
+    cache = work / "cache" / tag
+    found = sorted(cache.glob("stage1-*.restart"))
+    if not found:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        log = work / f"stage1-{tag}.log"
+        run = run_deck(dict(variables, outdir=work / f"s1-{tag}", cache=cache), log, timeout=3600)
+        found = sorted(cache.glob("stage1-*.restart"))
+        if run.rc != 0 or not found:
+            raise RuntimeError(f"lab: stage 1 of the deck failed (rc {run.rc}), see {log}:\n{run.out[-500:]}")
+    return found[-1]
+
+
+def _bonded(restart, log, D, a, m):
+    """The bonded specimen with the thickness measure: ``thick`` = sqrt(12 var(y)) of the soil
+    (H for a uniform slab; it follows the lateral strain without the top row's noise).
+    The specimen is first relaxed (FIRE: the force jumps where a bond breaks or the
+    obstacle's pull is gone stall a line search) without its obstacle and gravity: its spring-back
+    from the weight it carried (0.7 % strain at the bottom) would otherwise ride on the
+    lateral strain and the first percent of the curve. The minimization also evaluates
+    ``thick``, which a variable between runs reads only from a compute thermo ran."""
+    lmp = bonded_packing(restart, log, D, a, GAMMA * math.sqrt(m * D) / a)
+    lmp.commands_string(f"""
+variable yy atom y*y
+compute ym soil reduce ave y
+compute y2 soil reduce ave v_yy
+variable thick equal sqrt(12*(c_y2-c_ym^2))
+timestep {DT * tau(D, a, m)!r}
+thermo_style custom step v_thick
+thermo_modify norm no lost ignore
+min_style fire
+minimize 0 {1e-4 * D / a!r} 20000 100000
+""")
+    return lmp
+
+
+def _slope(x, y):
+    return statistics.linear_regression(x, y).slope if len(x) > 2 else None
+
+
+def tension_test(restart, log, D=1.0, a=1.0, m=1.0, rate=RATE, strain_max=0.06):
+    """Uniaxial tension along x at ``rate`` (in 1/tau); returns E, E0, sigma_t, nu (D/a²).
+
+    sigma = -pxx L_y / H, H the stacked height (studies/tension.py's); nu = -d eps_y / d eps_x
+    with eps_y from ``thick`` over the same chord as E.
+    """
+    t = tau(D, a, m)
+    every = max(1, int(round(2e-4 / rate / DT)))
+    lmp = _bonded(restart, log, D, a, m)
+    lmp.commands_string(f"""
+fix nve all nve
+fix e2d all enforce2d
+variable strain equal lx/$(lx)-1
+variable sigma equal -pxx*ly/v_height
+variable lateral equal v_thick/$(v_thick)-1
+thermo_style custom step v_strain v_sigma c_net[2] v_lateral pxx
+thermo_modify norm no lost ignore
+thermo {every}
+fix pull all deform 1 x erate {rate / t!r} remap x
+run {int(round(strain_max / rate / DT))}
+""")
+    height = lmp.extract_variable("height", None, 0)
+    lmp.close()
+    curve = thermo_rows(log_text(log), "v_sigma")
+    peak = max(curve, key=lambda c: c[2])
+    rise = [c for c in curve if c[1] <= min(STRAIN_FIT, peak[1])]
+    start = [c for c in curve if c[1] <= STRAIN_E0]
+    scale = a * a / D                     # the results in units of D/a^2
+    return dict(E=_slope([c[1] for c in rise], [c[2] * scale for c in rise]),
+                E0=_slope([c[1] for c in start], [c[2] * scale for c in start]),
+                sigma_t=peak[2] * scale, strain_peak=peak[1], broken_at_peak=peak[3],
+                nu=-_slope([c[1] for c in rise], [c[4] for c in rise]), height=height / a)
+
+
+def compression_test(restart, log, D=1.0, a=1.0, m=1.0, confining=0.0, rate=RATE, strain_max=0.3):
+    """Compression along y between platens at ``rate`` (1/tau), lateral stress ``confining``
+    (D/a², compressive > 0) held on x by a barostat; returns the peak axial stress (D/a²).
+
+    The platens (soil within 1.2 a of the specimen's bottom and top) are held in y (fix move,
+    the top one moving at rate L0 / tau) and free in x, so they do not restrain the lateral
+    expansion. The axial stress is the mean of the y-force on the two platens over the width
+    (their ringing cancels, as in studies/shear.py), the strain the change of their distance
+    (mean y of each) over L0, its initial value. The barostat's target pxx = confining L0 / L_y (LAMMPS divides
+    by the whole box); it is held on L0, so the lateral stress falls short by the axial
+    strain (a few %). The run stops past the peak (axial stress below 0.7 of it) or at
+    ``strain_max``.
+    """
+    t = tau(D, a, m)
+    lmp = _bonded(restart, log, D, a, m)
+    lmp.commands_string(f"""
+variable ylo equal $(bound(soil,ymin))
+variable yhi equal $(bound(soil,ymax))
+region rbot block INF INF INF $(v_ylo+1.2*{a!r}) INF INF units box
+region rtop block INF INF $(v_yhi-1.2*{a!r}) INF INF INF units box
+group bot region rbot
+group top region rtop
+group platens union bot top
+group inner subtract soil platens
+compute ybot bot reduce ave y
+compute ytop top reduce ave y
+thermo_style custom step c_ybot c_ytop
+thermo_modify norm no lost ignore
+run 0 post no
+variable L0 equal $(c_ytop-c_ybot)
+variable v equal {rate / t!r}*v_L0
+compute fbot bot reduce sum fy
+compute ftop top reduce sum fy
+variable sigma equal (c_ftop-c_fbot)/2/lx*{a * a / D!r}
+variable strain equal 1-(c_ytop-c_ybot)/v_L0
+variable lateral equal -pxx*ly/v_L0*{a * a / D!r}
+velocity all set 0 0 0
+fix nve inner nve
+fix mb bot move linear NULL 0 NULL
+fix mt top move linear NULL $(-v_v) NULL
+fix e2d all enforce2d
+""")
+    L0, Ly = lmp.extract_variable("L0", None, 0), lmp.extract_box()[1][1] - lmp.extract_box()[0][1]
+    # the lateral stiffness the barostat sees: E_layer (about 34 D/a^2) through the whole box
+    lmp.commands_string(f"""
+fix baro all press/berendsen x {confining * D / a**2 * L0 / Ly!r} {confining * D / a**2 * L0 / Ly!r} {0.1 * t!r} modulus {30 * D / a**2 * L0 / Ly!r} dilate all
+thermo_style custom step v_strain v_sigma c_net[2] v_lateral pxx
+thermo_modify norm no lost ignore
+thermo {max(1, int(round(1e-3 / rate / DT)))}
+""")
+    chunk, peak, done, curve = int(round(0.01 / rate / DT)), 0.0, 0, []
+    while done < strain_max / rate / DT:
+        lmp.command(f"run {chunk}")
+        done += chunk
+        curve = thermo_rows(log_text(log), "v_sigma")
+        peak = max(peak, max(c[2] for c in curve))
+        if curve[-1][2] < 0.7 * peak:
+            break
+    lmp.close()
+    top = max(curve, key=lambda c: c[2])
+    return dict(sigma_1=top[2], strain_peak=top[1], broken_at_peak=top[3], lateral_at_peak=top[4],
+                confining=confining, completed=curve[-1][2] < 0.7 * peak)

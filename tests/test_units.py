@@ -1,0 +1,70 @@
+"""A run's calibration (ljbreak.units): carried as deck variables, it gives summary.json,
+results.csv and the report SI values beside the LJ ones; a run without one is unchanged."""
+
+import pytest
+
+from ljbreak.errors import LJBreakInputError
+from ljbreak.plan import Run
+from ljbreak.report import Runs, sections, to_markdown
+from ljbreak.table import rows
+from ljbreak.units import EXTRA_VARS, SI_COLUMNS, UNIT_VARS, run_units
+
+UNITS = dict(unit_length="0.5", unit_time="0.1", unit_mass="300", unit_energy="7500", unit_stress="30000")
+SUMMARY = dict(status="ok", final_sag=2.0, peak_sag=3.0, first_break_time=25.0, t_last=70.0,
+               work_gravity=4.0, broken_bonds=3, lammps_version="x", plugin_version="y")
+
+
+def si_of(summary, units):
+    """What the SI cells must hold: each LJ value times its unit (by the column's own suffix)."""
+    scale = {"m": float(units["unit_length"]), "s": float(units["unit_time"]),
+             "J_per_m": float(units["unit_energy"])}
+    return {c: summary[name] * scale[c[len(name) + 1:]] for c, (name, _) in SI_COLUMNS.items()
+            if summary.get(name) is not None}
+
+
+@pytest.mark.python_only
+def test_run_units_all_or_none_and_positive():
+    assert run_units({"D": "1"}) is None
+    assert run_units(UNITS)["time"] == 0.1
+    with pytest.raises(LJBreakInputError, match="incomplete: .* but not unit_stress"):
+        run_units({k: v for k, v in UNITS.items() if k != "unit_stress"})
+    with pytest.raises(LJBreakInputError, match="unit_mass = '-3'"):
+        run_units(dict(UNITS, unit_mass="-3"))
+
+
+@pytest.mark.python_only
+def test_table_and_report_show_si_beside_lj():
+    from ljbreak.units import si_values
+    runs = [Run(dict(D="1", extra_vars=EXTRA_VARS, **UNITS), "a"), Run(dict(D="2", extra_vars=EXTRA_VARS, **UNITS), "b")]
+    summary = dict(SUMMARY, si=si_values(SUMMARY, run_units(UNITS)))
+    table = rows(runs, [summary, None])
+    expected = si_of(SUMMARY, UNITS)
+    for column, value in expected.items():
+        assert float(table[0][column]) == pytest.approx(value, rel=1e-5)
+    assert float(table[0]["final_sag_m"]) == pytest.approx(1.0, rel=1e-6)      # 2 a of 0.5 m
+    assert all(table[1][c] == "" for c in SI_COLUMNS)                          # pending
+    md = to_markdown(sections("/tmp", {"sweep": [], "runs": {}, "notes": []}, "t",
+                              Runs(folder=__import__("pathlib").Path("/tmp"), entries=[], rows=table)))
+    header = next(line for line in md.splitlines() if line.startswith("| name"))
+    assert "final_sag_m" in header and "first_break_time_s" in header and "unit_length" not in header
+    assert "one LJ unit is length 0.5 m, time 0.1 s" in md
+
+
+@pytest.mark.python_only
+def test_no_calibration_no_si_columns():
+    table = rows([Run(dict(D="1"), "a")], [SUMMARY])
+    assert not set(SI_COLUMNS) & set(table[0])
+
+
+def test_summary_of_a_calibrated_run(tmp_path):
+    """A real (tiny) run through the deck with the calibration's variables: the deck lets them
+    pass (extra_vars), summary.json has them in SI."""
+    import json
+
+    from ljbreak_sweeplib import tiny_run
+    run_dir = tiny_run(tmp_path / "cal", extra_vars=EXTRA_VARS, **UNITS)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["units"] == {k.removeprefix("unit_"): float(v) for k, v in UNITS.items()}
+    for column, value in si_of(summary, UNITS).items():
+        assert summary["si"][column] == pytest.approx(value, rel=1e-12)
+    assert set(UNIT_VARS) <= set(summary["params"])
