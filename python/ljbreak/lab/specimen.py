@@ -90,6 +90,13 @@ minimize 0 {1e-4 * D / a!r} 20000 100000
     return lmp
 
 
+def _finish(lmp, log):
+    """Close the test's LAMMPS; the specimen's height and the thermo rows of its curve."""
+    height = lmp.extract_variable("height", None, 0)
+    lmp.close()
+    return height, thermo_rows(log_text(log), "v_sigma")
+
+
 def _slope(x, y):
     return statistics.linear_regression(x, y).slope if len(x) > 2 else None
 
@@ -115,12 +122,9 @@ thermo {every}
 fix pull all deform 1 x erate {rate / t!r} remap x
 run {int(round(strain_max / rate / DT))}
 """)
-    height = lmp.extract_variable("height", None, 0)
-    lmp.close()
-    curve = thermo_rows(log_text(log), "v_sigma")
+    height, curve = _finish(lmp, log)
     peak = max(curve, key=lambda c: c[2])
-    rise = [c for c in curve if c[1] <= min(STRAIN_FIT, peak[1])]
-    start = [c for c in curve if c[1] <= STRAIN_E0]
+    rise, start = ([c for c in curve if c[1] <= min(end, peak[1])] for end in (STRAIN_FIT, STRAIN_E0))
     scale = a * a / D                     # the results in units of D/a^2
     return dict(E=_slope([c[1] for c in rise], [c[2] * scale for c in rise]),
                 E0=_slope([c[1] for c in start], [c[2] * scale for c in start]),
@@ -186,7 +190,7 @@ thermo {max(1, int(round(1e-3 / rate / DT)))}
         peak = max(peak, max(c[2] for c in curve))
         if curve[-1][2] < 0.7 * peak:
             break
-    lmp.close()
+    _, curve = _finish(lmp, log)
     top = max(curve, key=lambda c: c[2])
     return dict(sigma_1=top[2], strain_peak=top[1], broken_at_peak=top[3], lateral_at_peak=top[4],
                 confining=confining, completed=curve[-1][2] < 0.7 * peak)
