@@ -3,7 +3,8 @@ packings, per (D, a), with packing-bootstrap intervals (docs/calibration.md).
 
     scripts/with-lammps FLAVOR python studies/lab.py [--cases 1:1,3:1,1:2,3:2]
                                                     [--seed-list 1001-1012] [--confining 0.25,0.5,1]
-                                                    [--rate 3e-3] [--out DIR] [--docs] [--quick]
+                                                    [--rate 3e-3] [--load 0.02] [--stack-factor 10]
+                                                    [--name lab] [--out DIR] [--docs] [--quick]
 
 Each case D:a stacks its own specimens (ljbreak.lab.specimen: the small size made
 geometrically similar at D and a, one per jitter seed) and runs on each: uniaxial tension
@@ -24,8 +25,10 @@ lateral stress; and, for the scaling E, sigma ∝ D/a², every case's mean of E,
 UCS within 3 combined standard errors of the first case's (the dynamics are exactly
 similar, the packings differ only by round-off grown chaotic in stacking).
 
-Writes OUT/lab_runs.csv (one row per packing and test), OUT/lab_summary.csv (one row per
-case and quantity), OUT/lab.md (default OUT = build/lab); --docs writes them to docs/data/.
+Writes OUT/NAME_runs.csv (one row per packing and test), OUT/NAME_summary.csv (one row per
+case and quantity), OUT/NAME.md (default NAME = lab, OUT = build/lab); --docs writes them to
+docs/data/. --load and --stack-factor stack the specimens under another load (the
+calibrated scene's), --rate tests at another strain rate.
 --quick: the case 1:1, 2 packings, one lateral stress (the suite's smoke test).
 """
 
@@ -58,12 +61,15 @@ def parse_cases(text):
     return [tuple(float(v) for v in part.split(":")) for part in text.split(",")]
 
 
-def run_case(work, D, a, seeds, confining, rate):
-    """Every test of one case on every packing: rows of RUN_COLUMNS."""
+def run_case(work, D, a, seeds, confining, rate, stacking):
+    """Every test of one case on every packing: rows of RUN_COLUMNS. ``stacking``: the
+    stage-1 load m g a / D and stack_factor."""
     rows = []
+    load, factor = stacking
     for seed in seeds:
         t0 = time.time()
-        restart = specimen(work, seed, D, a)
+        stage1 = None if (load, factor) == (SPECIMEN["load"], 10.0) else dict(g=load * D / a, stack_factor=factor)
+        restart = specimen(work, seed, D, a, stage1=stage1)
         tag = f"D{D:g}-a{a:g}-{seed}"
         r = tension_test(restart, work / f"tension-{tag}.log", D, a, rate=rate)
         rows.append(dict(D=D, a=a, seed=seed, test="tension", confining=0.0, **r))
@@ -165,11 +171,12 @@ def write_csv(path, rows, columns):
             w.writerow({k: f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()})
 
 
-def markdown(summary, cases, confining, command, wall, version, rate):
+def markdown(summary, cases, confining, command, wall, version, rate, stacking):
     md = [f"# Virtual laboratory tables (LAMMPS {version})", "",
           f"Written by `{command}` in {wall / 60:.1f} min of one core. Specimens: the deck's small size "
           f"made similar at each D, a (W = {SPECIMEN['W']:g} a, H = {SPECIMEN['H']:g} a, m = 1, "
-          f"g = {SPECIMEN['load']:g} D/(m a)); rate {rate:g} per tau = a sqrt(m/D). Means with 95 % "
+          f"g = {stacking[0]:g} D/(m a), stack_factor {stacking[1]:g}); rate {rate:g} per tau = a sqrt(m/D). "
+          "Means with 95 % "
           "packing-bootstrap intervals; stresses in D/a² (force per length).", "",
           "| quantity | unit | " + " | ".join(f"D = {D:g}, a = {a:g}" for D, a in cases) + " |",
           "|---|---|" + "---|" * len(cases)]
@@ -192,7 +199,11 @@ def main():
     ap.add_argument("--seed-list", default="1001-1012", help="jitter seeds (the deck's -var seed)")
     ap.add_argument("--confining", default="0.25,0.5,1", help="lateral stresses of the biaxial tests, D/a^2")
     ap.add_argument("--rate", type=float, default=RATE, help="strain rate, per tau")
+    ap.add_argument("--load", type=float, default=SPECIMEN["load"],
+                    help="stacking load m g a / D of stage 1b (default the small size's 0.02)")
+    ap.add_argument("--stack-factor", type=float, default=10.0, help="stage 1a's gravity factor (default 10)")
     ap.add_argument("--out", default=str(REPO / "build" / "lab"))
+    ap.add_argument("--name", default="lab", help="the tables' names: NAME_runs.csv, NAME_summary.csv, NAME.md")
     ap.add_argument("--docs", action="store_true", help="write the tables to docs/data/ (lab_*.csv, lab.md)")
     ap.add_argument("--quick", action="store_true", help="case 1:1, 2 packings, one lateral stress")
     args = ap.parse_args()
@@ -203,17 +214,19 @@ def main():
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    rows = [r for D, a in cases for r in run_case(out, D, a, seeds, confining, args.rate)]
+    rows = [r for D, a in cases
+            for r in run_case(out, D, a, seeds, confining, args.rate, (args.load, args.stack_factor))]
     summary = summarize(rows, cases, confining)
     import lammps
     version = lammps.lammps(cmdargs=["-log", "none", "-screen", "none"]).version()
     command = (f"scripts/with-lammps {os.environ.get('LJBREAK_FLAVOR', 'FLAVOR')} python studies/lab.py "
                + shlex.join(sys.argv[1:]))
-    md = markdown(summary, cases, confining, command, time.time() - t0, version, args.rate)
+    md = markdown(summary, cases, confining, command, time.time() - t0, version, args.rate,
+                  (args.load, args.stack_factor))
     tables = REPO / "docs" / "data" if args.docs else out
-    write_csv(tables / "lab_runs.csv", rows, RUN_COLUMNS)
-    write_csv(tables / "lab_summary.csv", summary, SUMMARY_COLUMNS)
-    (tables / "lab.md").write_text("\n".join(md) + "\n")
+    write_csv(tables / f"{args.name}_runs.csv", rows, RUN_COLUMNS)
+    write_csv(tables / f"{args.name}_summary.csv", summary, SUMMARY_COLUMNS)
+    (tables / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
     return report_check(out, "lab", checks(rows, cases, confining))
 

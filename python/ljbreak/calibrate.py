@@ -41,6 +41,9 @@ TARGETS = {"E": ("E", "Young's modulus"), "sigma_t": ("sigma_t", "tensile streng
 MATCH_ORDER = ("sigma_t", "ucs", "E")
 #: The stacking load of the lab's specimens, m g a / D (stage 1b) and times stack_factor 10 (1a).
 LAB_LOAD, LAB_STACK_LOAD = 0.02, 0.2
+#: The largest stage-1b load at which the lab measured the constants too (stack_factor 1,
+#: docs/data/lab_load0.208.md: E and sigma_t within the intervals of LAB_LOAD's).
+CHECKED_LOAD = 0.208
 #: The deck's default time step and removal time, in units of a sqrt(m/D).
 DT, T_REMOVE = 0.005, 20.0
 #: The fewest rows of a layer (below, the packing is a few chains, not a layer).
@@ -139,7 +142,8 @@ def choose_match(targets, lab, match):
         mean, lo, hi = ratio_interval(lab, other, first)
         if not lo <= asked <= hi:
             raise LJBreakInputError(
-                f"{other}/{first} = {asked:.4g} asked: unreachable, the model's is {mean:.4g} "
+                f"{other}/{first} = {asked:.4g} asked{' (E in plane strain)' if 'E' in (first, other) else ''}: "
+                f"unreachable, the model's is {mean:.4g} "
                 f"[{lo:.4g}, {hi:.4g}] whatever D and a (both stresses scale as D/a²); choose the one "
                 f"to match with --match {first} or --match {other} (the other is then off by "
                 f"x{mean / asked:.3g} or x{asked / mean:.3g})")
@@ -246,10 +250,11 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
         cal.mismatches.append(("nu", asked2d, nu2d, f"Poisson's ratio: asked {poisson:g} (2D plane strain "
                                f"{asked2d:.3g}), the model's is fixed by the packing at {nu2d:.3g} "
                                f"[{nu_lo:.3g}, {nu_hi:.3g}] (plane strain {nu2d / (1 + nu2d):.3g})"))
-    if load * cal.rows > 2 * LAB_LOAD * 12 or load > LAB_STACK_LOAD:
-        cal.notes.append(f"the layer's weight per bond, m g a/D = {load:.3g} over {cal.rows} rows, exceeds the "
-                         f"lab specimens' {LAB_LOAD:g} over 12: the packing under it is not the lab's, "
-                         "so E and sigma_t may differ from the lab's constants (run studies/lab.py at it)")
+    if load > CHECKED_LOAD or abs(cal.rows - 12) > 2:
+        cal.notes.append(f"the layer's weight per bond, m g a/D = {load:.3g} over {cal.rows} rows, lies outside "
+                         f"the lab's measured range ({LAB_LOAD:g}-{CHECKED_LOAD:g} over 12 rows): E and sigma_t "
+                         f"of its packing are not measured; run studies/lab.py --load {load:.3g} "
+                         f"--stack-factor {stack_factor:.3g} to measure them")
     return cal
 
 
