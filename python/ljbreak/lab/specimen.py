@@ -46,10 +46,30 @@ def stacking_vars(seed, D=1.0, a=1.0, m=1.0):
 
 
 def specimen(work, seed, D=1.0, a=1.0, m=1.0, stage1=None):
-    """The stage-1 restart of a specimen (computed once into work/cache), its deck variables.
+    """The stage-1 restart of a specimen, computed once into work/cache.
 
-    ``stage1`` overrides variables of :func:`stacking_vars` (the calibrated g and
-    stack_factor of ``ljbreak calibrate``'s round trip); every value is in the cache key.
+    Parameters
+    ----------
+    work : pathlib.Path
+        The study's work folder (its ``cache/`` holds the restarts).
+    seed : int
+        The deck's jitter seed.
+    D, a, m : float
+        The specimen's bond energy (also D_stack), bond length and mass.
+    stage1 : dict, optional
+        Overrides of :func:`stacking_vars` (another stacking load: ``g``, ``stack_factor``,
+        ``D_stack``); g and stack_factor are in the cache's folder name, and the deck's own
+        cache key holds every value.
+
+    Returns
+    -------
+    pathlib.Path
+        The restart.
+
+    Raises
+    ------
+    RuntimeError
+        Stage 1 of the deck failed (its log named).
     """
     variables = dict(stacking_vars(seed, D, a, m), **(stage1 or {}))
     tag = "_".join(f"{k}{variables[k]:.6g}" for k in ("a", "m", "D_stack", "g")) + f"_seed{seed}"
@@ -102,10 +122,26 @@ def _slope(x, y):
 
 
 def tension_test(restart, log, D=1.0, a=1.0, m=1.0, rate=RATE, strain_max=0.06):
-    """Uniaxial tension along x at ``rate`` (in 1/tau); returns E, E0, sigma_t, nu (D/a²).
+    """Uniaxial tension along x of the specimen of ``restart``.
 
     sigma = -pxx L_y / H, H the stacked height (studies/tension.py's); nu = -d eps_y / d eps_x
     with eps_y from ``thick`` over the same chord as E.
+
+    Parameters
+    ----------
+    restart, log : pathlib.Path
+        The specimen (:func:`specimen`) and the LAMMPS log to write.
+    D, a, m : float
+    rate : float
+        Strain rate in 1/tau.
+    strain_max : float
+        The run's end (every packing peaks below 4 %).
+
+    Returns
+    -------
+    dict
+        ``E`` (chord over 0-1 %), ``E0`` (0-0.2 %), ``sigma_t`` (the peak), all in D/a²;
+        ``nu``; ``strain_peak``; ``broken_at_peak``; ``height`` (in a).
     """
     t = tau(D, a, m)
     every = max(1, int(round(2e-4 / rate / DT)))
@@ -134,7 +170,11 @@ run {int(round(strain_max / rate / DT))}
 
 def compression_test(restart, log, D=1.0, a=1.0, m=1.0, confining=0.0, rate=RATE, strain_max=0.3):
     """Compression along y between platens at ``rate`` (1/tau), lateral stress ``confining``
-    (D/a², compressive > 0) held on x by a barostat; returns the peak axial stress (D/a²).
+    (D/a², compressive > 0) held on x by a barostat.
+
+    Returns a dict: ``sigma_1`` (the peak axial stress, D/a²), ``strain_peak``,
+    ``broken_at_peak``, ``lateral_at_peak`` (sigma_xx there, tension > 0: about
+    -``confining``), ``confining`` and ``completed`` (the peak was passed).
 
     The platens (soil within 1.2 a of the specimen's bottom and top) are held in y (fix move,
     the top one moving at rate L0 / tau) and free in x, so they do not restrain the lateral
