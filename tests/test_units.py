@@ -1,6 +1,8 @@
 """A run's calibration (ljbreak.units): carried as deck variables, it gives summary.json,
 results.csv and the report SI values beside the LJ ones; a run without one is unchanged."""
 
+from pathlib import Path
+
 import pytest
 
 from ljbreak.errors import LJBreakInputError
@@ -35,7 +37,7 @@ def test_run_units_all_or_none_and_positive():
 @pytest.mark.python_only
 def test_table_and_report_show_si_beside_lj():
     from ljbreak.units import si_values
-    runs = [Run(dict(D="1", extra_vars=EXTRA_VARS, **UNITS), "a"), Run(dict(D="2", extra_vars=EXTRA_VARS, **UNITS), "b")]
+    runs = [Run(dict(D=D, extra_vars=EXTRA_VARS, **UNITS), name) for D, name in (("1", "a"), ("2", "b"))]
     summary = dict(SUMMARY, si=si_values(SUMMARY, run_units(UNITS)))
     table = rows(runs, [summary, None])
     expected = si_of(SUMMARY, UNITS)
@@ -44,7 +46,7 @@ def test_table_and_report_show_si_beside_lj():
     assert float(table[0]["final_sag_m"]) == pytest.approx(1.0, rel=1e-6)      # 2 a of 0.5 m
     assert all(table[1][c] == "" for c in SI_COLUMNS)                          # pending
     md = to_markdown(sections("/tmp", {"sweep": [], "runs": {}, "notes": []}, "t",
-                              Runs(folder=__import__("pathlib").Path("/tmp"), entries=[], rows=table)))
+                              Runs(folder=Path("/tmp"), entries=[], rows=table)))
     header = next(line for line in md.splitlines() if line.startswith("| name"))
     assert "final_sag_m" in header and "first_break_time_s" in header and "unit_length" not in header
     assert "one LJ unit is length 0.5 m, time 0.1 s" in md

@@ -6,6 +6,8 @@
     (the one way a script runs the soil-layer deck), log timings, a script's check.
 :mod:`ljbreak.lab.packing`
     The deck's stage-1 packings, bonded and stretched: the tension test.
+:mod:`ljbreak.lab.specimen`
+    The virtual laboratory's specimens at any D and a: tension, UCS, biaxial (studies/lab.py).
 :mod:`ljbreak.lab.lattice`
     The ideal triangular lattice's theory (its ideal strength).
 :mod:`ljbreak.lab.beam`
