@@ -150,3 +150,16 @@ def test_round_trip_through_the_tension_test(tmp_path):
         scatter = 3 * math.hypot(statistics.stdev(lab_values) / math.sqrt(len(lab_values)),
                                  statistics.stdev(lab_values) / math.sqrt(len(got)))
         assert abs(statistics.mean(got) - target) < scatter, (key, statistics.mean(got), target, scatter)
+
+
+@pytest.mark.python_only
+def test_a_scene_outside_the_measured_stacking_is_noted():
+    """The lab measured its constants at stacking loads m g a/D of 0.02-0.208 over 12 rows."""
+    for sigma_t in (3e4, 9e4):
+        c = scene(targets={"sigma_t": sigma_t})
+        load = c.deck["m"] * c.deck["g"] * c.deck["a"] / c.deck["D"]
+        assert c.rows == 12
+        assert bool(c.notes) == (load > cal.CHECKED_LOAD), (load, c.notes)
+    # 30 kPa is just beyond (0.217), 90 kPa inside (0.072)
+    assert [bool(scene(targets={"sigma_t": s}).notes) for s in (3e4, 9e4)] == [True, False]
+    assert scene(H=10.0, a=0.25).notes                         # 46 rows: not measured

@@ -70,3 +70,14 @@ def test_summary_of_a_calibrated_run(tmp_path):
     for column, value in si_of(summary, UNITS).items():
         assert summary["si"][column] == pytest.approx(value, rel=1e-12)
     assert set(UNIT_VARS) <= set(summary["params"])
+
+
+@pytest.mark.python_only
+def test_a_sweep_passes_only_the_variables_its_runs_declare():
+    from ljbreak.deckvars import check_names
+    from ljbreak.scenario import DECK
+    with pytest.raises(LJBreakInputError, match="unknown deck variable 'unit_length'"):
+        check_names(["D", "unit_length"], DECK)
+    check_names(["D", "unit_length", "extra_vars"], DECK, declared=["unit_length"])
+    with pytest.raises(LJBreakInputError, match="unknown deck variable 'unit_time'"):
+        check_names(["unit_length", "unit_time"], DECK, declared=["unit_length"])
