@@ -120,10 +120,16 @@ class LayerAnalysis(AnalysisBase):
         Meaning (``"damage"``, ``"intact"``, ``"broken"``) to the ``ts.data`` key of that
         per-atom column, for the analyses that can use it.
     verbose : bool
+    dimension : int
+        2: ``ref_positions`` are (x, y); 3: (x, y, z), for the analyses that read the
+        third axis (:class:`MidspanSag` with ``z_mid``, :class:`ljbreak.cracks.Cracks`,
+        :mod:`ljbreak.sinkhole`).
     """
 
-    def __init__(self, atomgroup, ref_frame=0, ref_time=None, columns=None, verbose=False):
+    def __init__(self, atomgroup, ref_frame=0, ref_time=None, columns=None, verbose=False,
+                 dimension=2):
         super().__init__(atomgroup.universe.trajectory, verbose=verbose)
+        self.dimension = int(dimension)
         self.ag = atomgroup
         self.u = atomgroup.universe
         self._ref_frame_arg, self._ref_time = ref_frame, ref_time
@@ -136,7 +142,7 @@ class LayerAnalysis(AnalysisBase):
     def _load_reference(self):
         self.ref_frame = _resolve_ref(self.u, self._ref_frame_arg, self._ref_time)
         ts = self.u.trajectory[self.ref_frame]
-        self.ref_positions = _xy(self.ag)
+        self.ref_positions = _xy(self.ag) if self.dimension == 2 else self.ag.positions.astype(float)
         self.ref_time_value = ts.time
         self.results.ref_frame = self.ref_frame
         self.results.ref_time = self.ref_time_value
@@ -165,6 +171,9 @@ class MidspanSag(LayerAnalysis):
         Midspan abscissa (default: middle of the layer in the reference frame).
     width : float, optional
         Width of the midspan strip (default: 5 % of the layer width, at least 1).
+    z_mid : float, optional
+        3D (``dimension=3``): the particles within ``width / 2`` of the vertical axis at
+        ``(x_mid, z_mid)`` instead of a strip (the deck's sag over the disc's axis).
     ref_frame, ref_time : int, float, optional
         Reference frame, or the last frame at or before ``ref_time``
         (e.g. ``t_remove``, when the gap opens).
@@ -179,18 +188,22 @@ class MidspanSag(LayerAnalysis):
         Indices (in ``atomgroup``) of the midspan particles.
     """
 
-    def __init__(self, atomgroup, x_mid=None, width=None, ref_frame=0, ref_time=None, **kw):
+    def __init__(self, atomgroup, x_mid=None, width=None, ref_frame=0, ref_time=None, z_mid=None,
+                 **kw):
         super().__init__(atomgroup, ref_frame, ref_time, **kw)
-        self.x_mid, self.width = x_mid, width
+        self.x_mid, self.width, self.z_mid = x_mid, width, z_mid
 
     def _prepare(self):
         self._load_reference()
         x = self.ref_positions[:, 0]
         x_mid = 0.5 * (x.min() + x.max()) if self.x_mid is None else self.x_mid
         width = max(0.05 * (x.max() - x.min()), 1.0) if self.width is None else self.width
-        idx = np.nonzero(np.abs(x - x_mid) <= 0.5 * width)[0]
+        off = np.abs(x - x_mid)
+        if self.z_mid is not None:
+            off = np.hypot(off, self.ref_positions[:, 2] - self.z_mid)
+        idx = np.nonzero(off <= 0.5 * width)[0]
         if len(idx) == 0:
-            idx = np.array([np.argmin(np.abs(x - x_mid))])
+            idx = np.array([np.argmin(off)])
         self.results.indices = idx
         self.results.x_mid, self.results.width = x_mid, width
         self._y0 = self.ref_positions[idx, 1].mean()

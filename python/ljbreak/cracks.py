@@ -8,7 +8,9 @@ crack when their midpoints, in the reference frame (the network at t = 0), lie w
 in a triangular packing, a/2 to a apart, and nothing across an intact row). A crack's length
 is the largest distance between two of its midpoints plus ``a``, so one broken bond is a crack
 of length a. Broken soil-obstacle bonds (the layer peeling off its supports) are counted
-apart and are never part of a crack.
+apart and are never part of a crack. In 3D (``dimension=3``, the deck's ``-var dimension 3``)
+a crack is a surface of broken bonds, linked the same way in space, periodic in x and z, and
+its length is its extent: the largest distance between two of its midpoints, plus ``a``.
 """
 
 import numpy as np
@@ -28,11 +30,12 @@ def crack_lengths(midpoints, a, width, link):
     Parameters
     ----------
     midpoints : numpy.ndarray
-        ``(n, 2)`` reference midpoints of broken soil-soil bonds.
+        ``(n, 2)`` reference midpoints of broken soil-soil bonds, or ``(n, 3)`` in 3D
+        (:func:`crack_extents_3d`).
     a : float
         Equilibrium distance (a single broken bond is a crack of length ``a``).
     width : float or None
-        Period along x (the deck's window), None for an open box.
+        Period along x (the deck's window; in 3D along x and z), None for an open box.
     link : float
         Midpoints closer than this belong to the same crack.
 
@@ -44,7 +47,10 @@ def crack_lengths(midpoints, a, width, link):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    m = np.asarray(midpoints, dtype=float).reshape(-1, 2)
+    m = np.asarray(midpoints, dtype=float)
+    if m.ndim == 2 and m.shape[1] == 3:
+        return crack_extents_3d(m, a, width, link)
+    m = m.reshape(-1, 2)
     if len(m) == 0:
         return np.zeros(0)
     d = m[:, None, :] - m[None, :, :]
@@ -55,6 +61,65 @@ def crack_lengths(midpoints, a, width, link):
     graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(len(m), len(m)))
     n, labels = connected_components(graph, directed=False)
     lengths = np.array([dist[np.ix_(labels == k, labels == k)].max() + a for k in range(n)])
+    return np.sort(lengths)[::-1]
+
+
+def _minimum_image(d, width):
+    """Differences ``d`` (n, 3) wrapped into the window along x and z (in place)."""
+    if width:
+        d[:, [0, 2]] -= width * np.round(d[:, [0, 2]] / width)
+    return d
+
+
+def _extent(points):
+    """The largest distance between two of ``points`` (n, 3): over the convex hull's vertices
+    where there are many (a pairwise matrix of a 3D crack's thousands of midpoints would not
+    fit in memory; the farthest pair is a pair of hull vertices), else over all pairs."""
+    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial.distance import pdist
+
+    if len(points) > 64:
+        try:
+            points = points[ConvexHull(points).vertices]
+        except QhullError:   # exactly flat: never for the midpoints of a random packing
+            pass
+    return float(pdist(points).max()) if len(points) > 1 else 0.0
+
+
+def crack_extents_3d(midpoints, a, width, link):
+    """:func:`crack_lengths` in 3D: the cracks (midpoints within ``link``, linked through a
+    KD-tree, periodic in x and z with period ``width``) and their extents plus ``a``,
+    longest first. Each crack is unwrapped across the periodic window along its own links
+    before its extent is measured, so a crack that crosses the window's edge is one."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+    from scipy.spatial import cKDTree
+
+    m = np.asarray(midpoints, dtype=float).reshape(-1, 3)
+    if len(m) == 0:
+        return np.zeros(0)
+    q = m - m.min(axis=0)
+    span = q.max(axis=0)
+    # y is not periodic: a box far taller than the points never links across it
+    box = np.array([width or 2 * span[0] + 4 * link, 2 * span[1] + 4 * link,
+                    width or 2 * span[2] + 4 * link])
+    if width:
+        q[:, [0, 2]] = np.mod(m[:, [0, 2]], width)
+    pairs = cKDTree(q, boxsize=box).query_pairs(link, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(m), len(m)))
+    n, labels = connected_components(graph, directed=False)
+    lengths = np.empty(n)
+    for k in range(n):
+        members = np.nonzero(labels == k)[0]
+        if len(members) == 1:
+            lengths[k] = a
+            continue
+        order, pred = breadth_first_order(graph, members[0], directed=False)
+        u = m.copy()
+        for node in order[1:]:
+            step = _minimum_image((m[node] - m[pred[node]])[None, :], width)[0]
+            u[node] = u[pred[node]] + step
+        lengths[k] = _extent(u[order]) + a
     return np.sort(lengths)[::-1]
 
 
@@ -71,7 +136,7 @@ class Cracks(LayerAnalysis):
     a, b : float
         Equilibrium and critical distance.
     width : float or None
-        Period along x.
+        Period along x (in 3D along x and z).
     ignore : array_like of int
         Atom IDs whose bonds are not counted: the obstacle particles that the deck
         deletes at ``t_remove`` (their bonds vanish, they do not break).
@@ -120,11 +185,13 @@ class Cracks(LayerAnalysis):
         p = self.ref_positions
         pi, pj = p[index[soil_pairs[:, 0]]], p[index[soil_pairs[:, 1]]]
         d = pj - pi
-        if self.width:
+        if self.dimension == 3:
+            _minimum_image(d, self.width)
+        elif self.width:
             d[:, 0] -= self.width * np.round(d[:, 0] / self.width)
         keep = np.ones(len(soil_pairs), bool)
         if self.born_below is not None:
-            keep = np.hypot(d[:, 0], d[:, 1]) <= self.born_below * self.b
+            keep = np.linalg.norm(d, axis=1) <= self.born_below * self.b
         self.results.born_near_b = int((~keep).sum())
         self._soil_keys = _keys(soil_pairs, self._n_max)
         self._in_cracks = keep

@@ -13,9 +13,12 @@ checks that they are whole, reads the stage-2 thermo data from the log
   sag, broken-bond fraction, fragment count, time of first break, wall
   time, LAMMPS and plugin versions), the outcome by cracks (``crack_outcome``),
   whether any bond broke (``any_bond_broken``, yes/no) and why stage 2 ended
-  (``ended_by``: rest, fallen or t_max with ``-var t_end auto``, t_end);
+  (``ended_by``: rest, fallen or t_max with ``-var t_end auto``, t_end); in 3D
+  (``-var dimension 3``) also the subsidence bowl and the crater (:mod:`ljbreak.sinkhole`);
 * ``series.npz``: the analysis results (:class:`ljbreak.series.RunResults`),
-  which the figures and the report draw.
+  which the figures and the report draw; in 3D also ``sinkhole.npz``
+  (:class:`ljbreak.sinkhole.SinkholeResults`). The 2D analyses then see the layer from
+  the side (x and y; the sag is over the disc's axis, the cracks and fragments are 3D).
 
 :func:`finish_run` is what the runner calls as its last step.
 """
@@ -37,6 +40,7 @@ from .parts import joined_dumps, run_parts
 from .record import read_record
 from .runparams import RunParams
 from .series import RunResults
+from .sinkhole import SERIES_3D, analyse_3d
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
@@ -132,7 +136,8 @@ def crack_numbers(soil, bonds, p, removed_ids):
     broken soil-soil and soil-obstacle bonds, cracks, the longest one (in a, absolute) with
     and without the bonds born within 2 % of b, and when a crack first reached CRACK_MIN
     times the layer's thickness."""
-    kw = dict(bonds=bonds, a=p.a, b=p.b, width=p.box_width, ignore=removed_ids)
+    kw = dict(bonds=bonds, a=p.a, b=p.b, width=p.box_width, ignore=removed_ids,
+              dimension=p.dimension)
     cracks = Cracks(soil, **kw).run()
     formed = Cracks(soil, born_below=BORN_BELOW, **kw).run()
     r = cracks.results
@@ -224,8 +229,9 @@ def obstacle(path, p, removed_count):
     ``t_remove``.
 
     The deck deletes the particles of its region block ``|x - xmid| <= gap/2``
-    (bounds included); the count is checked against ``removed_count``, the one the
-    deck recorded (None: not checked).
+    (bounds included; in 3D of its cylinder, within gap/2 of the axis x = z = xmid);
+    the count is checked against ``removed_count``, the one the deck recorded (None:
+    not checked).
 
     Returns
     -------
@@ -234,12 +240,15 @@ def obstacle(path, p, removed_count):
     """
     (frame,) = read_frames(path, item="ATOMS")
     x, y = frame["x"], frame["y"]
-    removed = np.abs(x - p.xmid) <= 0.5 * p.gap + 1e-9 * max(1.0, p.box_width)
+    off = np.abs(x - p.xmid)
+    if p.dimension == 3:
+        off = np.hypot(off, frame["z"] - p.xmid)
+    removed = off <= 0.5 * p.gap + 1e-9 * max(1.0, p.box_width)
     n = int(removed.sum())
     if removed_count is not None and int(removed_count) != n:
         raise LJBreakInputError(
             f"{path}: {n} obstacle {'particle lies' if n == 1 else 'particles lie'} within "
-            f"gap/2 of xmid, but the deck's record says {removed_count} "
+            f"gap/2 of {'the axis' if p.dimension == 3 else 'xmid'}, but the deck's record says {removed_count} "
             f"{'was' if removed_count == 1 else 'were'} removed")
     return x, y, removed, frame["id"].astype(np.int64)
 
@@ -256,14 +265,16 @@ def joined_thermo(logs, parts, dt):
 
 def analyse(frames, bonds_file, obstacle_file, p, removed_count, th):
     """Run the analyses on a finished run's dumps (joined over its parts, :mod:`ljbreak.parts`);
-    (summary numbers, :class:`RunResults`)."""
+    (summary numbers, :class:`RunResults`, :class:`ljbreak.sinkhole.SinkholeResults` in 3D
+    else None)."""
     u, columns = open_dump(frames, dt=p.dt, mass=p.m,
                            required=("id", "type", "x", "y", "z", "damage"), extra=("damage",))
     soil = u.atoms
     check_dump_end(frames, u.trajectory[-1].time, float(th["time"][-1]), p.dump_dt, p.dt)
-    # Periodic in x (the deck's boundary p f p); y made long so nothing wraps there.
-    box = np.array([p.box_width, 1e6, 1e6, 90, 90, 90])
-    sag = MidspanSag(soil, x_mid=p.xmid, width=2 * p.a).run()
+    # Periodic in x (the deck's boundary p f p; 3D: in z too); y made long so nothing wraps there.
+    box = np.array([p.box_width, 1e6, p.box_width if p.dimension == 3 else 1e6, 90, 90, 90])
+    axis = dict(z_mid=p.xmid, dimension=3) if p.dimension == 3 else {}
+    sag = MidspanSag(soil, x_mid=p.xmid, width=2 * p.a, **axis).run()
     profile = LayerProfile(soil, n_bins=40).run()
     damage = DamageMap(soil, cutoff=p.b, method="columns", grid=(60, 8), columns=columns).run()
     snaps = Snapshots(soil, width=p.box_width, columns=columns).run()
@@ -277,6 +288,10 @@ def analyse(frames, bonds_file, obstacle_file, p, removed_count, th):
     else:  # dump_bonds no: rebuild the network from the t = 0 frame, as the deck formed it
         frag = Fragments(soil, cutoff=p.bond_form * p.b, method="bonds", box=box, min_size=MIN_FRAGMENT).run()
     numbers.update(gravity_work(u, soil, p))
+    extra = None
+    if p.dimension == 3:
+        more, extra = analyse_3d(soil, p, columns)
+        numbers.update(more)
     results = RunResults(
         thermo_time=th["time"], thermo_sag=th["sag"], thermo_broken=th["broken"],
         thermo_intact=th["intact"], thermo_kinetic=th["kinetic"],
@@ -299,7 +314,7 @@ def analyse(frames, bonds_file, obstacle_file, p, removed_count, th):
         "mean_damage": float(damage.results.mean[-1]),
         "n_frames": int(u.trajectory.n_frames),
     })
-    return numbers, results
+    return numbers, results, extra
 
 
 def thermo_numbers(th, p):
@@ -393,7 +408,7 @@ def summarize_run(run_dir, write=True):
     removed = next((r for r in (read_record(part.folder).removed for part in parts)
                     if r is not None), None)
     with tempfile.TemporaryDirectory(prefix="ljbreak-parts-") as joined:
-        numbers, results = analyse(joined_dumps(parts, scenario.FRAMES, joined),
+        numbers, results, extra = analyse(joined_dumps(parts, scenario.FRAMES, joined),
                                    joined_dumps(parts, scenario.BONDS, joined),
                                    parts[0].folder / scenario.OBSTACLE, p, removed, th)
     summary = {
@@ -409,6 +424,8 @@ def summarize_run(run_dir, write=True):
     summary["any_bond_broken"] = "yes" if summary["broken_bonds"] > 0 else "no"
     if write:
         results.save(run_dir / layout.SERIES)
+        if extra is not None:
+            extra.save(run_dir / SERIES_3D)
         _write_json(run_dir / layout.SUMMARY, summary)
     return summary
 

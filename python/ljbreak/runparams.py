@@ -53,6 +53,9 @@ class RunParams:
     W, H : float or None
         Window width and layer thickness as given (``-var W``, ``-var H``, or their
         defaults); None where only the derived values are known.
+    dimension : int
+        2, or 3: a W x W layer (periodic in x and z) over a disc of diameter ``gap``
+        centred at ``x = z = xmid`` (2 for a run whose record does not name it).
     """
 
     dt: float
@@ -74,11 +77,12 @@ class RunParams:
     W: float = None
     H: float = None
     t_max: float = None
+    dimension: int = 2
 
     #: field to the deck's variable that holds it
     DECK_NAMES = {"box_width": "Wb", "layer_thickness": "Heff"}
     #: fields that a run made before the deck had their variable lacks (their default holds)
-    OPTIONAL = ("bond_form", "dt_stack", "W", "H", "t_max")
+    OPTIONAL = ("bond_form", "dt_stack", "W", "H", "t_max", "dimension")
     #: the word a field may hold instead of a number (read as None)
     WORDS = {"t_end": "auto"}
 
@@ -104,6 +108,8 @@ class RunParams:
             except (KeyError, TypeError, ValueError):
                 raise LJBreakInputError(f"{source} lack a numeric {deck_name!r}") from None
         values["N"] = int(values["N"])
+        if "dimension" in values:
+            values["dimension"] = int(values["dimension"])
         return cls(**values)
 
     @classmethod
