@@ -1,8 +1,10 @@
 """The soil-layer deck in 3D, ``-var dimension 3`` (docs/sinkhole.md), on a tiny scene.
 
 TINY3D is the smallest 3D scene that still breaks bonds in seconds: scale 0.3 (H = 3,
-4 close-packed planes; gap 9; g = 0.0667; t_end = 35) in a 20 x 20 window, weak bonds
-(D = 0.2), 1848 soil and 800 obstacle particles. The runs of this module, shared through
+4 close-packed planes) in a 20 x 20 window, 1848 soil and 800 obstacle particles, the
+default bonds (D = D_stack = 1: no stage 2a) under a gravity that breaks them over a disc
+of diameter 14 (g = 0.45, a weight per bond of 1.8), removed at t = 5, run to t = 20 (the
+centre breaks through: ~1800 bonds broken). The runs of this module, shared through
 fixtures: ``full`` (1 rank, computes stage 1 into a fresh cache), ``np2`` (stage 2 from
 that cache on 2 ranks) and a continuation of ``full`` cut back before the removal.
 
@@ -22,17 +24,18 @@ from ljbreak.record import read_record
 from ljbreak_sweeplib import killed_copy, soil_deck
 from ljbreak_testlib import error_lines
 
-A, W, H, GAP = 1.0, 20.0, 3.0, 9.0
-TINY3D = {"dimension": "3", "scale": "0.3", "W": "20", "preset": "weak"}
+A, W, H, GAP = 1.0, 20.0, 3.0, 14.0
+TINY3D = {"dimension": "3", "scale": "0.3", "W": "20", "gap": "14", "g": "0.45", "t_remove": "5",
+          "t_end": "20", "restart_dt": "2.5"}
 PLANES = round(H / (A * math.sqrt(2 / 3)))                 # close-packed planes: 4
 N = round(PLANES * round(W / A) ** 2 * 2 / math.sqrt(3))   # soil particles: 1848
 N_OBSTACLE = 2 * round(W / A) ** 2                         # two square planes: 800
-G = 0.02 / 0.3
-T_REMOVE, T_END, DT = 20.0, 20.0 + 50 * 0.3, 0.005
+G = 0.45
 
 
-def deck(outdir, nprocs=1, **extra):
-    p = soil_deck({**TINY3D, "outdir": outdir, **extra}, nprocs=nprocs, args=["-screen", "none"])
+def deck(outdir, nprocs=1, screen=False, **extra):
+    p = soil_deck({**TINY3D, "outdir": outdir, **extra}, nprocs=nprocs,
+                  args=[] if screen else ["-screen", "none"])
     return p.returncode, p.stdout + p.stderr
 
 
@@ -61,7 +64,7 @@ def test_the_3d_layer_is_made_as_defined(full, cache):
     rec = read_record(full)
     assert rec.given["dimension"] == "3" and rec.derived["N"] == N
     assert rec.last("packing")["N"] == N
-    entry = rec.stage1["restart"]
+    entry = rec.stage1
     assert "_d3_" in entry and entry.startswith(str(cache)), entry
     assert "dimension=3" in (full / "COMPLETED").read_text()
     frames = read_frames(full / "frames.lammpstrj", item="ATOMS")
@@ -99,9 +102,8 @@ def test_the_3d_packing_carries_its_weight_and_is_3d(full):
 def test_nothing_breaks_before_the_removal_and_bonds_break_after(full):
     rec = read_record(full)
     assert rec.at_removal["broken"] == 0
-    intact, broken = rec.result[:2]
-    assert broken > 0 and intact > 0
-    assert rec.result[3] > 0                       # the sag over the disc's axis
+    assert rec.result["broken"] > 0 and rec.result["intact"] > 0
+    assert rec.result["sag"] > 0                   # the sag over the disc's axis
 
 
 def test_two_ranks_break_as_many_bonds_as_one(full, np2):
@@ -109,21 +111,21 @@ def test_two_ranks_break_as_many_bonds_as_one(full, np2):
     assert not two.stage1_computed                 # the same packing, from the cache
     assert two.at_removal["intact"] == one.at_removal["intact"]
     assert two.removed == one.removed
-    assert two.result[1] == one.result[1], (one.result, two.result)
+    assert two.result["broken"] == one.result["broken"], (one.result, two.result)
 
 
 def test_a_3d_run_resumed_before_the_removal_ends_with_the_same_table(tmp_path, full, cache):
-    # restarts at t_end/4 = 8.75 (steps 1750, 3500, ...); t_remove is step 4000
-    cut = killed_copy(full, tmp_path / "cut", 3500)
+    # restarts every 2.5 (steps 500, 1000, ...); t_remove is step 1000
+    cut = killed_copy(full, tmp_path / "cut", 500)
     cont = tmp_path / "cont"
     rc, output = deck(cont, cache=cache, resume=cut)
     assert rc == 0, output[-3000:]
     rec = read_record(cont)
-    assert rec.resumed["step"] == 3500 and rec.removed == read_record(full).removed
+    assert rec.resumed["step"] == 500 and rec.removed == read_record(full).removed
     assert rec.result == read_record(full).result
     a, b = summarize_run(full, write=False), summarize_run(cont, write=False)
     for key in ("final_sag", "peak_sag", "broken_bonds", "fragments", "cracks", "longest_crack",
-                "bowl_depth", "bowl_width", "crater_depth", "crater_diameter"):
+                "bowl_depth", "bowl_width", "crater_diameter", "crater_aspect"):
         assert a[key] == pytest.approx(b[key], rel=1e-6, abs=1e-9), key
 
 
@@ -137,7 +139,7 @@ def test_a_3d_run_resumed_before_the_removal_ends_with_the_same_table(tmp_path, 
 ])
 def test_bad_3d_input_is_refused_by_name_before_anything_is_written(tmp_path, extra, message):
     out = tmp_path / "out"
-    rc, output = deck(out, cache=tmp_path / "cache", **extra)
+    rc, output = deck(out, cache=tmp_path / "cache", screen=True, **extra)
     assert rc != 0
     assert any(message in line for line in error_lines(output)), error_lines(output) or output[-2000:]
     assert not out.exists() and not (tmp_path / "cache").exists()
@@ -147,7 +149,7 @@ def test_too_many_3d_particles_are_refused_with_their_number(tmp_path):
     w = 400
     n = round(PLANES * w ** 2 * 2 / math.sqrt(3)) + 2 * w ** 2
     assert n > 1_000_000
-    rc, output = deck(tmp_path / "out", cache=tmp_path / "cache", W=w, stage="check")
+    rc, output = deck(tmp_path / "out", cache=tmp_path / "cache", W=w, stage="check", screen=True)
     assert rc != 0
     assert any(f"that is {n} particles in 3D" in line for line in error_lines(output)), output[-2000:]
     # the same window in 2D is (rows + 2) W particles, far below the limit
@@ -157,6 +159,7 @@ def test_too_many_3d_particles_are_refused_with_their_number(tmp_path):
 
 
 def test_3d_stage_check_passes_with_t_end_auto(tmp_path):
-    rc, output = deck(tmp_path / "out", cache=tmp_path / "cache", t_end="auto", stage="check")
+    rc, output = deck(tmp_path / "out", cache=tmp_path / "cache", t_end="auto", stage="check",
+                      screen=True)
     assert rc == 0 and "the parameters pass the checks" in output, output[-2000:]
     assert not (tmp_path / "out").exists()

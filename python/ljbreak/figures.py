@@ -25,6 +25,7 @@ from matplotlib.collections import EllipseCollection  # noqa: E402
 from . import layout, plan  # noqa: E402
 from .fileio import read_json  # noqa: E402
 from .series import RunResults  # noqa: E402
+from .sinkhole import SERIES_3D, SinkholeResults  # noqa: E402
 
 X_LABEL = "x (length, LJ units)"
 Y_LABEL = "y (length, LJ units)"
@@ -286,6 +287,59 @@ def profile_plot(run_dir, path, n=5):
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
     ax.set_title(f"{run.label}: profile of the deformed layer", fontsize=9)
+    return _save(fig, path)
+
+
+def has_3d(run_dir):
+    """Whether the run has 3D results (``sinkhole.npz``: a ``-var dimension 3`` run)."""
+    return (_run(run_dir).run_dir / SERIES_3D).is_file()
+
+
+def settlement_profile(run_dir, path, n=6):
+    """The subsidence bowl of a 3D run: surface settlement against the distance from the
+    cavity's axis at ``n`` times from the removal on, with the width at half depth and the
+    crater's diameter at the last frame marked (:mod:`ljbreak.sinkhole`)."""
+    run = _run(run_dir)
+    s = SinkholeResults.load(run.run_dir / SERIES_3D)
+    after = np.nonzero(s.time >= s.t_remove - 1e-9)[0]
+    ks = after[np.linspace(0, len(after) - 1, min(n, len(after))).astype(int)]
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    for k in ks:
+        ax.plot(s.r, s.settlement[k], marker=".", label=f"t = {s.time[k]:.1f}")
+    for width, style, what in ((s.bowl_width[-1], "--", "width at half depth"),
+                               (s.crater_diameter[-1], ":", "crater diameter (10 % of depth)")):
+        if np.isfinite(width):
+            ax.axvline(width / 2, color="k", ls=style, lw=0.8, label=f"{what}: {width:.1f}")
+    ax.invert_yaxis()
+    ax.set_xlabel("distance from the cavity's axis r (length)")
+    ax.set_ylabel("surface settlement (down)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{run.label}: subsidence bowl, depth {s.depth[-1]:.2f} at t = {s.time[-1]:.1f}",
+                 fontsize=9)
+    return _save(fig, path)
+
+
+def damage_views_plot(run_dir, path):
+    """The damage of a 3D run's last frame seen from above (each column's mean) and in the
+    vertical section through the cavity's axis, on the layer as it was before the removal."""
+    run = _run(run_dir)
+    s = SinkholeResults.load(run.run_dir / SERIES_3D)
+    fig, (top, side) = plt.subplots(1, 2, figsize=(10, 4.2))
+    e = s.plan_edges
+    im = top.pcolormesh(e, e, np.ma.masked_invalid(s.plan), cmap="inferno_r", vmin=0, vmax=1)
+    top.set_aspect("equal")
+    top.set_xlabel("x before the removal (length)")
+    top.set_ylabel("z before the removal")
+    top.set_title("from above", fontsize=9)
+    side.pcolormesh(e, s.section_yedges, np.ma.masked_invalid(s.section), cmap="inferno_r",
+                    vmin=0, vmax=1)
+    side.set_aspect("equal")
+    side.set_xlabel("x before the removal (length)")
+    side.set_ylabel("y before the removal")
+    side.set_title(f"section through the axis (|z - {s.center[1]:g}| <= a)", fontsize=9)
+    fig.colorbar(im, ax=[top, side], label="mean damage", shrink=0.8)
+    fig.suptitle(f"{run.label}: damage at t = {s.time[-1]:.1f}", fontsize=9)
     return _save(fig, path)
 
 

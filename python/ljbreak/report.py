@@ -201,6 +201,11 @@ def _run_figures(run, base, times, add):
     add("Damage map (final frame)", figures.damage_map(run, base / "damage-map.png"))
     add("Profile of the deformed layer", figures.profile_plot(run, base / "profile.png"))
     add("Energy budget", figures.energy_plot(run, base / "energy.png"))
+    if figures.has_3d(run):
+        add("Subsidence bowl: surface settlement against the distance from the axis",
+            figures.settlement_profile(run, base / "settlement.png"))
+        add("Damage from above and in the section through the axis",
+            figures.damage_views_plot(run, base / "damage-views.png"))
 
 
 def sections(folder, figs, title, runs=None):
