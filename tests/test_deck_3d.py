@@ -55,7 +55,7 @@ def full(tmp_path_factory, cache):
 @pytest.fixture(scope="module")
 def np2(tmp_path_factory, cache, full):
     out = tmp_path_factory.mktemp("np2") / "out"
-    rc, output = deck(out, nprocs=2, cache=cache)
+    rc, output = deck(out, nprocs=2, cache=cache, screen=True)
     assert rc == 0, output[-3000:]
     return out
 
