@@ -22,7 +22,7 @@ from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
 from .record import read_record
 from .sweep import Sweep
-from .table import GLOSSARY, METRICS, read_table, write_table
+from .table import GLOSSARY, METRICS, METRICS_3D, read_table, write_table
 from .text import plural
 
 #: Columns of the report's table (a subset of results.csv, in this order).
@@ -219,8 +219,9 @@ def sections(folder, figs, title, runs=None):
     folder = Path(folder)
     runs = collect(folder) if runs is None else runs
     rows = runs.rows
-    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS, *METRICS)] if rows else []
-    cols = ["name", *params, *COLUMNS[1:]]
+    params = [c for c in rows[0] if c not in ("run_id", "reason", *COLUMNS, *METRICS, *METRICS_3D)] \
+        if rows else []
+    cols = ["name", *params, *COLUMNS[1:], *[c for c in METRICS_3D[1:] if any(c in r for r in rows)]]
     versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
                        if r.get("status") == "ok"})
     rel = lambda p: str(Path(p).relative_to(folder))  # noqa: E731

@@ -28,6 +28,9 @@ METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragment
            "released_after_removal", "fracture_work", "a", "m", "box_width", "layer_thickness",
            "N", "g", "dt_stack", "t_last", "ended_by",
            "wall_time", "lammps_version", "plugin_version")
+#: Columns after them in the rows of 3D runs (``-var dimension 3``, :mod:`ljbreak.sinkhole`);
+#: a 2D row has none, so a 2D table keeps its columns.
+METRICS_3D = ("dimension", "bowl_depth", "bowl_width", "crater_diameter", "crater_aspect")
 
 #: What each column of results.csv holds (LJ units: lengths in the bond length scale, energies
 #: in D, time dimensionless with t = 0 at the start of stage 2). The parameter columns between
@@ -81,6 +84,13 @@ GLOSSARY = {
     "wall_time": "seconds the run took (both stages)",
     "lammps_version": "LAMMPS version of the run", "plugin_version": "lj/break plugin version",
     "reason": "why a run failed (empty when ok)",
+    "dimension": "3: a 3D run (a W x W layer over a disc of diameter gap); 2D rows have no "
+                 "3D columns",
+    "bowl_depth": "3D: the largest surface settlement at t_last (length, down), the "
+                  "subsidence bowl's depth",
+    "bowl_width": "3D: the bowl's diameter at half its depth (length)",
+    "crater_diameter": "3D: the bowl's diameter at a tenth of its depth, its rim (length)",
+    "crater_aspect": "3D: bowl_depth / crater_diameter",
 }
 
 #: Old column name -> (today's name, the old value -> today's).
@@ -188,6 +198,8 @@ def row(run_id, name, params, summary):
     summary = summary or {"status": "pending"}
     out = {"run_id": run_id, "name": name, "status": summary.get("status"), **params}
     out.update({k: _cell(summary_value(summary, k)) for k in METRICS})
+    if summary.get("dimension") == 3:
+        out.update({k: _cell(summary.get(k)) for k in METRICS_3D})
     out["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
     return out
 
@@ -204,7 +216,9 @@ def summary_value(summary, key):
 def write_table(path, table):
     """Write the rows atomically to ``path``; return it."""
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(table[0]), lineterminator="\n")
+    # every row's columns, in their order (a 3D row has columns a 2D one lacks)
+    names = list(dict.fromkeys(k for r in table for k in r))
+    w = csv.DictWriter(buf, fieldnames=names, restval="", lineterminator="\n")
     w.writeheader()
     w.writerows(table)
     write_atomic(path, buf.getvalue())
