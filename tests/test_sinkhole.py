@@ -88,6 +88,20 @@ def test_the_bowl_is_periodic_about_an_axis_at_the_window_edge(tmp_path):
     assert res.bowl_width[1] == pytest.approx(2 * SIGMA * math.sqrt(2 * math.log(2)), rel=0.05)
 
 
+def test_a_column_at_the_edge_of_the_last_ring_is_left_out(tmp_path):
+    """The deck's small window (W = 50, columns of 2 a): a column centre lies exactly at
+    r = 24 from the axis, the outer edge of the last ring (12 rings of 2 to r = 24)."""
+    g = np.arange(50) + 0.5
+    x, z = np.meshgrid(g, g, indexing="ij")
+    p = np.column_stack([x.ravel(), np.zeros(x.size), z.ravel()])
+    write_dump(tmp_path / "flat.dump", [0, 100], np.array([p, p - [0, 1, 0]]),
+               [[0, 50], [-5, 5], [0, 50]])
+    u, _ = open_dump(tmp_path / "flat.dump", dt=0.01)
+    res = S.SubsidenceBowl(u.atoms, center=(25.0, 25.0), width=50, cell=2.0).run().results
+    assert len(res.r) == 12 and res.settlement.shape == (2, 12)
+    assert np.allclose(res.settlement[1], 1.0)
+
+
 def test_the_sag_over_the_axis_follows_the_particles_near_it(tmp_path):
     p = block()
     moved = p.copy()

@@ -86,13 +86,42 @@ def _extent(points):
     return float(pdist(points).max()) if len(points) > 1 else 0.0
 
 
+def _unwrapped(m, pairs, labels, width):
+    """The midpoints ``m`` (n, 3) with each connected set unwrapped across the periodic
+    window along its own links: one breadth-first tree over every set (a virtual root joined
+    to each set's first member), each link's image shift (its minimum image less its plain
+    difference), summed from every node up to its set's first member by pointer jumping."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n = len(m)
+    if not width:
+        return m
+    firsts = np.unique(labels, return_index=True)[1]
+    i = np.r_[pairs[:, 0], np.full(len(firsts), n)]
+    j = np.r_[pairs[:, 1], firsts]
+    tree = coo_matrix((np.ones(len(i)), (i, j)), shape=(n + 1, n + 1))
+    _, pred = breadth_first_order(tree, n, directed=False)
+    pred = pred[:n]
+    root = pred == n
+    parent = np.where(root, np.arange(n), pred)
+    step = m - m[parent]
+    shift = _minimum_image(step.copy(), width) - step
+    up = np.where(root, -1, pred)
+    while (up >= 0).any():
+        has = up >= 0
+        shift[has] += shift[up[has]]
+        up = np.where(has, up[np.maximum(up, 0)], -1)
+    return m + shift
+
+
 def crack_extents_3d(midpoints, a, width, link):
     """:func:`crack_lengths` in 3D: the cracks (midpoints within ``link``, linked through a
     KD-tree, periodic in x and z with period ``width``) and their extents plus ``a``,
     longest first. Each crack is unwrapped across the periodic window along its own links
     before its extent is measured, so a crack that crosses the window's edge is one."""
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order, connected_components
+    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     m = np.asarray(midpoints, dtype=float).reshape(-1, 3)
@@ -105,21 +134,13 @@ def crack_extents_3d(midpoints, a, width, link):
                     width or 2 * span[2] + 4 * link])
     if width:
         q[:, [0, 2]] = np.mod(m[:, [0, 2]], width)
-    pairs = cKDTree(q, boxsize=box).query_pairs(link, output_type="ndarray")
+    pairs = cKDTree(q, boxsize=box).query_pairs(link, output_type="ndarray").reshape(-1, 2)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(m), len(m)))
     n, labels = connected_components(graph, directed=False)
-    lengths = np.empty(n)
-    for k in range(n):
-        members = np.nonzero(labels == k)[0]
-        if len(members) == 1:
-            lengths[k] = a
-            continue
-        order, pred = breadth_first_order(graph, members[0], directed=False)
-        u = m.copy()
-        for node in order[1:]:
-            step = _minimum_image((m[node] - m[pred[node]])[None, :], width)[0]
-            u[node] = u[pred[node]] + step
-        lengths[k] = _extent(u[order]) + a
+    u = _unwrapped(m, pairs, labels, width)
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(n + 1))
+    lengths = np.array([_extent(u[order[bounds[k]:bounds[k + 1]]]) + a for k in range(n)])
     return np.sort(lengths)[::-1]
 
 

@@ -117,10 +117,11 @@ class SubsidenceBowl(LayerAnalysis):
         cx, cz = np.meshgrid(mid, mid, indexing="ij")
         rc = np.hypot(_wrap(cx - self.center[0], self.width),
                       _wrap(cz - self.center[1], self.width)).ravel()
-        edges = np.arange(0.0, 0.5 * self.width + 1e-9, self.dr)
-        self.results.r = 0.5 * (edges[1:] + edges[:-1])
-        self._ring = np.digitize(rc, edges) - 1
-        self._ring[rc > edges[-1]] = -1
+        rings = max(int((0.5 * self.width + 1e-9) // self.dr), 1)
+        self.results.r = (np.arange(rings) + 0.5) * self.dr
+        # a column whose centre lies at or past the last ring's outer edge is left out
+        self._ring = (rc // self.dr).astype(int)
+        self._ring[self._ring >= rings] = -1
         self._ref_height = self._ring_heights(self.ref_positions)
         self._start_times()
         self.results.settlement = np.zeros((self.n_frames, len(self.results.r)))
