@@ -41,6 +41,7 @@ from .record import read_record
 from .runparams import RunParams
 from .series import RunResults
 from .sinkhole import SERIES_3D, analyse_3d
+from .units import run_units, si_values
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
@@ -422,6 +423,10 @@ def summarize_run(run_dir, write=True):
     summary["ended_by"] = end[1]
     summary["crack_outcome"] = crack_outcome(summary)
     summary["any_bond_broken"] = "yes" if summary["broken_bonds"] > 0 else "no"
+    units = run_units(summary["params"])      # a calibrated run (ljbreak calibrate) only
+    if units:
+        summary["units"] = units
+        summary["si"] = si_values(summary, units)
     if write:
         results.save(run_dir / layout.SERIES)
         if extra is not None:
