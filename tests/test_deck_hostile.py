@@ -170,7 +170,7 @@ def test_derived_quantities_are_named(tmp_path, variables, message):
 
 @pytest.mark.parametrize("name,value,hint", [
     ("gapp", "40", " (did you mean gap?)"),
-    ("dimension", "3", ""),
+    ("dimensions", "3", " (did you mean dimension?)"),   # dimension is the deck's since issue 28
     ("Seed", "5", " (did you mean seed?)"),
     ("deck", "/tmp", ""),
 ])
