@@ -22,7 +22,7 @@ from .fileio import read_json, write_atomic
 from .postprocess import MIN_FRAGMENT
 from .record import read_record
 from .sweep import Sweep
-from .table import GLOSSARY, METRICS, read_table, write_table
+from .table import GLOSSARY, METRICS, METRICS_3D, read_table, write_table
 from .text import plural
 from .units import SI_COLUMNS, UNIT_VARS, describe, run_units
 
@@ -202,6 +202,11 @@ def _run_figures(run, base, times, add):
     add("Damage map (final frame)", figures.damage_map(run, base / "damage-map.png"))
     add("Profile of the deformed layer", figures.profile_plot(run, base / "profile.png"))
     add("Energy budget", figures.energy_plot(run, base / "energy.png"))
+    if figures.has_3d(run):
+        add("Subsidence bowl: surface settlement against the distance from the axis",
+            figures.settlement_profile(run, base / "settlement.png"))
+        add("Damage from above and in the section through the axis",
+            figures.damage_views_plot(run, base / "damage-views.png"))
 
 
 def sections(folder, figs, title, runs=None):
@@ -217,10 +222,11 @@ def sections(folder, figs, title, runs=None):
     rows = runs.rows
     # a calibration's own variables are not parameters of the physics: its units are a line
     # below, and the SI values of the shown results stand beside them
-    hidden = ("run_id", "reason", *COLUMNS, *METRICS, *SI_COLUMNS, *UNIT_VARS, "extra_vars")
+    hidden = ("run_id", "reason", *COLUMNS, *METRICS, *METRICS_3D, *SI_COLUMNS, *UNIT_VARS, "extra_vars")
     params = [c for c in rows[0] if c not in hidden] if rows else []
     si = [c for c in SI_COLUMNS if rows and c in rows[0] and SI_COLUMNS[c][0] in COLUMNS]
-    cols = ["name", *params, *COLUMNS[1:], *si]
+    cols = ["name", *params, *COLUMNS[1:], *si,
+            *[c for c in METRICS_3D[1:] if any(c in r for r in rows)]]
     calibrations = sorted({describe(u) for u in map(run_units, rows) if u})
     versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
                        if r.get("status") == "ok"})
