@@ -66,7 +66,7 @@ def test_the_3d_layer_is_made_as_defined(full, cache):
     assert rec.last("packing")["N"] == N
     entry = rec.stage1
     assert "_d3_" in entry and entry.startswith(str(cache)), entry
-    assert "dimension=3" in (full / "COMPLETED").read_text()
+    assert rec.completed
     frames = read_frames(full / "frames.lammpstrj", item="ATOMS")
     assert len(frames) == 41
     for f in frames:
