@@ -25,6 +25,7 @@ from ljbreak_benchlib import BENCH, STUDIES, assert_check, run
 #: tests/test_gpu_bench.py.
 QUICK = {
     "beam.py": (STUDIES, ["--quick"], "debian"),
+    "bench_3d.py": (BENCH, ["--quick"], "debian"),
     "beam_a.py": (STUDIES, ["--quick"], "debian"),
     "callgrind.py": (BENCH, ["--quick"], "debian"),
     "cost_error.py": (BENCH, ["--quick"], "current"),
