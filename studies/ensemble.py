@@ -327,11 +327,18 @@ def box_study(res):
     return md
 
 
-#: run-rate's model (docs/data/regime_rate_predictions.md): the quasi-static D50 at gap 18,
-#: the intact spans' static sag times D, the trapdoor's travel, and the scene's gap and H
-RATE_MODEL = dict(d50_quasistatic=0.182, sag_D=0.176, travel=2.0, gap=18.0, H=10.3923)
+#: run-rate's model (docs/data/regime_rate_predictions.md): the quasi-static D50 at gap 18 (and
+#: its interval, the figure's band), the intact spans' static sag times D, the trapdoor's travel, and the scene's gap and H
+RATE_MODEL = dict(d50_quasistatic=0.182, d50_quasistatic_interval=(0.163, 0.201), sag_D=0.176, travel=2.0,
+                  gap=18.0, H=10.3923)
 #: the D50 of cracked declared for each removal_time before the runs (the same file)
 RATE_DECLARED = {2.0: 0.364, 20.0: 0.358, 60.0: 0.302, 200.0: 0.186}
+
+
+def ramp_time(T, D):
+    """The time a trapdoor lowered by RATE_MODEL's travel over ``T`` takes to pass the static
+    sag of a span of bond energy ``D``: the ramp over which the span is unloaded."""
+    return T * RATE_MODEL["sag_D"] / D / RATE_MODEL["travel"]
 
 
 def rate_competitors(T):
@@ -342,8 +349,8 @@ def rate_competitors(T):
 
     def period(D):
         return regime_table.bending_period(D, m["gap"], m["H"])
-    return {"model: ramp over T sag/d": regime_table.ramp_d50(lambda D: T * m["sag_D"] / D / m["travel"],
-                                                              m["d50_quasistatic"], period),
+    return {"model: ramp over T sag/d": regime_table.ramp_d50(lambda D: ramp_time(T, D), m["d50_quasistatic"],
+                                                              period),
             "ramp over T": regime_table.ramp_d50(lambda D: T, m["d50_quasistatic"], period),
             "no rate effect": 2 * m["d50_quasistatic"]}
 
@@ -376,7 +383,7 @@ def rate_study(res):
         if T and "error" not in v:
             D = v["estimate"]
             period = regime_table.bending_period(D, m["gap"], m["H"])
-            entry.update(T_over_T1=T / period, ramp_over_T1=T * m["sag_D"] / D / m["travel"] / period,
+            entry.update(T_over_T1=T / period, ramp_over_T1=ramp_time(T, D) / period,
                          declared=RATE_DECLARED.get(T), **rate_competitors(T))
             entry["within"] = bool(v["low"] <= entry["declared"] <= v["high"])
         study[T] = entry
@@ -424,13 +431,9 @@ def heldout_study(res):
     for scene in preds:
         rs = [r for r in rows if r["sweep"] == scene]
         v = d50_interval(rs, "cracked")
-        cells = []
-        for col in HELDOUT_COMPETITORS:
-            D = float(preds[scene][col])
-            inside = "error" not in v and v["low"] <= D <= v["high"]
-            cells.append(f"{D:.3g}" + (" (in)" if inside else ""))
-        study["scenes"][scene] = dict(runs=len(rs), measured=v, inside={
-            c: "error" not in v and v["low"] <= float(preds[scene][c]) <= v["high"] for c in HELDOUT_COMPETITORS})
+        inside = {c: "error" not in v and v["low"] <= float(preds[scene][c]) <= v["high"] for c in HELDOUT_COMPETITORS}
+        cells = [f"{float(preds[scene][c]):.3g}" + (" (in)" if inside[c] else "") for c in HELDOUT_COMPETITORS]
+        study["scenes"][scene] = dict(runs=len(rs), measured=v, inside=inside)
         md.append(f"| {scene.removeprefix('regime_heldout_')} | {len(rs)} | {fmt_interval(v)} | " + " | ".join(cells) + " |")
     observed = [flag(r, "cracked") for r in rows]
     right = {}
@@ -472,7 +475,8 @@ def rate_figure(res, path):
     sudden = study.get(0.0, {}).get("cracked", {})
     if "estimate" in sudden:
         ax.axhspan(sudden["low"], sudden["high"], color="tab:red", alpha=0.15, label="sudden removal (T = 0)")
-    ax.axhspan(0.163, 0.201, color="tab:blue", alpha=0.15, label="quasi-static, drag (t = 200)")
+    ax.axhspan(*RATE_MODEL["d50_quasistatic_interval"], color="tab:blue", alpha=0.15,
+               label="quasi-static, drag (t = 200)")
     Ts = np.geomspace(1, 400, 120)
     curves = [rate_competitors(T) for T in Ts]
     for name, style in (("model: ramp over T sag/d", "k-"), ("ramp over T", "k--"), ("no rate effect", "k:")):
@@ -532,10 +536,9 @@ def bond_form_study(runs, res):
 def heldout_scenes():
     """The held-out scenes: sweep stem -> (gap, layer thickness in whole rows, g), from the
     sweep files (what they set beyond the ensemble's small size)."""
-    out = {}
+    out, h = {}, math.sqrt(3) / 2          # the row spacing: the deck keeps whole rows of H
     for path in STUDY_FILES["run-heldout"][0]:
         spec = tomllib.loads(path.read_text())["set"]
-        h = math.sqrt(3) / 2
         out[path.stem] = (float(spec["gap"]), round(float(spec.get("H", 10)) / h) * h, float(spec.get("g", 0.02)))
     return out
 

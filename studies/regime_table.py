@@ -119,6 +119,15 @@ def baseline_scores(rows, outcome):
     return out
 
 
+def _fit_inputs(rows, outcome):
+    """What the empirical fits see of a run table: D, gap, the outcome, and the features
+    (ln D, ln gap) of the logistic."""
+    D = np.array([float(r["D"]) for r in rows])
+    gap = np.array([float(r["gap"]) for r in rows])
+    y = np.array([flag(r, outcome) for r in rows])
+    return D, gap, y, np.column_stack([np.log(D), np.log(gap)])
+
+
 def cross_validated(rows, outcome):
     """The empirical fits that know D and the gap, each refitted with one whole packing
     left out and scored on it: a logistic in ln D and ln gap, and a threshold on D/gap^k.
@@ -127,10 +136,7 @@ def cross_validated(rows, outcome):
     seeds = [r["seed"] for r in rows]
     if len(set(seeds)) < 2:
         return {}
-    D = np.array([float(r["D"]) for r in rows])
-    gap = np.array([float(r["gap"]) for r in rows])
-    y = np.array([flag(r, outcome) for r in rows])
-    X = np.column_stack([np.log(D), np.log(gap)])
+    D, gap, y, X = _fit_inputs(rows, outcome)
 
     def logistic(train):
         return boundary.fit_logistic_features(X[train], y[train])
@@ -556,10 +562,8 @@ def empirical_d50(rows, outcome, gaps):
     """The two empirical fits of :func:`cross_validated`, fitted on all of ``rows`` (no
     packing left out), as a D50 at each of ``gaps``: name -> {gap: D50}. Both know D and
     the gap only."""
-    D = np.array([float(r["D"]) for r in rows])
-    gap = np.array([float(r["gap"]) for r in rows])
-    y = np.array([flag(r, outcome) for r in rows])
-    w = boundary.fit_logistic_features(np.column_stack([np.log(D), np.log(gap)]), y)
+    D, gap, y, X = _fit_inputs(rows, outcome)
+    w = boundary.fit_logistic_features(X, y)
     k, cut = boundary.fit_power_threshold(D, gap, y)
     return {"logistic in ln D, ln gap": {G: float(np.exp(-(w[0] + w[2] * math.log(G)) / w[1])) for G in gaps},
             "threshold on D/gap^k": {G: float(np.exp(cut) * G ** k) for G in gaps}}
