@@ -5,6 +5,8 @@
     scripts/with-lammps debian python studies/ensemble.py run [-j 2] [--docs]  # the ensemble -> run table
     scripts/with-lammps debian python studies/ensemble.py run-quasistatic  # gap 18, removal_drag 0.6
     scripts/with-lammps debian python studies/ensemble.py run-size         # gap 18 at a = 2 and 0.5
+    scripts/with-lammps debian python studies/ensemble.py run-size-settled # the same read settled
+    scripts/with-lammps debian python studies/ensemble.py run-size-40      # and at a = 0.25 (H/a 40)
     scripts/with-lammps debian python studies/ensemble.py run-long         # gaps 24, 36 to t_end 110
     scripts/with-lammps debian python studies/ensemble.py run-quasistatic-long   # gap 18, drag, t_end 110
     scripts/with-lammps debian python studies/ensemble.py run-quasistatic-200    # gap 18, drag, t_end 200
@@ -38,6 +40,10 @@ run-quasistatic: regime_quasistatic_gap18.toml and regime_quasistatic_low_gap18.
   docs/data/regime_quasistatic.csv.
 run-size: regime_size_a*.toml (gap 18 at a = 2 and 0.5, D = D_stack = m ~ a^2, 10 packings)
   -> docs/data/regime_size.csv.
+run-size-settled: regime_size_settled_a2.toml and _a0.5.toml (the same with -var t_end auto)
+  -> docs/data/regime_size_settled.csv.
+run-size-40: regime_size_settled_a0.25.toml (a fourth size, H/a = 40, t_end auto; about 3 min a
+  run on one core) -> docs/data/regime_size_40.csv.
 run-long: regime_long_gap*.toml (gaps 24 and 36, to t_end = 110: two bending periods after
   the removal) -> docs/data/regime_long.csv.
 run-quasistatic-long: regime_quasistatic_long_gap18.toml (the quasi-static removal to
@@ -116,6 +122,9 @@ STUDY_FILES = {
     "run-quasistatic": ([SWEEPS / "regime_quasistatic_gap18.toml", SWEEPS / "regime_quasistatic_low_gap18.toml"],
                         DATA / "regime_quasistatic.csv"),
     "run-size": (sorted(SWEEPS.glob("regime_size_a*.toml")), DATA / "regime_size.csv"),
+    "run-size-settled": ([SWEEPS / "regime_size_settled_a2.toml", SWEEPS / "regime_size_settled_a0.5.toml"],
+                         DATA / "regime_size_settled.csv"),
+    "run-size-40": ([SWEEPS / "regime_size_settled_a0.25.toml"], DATA / "regime_size_40.csv"),
     "run-long": (sorted(SWEEPS.glob("regime_long_gap*.toml")), DATA / "regime_long.csv"),
     "run-quasistatic-long": ([SWEEPS / "regime_quasistatic_long_gap18.toml"], DATA / "regime_quasistatic_long.csv"),
     "run-quasistatic-200": ([SWEEPS / "regime_quasistatic_200_gap18.toml"], DATA / "regime_quasistatic_200.csv"),
@@ -204,15 +213,17 @@ def side_studies(runs, res):
                                t_end_markdown(res[f"quasi-static t_end {t_end}"]).rstrip()]
     size = STUDY_FILES["run-size"][1]
     if size.exists() and at18:
-        rows = finished_runs(size) + at18
-        res["size"] = scaled_d50(rows)
-        md += ["", "Gap 18 at a fixed geometry, D = D_stack = m ∝ a²: D50 of cracked in units of a²", "",
-               "| a | H/a | runs | D50 / a² |", "|---|---|---|---|"]
-        md += [f"| {a:g} | {v['H_over_a']:.1f} | {v['runs']} | {fmt_interval(v)} |" for a, v in res["size"].items()]
-        res["size exponent"] = size_exponent(rows)
-        md += ["", f"D50/a² ∝ (H/a)^p: p = {fmt_interval(res['size exponent'], 2)} (0: a strength criterion; "
-               "1/2: an energy one)."]
-        md += size_in_grains(rows, res)
+        md += ["", "Gap 18 at a fixed geometry, D = D_stack = m ∝ a²: D50 of cracked in units of a²"]
+        md += size_study(finished_runs(size) + at18, res, "size")
+    settled, auto = STUDY_FILES["run-size-settled"][1], STUDY_FILES["run-auto"][1]
+    if settled.exists() and auto.exists():
+        at18_auto = [r for r in finished_runs(auto) if r["gap"] == 18]
+        rows = finished_runs(settled) + at18_auto
+        fourth = STUDY_FILES["run-size-40"][1]
+        rows += finished_runs(fourth) if fourth.exists() else []
+        md += ["", "The same, every size read when settled (-var t_end auto; a = 1: run-auto's gap-18 runs, "
+                   f"{len({r['seed'] for r in at18_auto})} packings):"]
+        md += size_study(rows, res, "size settled")
     md += bond_form_study(runs, res)
     long = STUDY_FILES["run-long"][1]
     if long.exists():
@@ -233,22 +244,31 @@ def side_studies(runs, res):
 SIZE_GRAINS = 2.6
 
 
-def size_in_grains(rows, res):
-    """The size study's local slopes, and everything again with the crack threshold fixed at
-    SIZE_GRAINS a instead of H/4 (which is 1.3 grains at a = 2), into ``res``; markdown."""
-    res["size local slopes"] = size_exponent(rows, local=True)
-    res["size, grains"] = scaled = scaled_d50(rows, grains=SIZE_GRAINS)
-    res["size exponent, grains"] = size_exponent(rows, grains=SIZE_GRAINS)
-    res["size local slopes, grains"] = size_exponent(rows, local=True, grains=SIZE_GRAINS)
+def size_study(rows, res, key):
+    """D50/a² per grain size, the exponent p of D50/a² ∝ (H/a)^p and the local slopes, then
+    all again with the crack threshold fixed at SIZE_GRAINS a instead of H/4 (which is 1.3
+    grains at a = 2), into ``res`` under ``key`` ("size": res["size"], res["size exponent"],
+    ...); markdown."""
+    def table(scaled):
+        return ["", "| a | H/a | runs | D50 / a² |", "|---|---|---|---|",
+                *[f"| {a:g} | {v['H_over_a']:.1f} | {v['runs']} | {fmt_interval(v)} |" for a, v in scaled.items()]]
+    res[key] = scaled = scaled_d50(rows)
+    res[f"{key} exponent"] = size_exponent(rows)
+    res[f"{key} local slopes"] = size_exponent(rows, local=True)
+    res[f"{key}, grains"] = scaled_d50(rows, grains=SIZE_GRAINS)
+    res[f"{key} exponent, grains"] = size_exponent(rows, grains=SIZE_GRAINS)
+    res[f"{key} local slopes, grains"] = size_exponent(rows, local=True, grains=SIZE_GRAINS)
     hs = [f"{h:.1f}" for h in sorted(v["H_over_a"] for v in scaled.values())]     # the slopes' order
     pairs = [f"{a} → {b}" for a, b in zip(hs, hs[1:])]
-    md = ["", "The slope between neighbouring sizes (H/a " + ", ".join(pairs) + "): " +
-          ", ".join(fmt_interval(v, 2) for v in res["size local slopes"]) + ".", "",
-          f"With the crack threshold fixed in grains ({SIZE_GRAINS:g} a, H/4 of the a = 1 layer) instead of H/4:", "",
-          "| a | H/a | runs | D50 / a² |", "|---|---|---|---|"]
-    md += [f"| {a:g} | {v['H_over_a']:.1f} | {v['runs']} | {fmt_interval(v)} |" for a, v in scaled.items()]
-    md += ["", f"p = {fmt_interval(res['size exponent, grains'], 2)}; between neighbouring sizes " +
-           ", ".join(fmt_interval(v, 2) for v in res["size local slopes, grains"]) + "."]
+    md = table(scaled)
+    md += ["", f"D50/a² ∝ (H/a)^p: p = {fmt_interval(res[f'{key} exponent'], 2)} (0: a strength criterion; "
+           "1/2: an energy one).", "",
+           "The slope between neighbouring sizes (H/a " + ", ".join(pairs) + "): " +
+           ", ".join(fmt_interval(v, 2) for v in res[f"{key} local slopes"]) + ".", "",
+           f"With the crack threshold fixed in grains ({SIZE_GRAINS:g} a, H/4 of the a = 1 layer) instead of H/4:"]
+    md += table(res[f"{key}, grains"])
+    md += ["", f"p = {fmt_interval(res[f'{key} exponent, grains'], 2)}; between neighbouring sizes " +
+           ", ".join(fmt_interval(v, 2) for v in res[f"{key} local slopes, grains"]) + "."]
     return md
 
 

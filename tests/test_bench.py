@@ -99,6 +99,15 @@ def test_quick_mode(script, tmp_path):
     assert_check(tmp_path, script, proc)
 
 
+@pytest.mark.flavor("debian", reason="the 2D quick mode runs on current (QUICK)")
+def test_lab_quick_mode_in_3d(tmp_path):
+    """studies/lab.py --dimension 3 --quick: the 3D specimens' tension, UCS and triaxial test,
+    judged by the study's own checks (E below the fcc lattice's, 0 < nu < 0.5, ...)."""
+    proc = run([sys.executable, str(STUDIES / "lab.py"), "--dimension", "3", "--quick", "--out", str(tmp_path)])
+    assert_check(tmp_path, "lab.py", proc)
+    assert "stresses in D/a³ (force per area)" in (tmp_path / "lab3d.md").read_text()
+
+
 @pytest.mark.flavor("debian", reason="bench/run.sh runs both builds itself: once")
 def test_run_sh_quick(tmp_path):
     """bench/run.sh --quick, the command behind the README's performance table: both

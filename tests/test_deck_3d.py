@@ -129,6 +129,23 @@ def test_a_3d_run_resumed_before_the_removal_ends_with_the_same_table(tmp_path, 
         assert a[key] == pytest.approx(b[key], rel=1e-6, abs=1e-9), key
 
 
+def test_the_report_draws_the_3d_figures(tmp_path, full):
+    """``ljbreak report`` on a 3D outdir: the bowl, the damage views, the settlement against
+    time and the cut-away snapshot, each a PNG named in report.md."""
+    import shutil
+
+    from ljbreak.cli import main
+    run = tmp_path / "run"
+    shutil.copytree(full, run)
+    assert main(["report", str(run), "--no-movie"]) == 0
+    names = {"settlement.png", "damage-views.png", "settlement-time.png", "snapshot-3d.png"}
+    drawn = {p.name: p for p in run.rglob("*.png")}
+    assert names <= set(drawn), sorted(drawn)
+    assert all(drawn[n].stat().st_size > 10_000 for n in names)
+    report = (run / "report.md").read_text()
+    assert all(n in report for n in names)
+
+
 @pytest.mark.parametrize("extra, message", [
     ({"dimension": "4"}, "dimension = 4: must be an integer from 2 to 3"),
     ({"dimension": "1"}, "dimension = 1: must be an integer from 2 to 3"),

@@ -53,6 +53,25 @@ def test_table_and_report_show_si_beside_lj():
 
 
 @pytest.mark.python_only
+def test_3d_rows_have_3d_units():
+    """A 3D run: energies in J (not per metre), the bowl's lengths in m, the units described
+    as kg and J."""
+    from ljbreak.units import SI_COLUMNS_3D, si_values
+    summary = dict(SUMMARY, dimension=3, bowl_depth=1.5, bowl_width=8.0, crater_diameter=10.0, crater_aspect=0.15)
+    summary["si"] = si_values(summary, run_units(UNITS), 3)
+    runs = [Run(dict(D="1", dimension="3", extra_vars=EXTRA_VARS, **UNITS), "a")]
+    (row,) = rows(runs, [summary])
+    assert float(row["work_gravity_J"]) == pytest.approx(4.0 * 7500) and "work_gravity_J_per_m" not in row
+    assert float(row["bowl_depth_m"]) == pytest.approx(0.75) and float(row["final_sag_m"]) == pytest.approx(1.0)
+    assert set(SI_COLUMNS_3D) <= set(row)
+    md = to_markdown(sections("/tmp", {"sweep": [], "runs": {}, "notes": []}, "t",
+                              Runs(folder=Path("/tmp"), entries=[], rows=[row])))
+    assert "mass 300 kg, energy 7500 J," in md
+    header = next(line for line in md.splitlines() if line.startswith("| name"))
+    assert "bowl_depth_m" in header
+
+
+@pytest.mark.python_only
 def test_no_calibration_no_si_columns():
     table = rows([Run(dict(D="1"), "a")], [SUMMARY])
     assert not set(SI_COLUMNS) & set(table[0])

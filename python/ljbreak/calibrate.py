@@ -11,9 +11,15 @@ reported as mismatches with their factor, and two stress targets whose ratio the
 cannot reach are refused unless one of them is named with ``--match``.
 
 The dimensionless constants are those of the virtual laboratory (``docs/data/lab_summary.csv``,
-studies/lab.py), at its reference case D = a = 1. 2D is plane strain: the model's E is the
-plane-strain modulus E/(1 - nu²) of the soil (nu the soil's, if given, else the one the
-model's 2D ratio implies, nu_2D/(1 + nu_2D)).
+in 3D ``lab3d_summary.csv``; studies/lab.py), at its reference case D = a = 1. 2D is plane
+strain: the model's E is the plane-strain modulus E/(1 - nu²) of the soil (nu the soil's, if
+given, else the one the model's 2D ratio implies, nu_2D/(1 + nu_2D)). 3D (``dimension=3``):
+stresses scale as D/a³, E is the soil's own, and the mass unit follows from the packing's
+measured density (the lab's stacked height: the 3D packing is looser than close-packed).
+
+The run ends when its outcome is settled (``t_end auto``, docs/soil_layer.md), at the latest
+ten times the default run after the removal (a free fall of 2.5 H); ``duration`` fixes t_end
+instead.
 """
 
 import csv
@@ -23,7 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import LJBreakInputError
-from .units import EXTRA_VARS, UNIT_VARS
+from .lab.specimen import SPECIMEN_3D
+from .units import EXTRA_VARS, UNIT_LABELS
 
 #: Accepted units by quantity: unit -> factor to SI.
 UNITS = {
@@ -41,9 +48,17 @@ TARGETS = {"E": ("E", "Young's modulus"), "sigma_t": ("sigma_t", "tensile streng
 MATCH_ORDER = ("sigma_t", "ucs", "E")
 #: The stacking load of the lab's specimens, m g a / D (stage 1b) and times stack_factor 10 (1a).
 LAB_LOAD, LAB_STACK_LOAD = 0.02, 0.2
-#: The largest stage-1b load at which the lab measured the constants too (stack_factor 1,
-#: docs/data/lab_load0.208.md: E and sigma_t within the intervals of LAB_LOAD's).
-CHECKED_LOAD = 0.208
+#: The largest stage-1b load at which the lab measured the constants too, by dimension
+#: (stack_factor 1; docs/data/lab_load0.208.md: E and sigma_t within the intervals of
+#: LAB_LOAD's; lab3d_load0.208.md: E 3 % and sigma_t 2 % higher, the intervals overlapping).
+CHECKED_LOAD = {2: 0.208, 3: 0.208}
+#: The lab's tables by dimension (docs/data/, studies/lab.py --docs).
+LAB_TABLES = {2: "lab_summary.csv", 3: "lab3d_summary.csv"}
+#: The rows of the lab's specimens: 12 of h = a sqrt(3)/2 in 2D, 12 close-packed layers of
+#: h = a sqrt(2/3) in 3D (the deck's round(H/h)).
+LAB_ROWS = {2: 12, 3: round(SPECIMEN_3D["H"] / math.sqrt(2 / 3))}
+#: The deck's thermo interval at D = a = m = 1 (params.in), in units of a sqrt(m/D).
+THERMO_DT = 0.5
 #: The deck's default time step and removal time, in units of a sqrt(m/D).
 DT, T_REMOVE = 0.005, 20.0
 #: The fewest rows of a layer (below, the packing is a few chains, not a layer).
@@ -88,23 +103,38 @@ class Lab:
     values: dict
     source: str
     packings: int = 0
+    dimension: int = 2
 
     @classmethod
     def read(cls, path, D=1.0, a=1.0):
-        """The case (D, a) of a ``lab_summary.csv`` (studies/lab.py)."""
+        """The case (D, a) of a ``lab_summary.csv`` or ``lab3d_summary.csv`` (studies/lab.py;
+        its stress unit, D/a^2 or D/a^3, says the dimension)."""
         path = Path(path)
         if not path.is_file():
-            raise LJBreakInputError(f"{path}: no virtual-laboratory table (studies/lab.py --docs "
-                                    f"writes docs/data/lab_summary.csv); give --lab FILE")
+            raise LJBreakInputError(f"{path}: no virtual-laboratory table (studies/lab.py --docs writes "
+                                    f"docs/data/{LAB_TABLES[2]}, with --dimension 3 {LAB_TABLES[3]}); "
+                                    f"give --lab FILE")
         with open(path, newline="") as f:
             rows = [r for r in csv.DictReader(f) if float(r["D"]) == D and float(r["a"]) == a]
         if not rows:
             raise LJBreakInputError(f"{path}: no rows for the case D = {D:g}, a = {a:g}")
         values = {r["quantity"]: (float(r["mean"]), float(r["low"]), float(r["high"])) for r in rows}
-        missing = [k for k in ("E", "sigma_t", "ucs", "nu") if k not in values]
+        missing = [k for k in ("E", "sigma_t", "ucs", "nu", "height") if k not in values]
         if missing:
             raise LJBreakInputError(f"{path}: the case D = {D:g}, a = {a:g} lacks {', '.join(missing)}")
-        return cls(values, str(path), int(rows[0]["packings"]))
+        dimension = 3 if any(r["unit"] == "D/a^3" for r in rows) else 2
+        return cls(values, str(path), int(rows[0]["packings"]), dimension)
+
+    def row_height(self):
+        """The stacked height of one of the deck's rows, in a: the lab's measured height over
+        its rows (2D about 1.02 a, not the triangular a sqrt(3)/2; 3D about 1.07 a, not the
+        close-packed a sqrt(2/3): stage 1 stacks a perfect layer's count looser)."""
+        return self.values["height"][0] / LAB_ROWS[self.dimension]
+
+    def number_density(self):
+        """Particles per a^d of the stacked packing: a row's count (1 per a in 2D, 2/sqrt(3)
+        per a² in 3D, the deck's) over the measured row height."""
+        return (1.0 if self.dimension == 2 else 2 / SQ3) / self.row_height()
 
 
 @dataclass
@@ -172,11 +202,14 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
     gravity : float
         m/s².
     H, gap : float
-        The layer's thickness and the cavity's width, m.
+        The layer's thickness (as stacked: the rows are :meth:`Lab.row_height` apart) and the
+        cavity's width (3D: the diameter of its disc), m.
     W : float, optional
-        The periodic window, m (default: 10/3 gap, the deck's ratio, at least gap + 4 H).
+        The periodic window, m (default: 10/3 gap, the deck's ratio, at least gap + 4 H; 3D:
+        W x W).
     duration : float, optional
-        Seconds to run after the removal (default: a free fall of 2.5 H, the deck's default).
+        Seconds to run after the removal: a fixed t_end (default ``t_end auto``: the run ends
+        when its outcome is settled, at t_max = t_remove + 10 free falls of 2.5 H at the latest).
     match : str, optional
         The target that fixes D (:func:`choose_match`).
     poisson : float, optional
@@ -185,6 +218,7 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
     D, a_lj, m : float
         The LJ values of D, a and m (the LJ unit system is free: 1, 1, 1 by default).
     max_particles : int
+        The dimension is the lab table's (``lab.dimension``).
 
     Returns
     -------
@@ -201,27 +235,30 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
             raise LJBreakInputError(f"{name} = {value!r}: must be a number > 0")
     if poisson is not None and not -1 < poisson < 0.5:
         raise LJBreakInputError(f"poisson = {poisson!r}: a soil's Poisson's ratio lies in (-1, 0.5)")
-    nu2d = lab.values["nu"][0]
-    nu_soil = poisson if poisson is not None else nu2d / (1 + nu2d)
+    dim = lab.dimension
+    nu_model = lab.values["nu"][0]
+    nu_soil = poisson if poisson is not None else (nu_model / (1 + nu_model) if dim == 2 else nu_model)
     goal = dict(targets)
-    if "E" in goal:
+    if "E" in goal and dim == 2:
         goal["E"] = plane_strain(goal["E"], nu_soil)
     matched = choose_match(goal, lab, match)
     L = a / a_lj
-    stress = goal[matched] / (lab.values[TARGETS[matched][0]][0] * D / a_lj ** 2)
-    energy = stress * L * L                                  # J per metre of depth
-    mass = density * L * L / (m * 2 / (SQ3 * a_lj ** 2))     # the deck's density, 2m/(sqrt3 a^2)
+    stress = goal[matched] / (lab.values[TARGETS[matched][0]][0] * D / a_lj ** dim)
+    energy = stress * L ** dim                               # 2D: J per metre of depth
+    mass = density * L ** dim / (m * lab.number_density() / a_lj ** dim)   # the packing's density
     time = L * math.sqrt(mass / energy)
     units = dict(length=L, time=time, mass=mass, energy=energy, stress=stress)
     cal = Calibration({}, units, matched)
     g = gravity * time ** 2 / L
     H_lj, gap_lj = H / L, gap / L
     W_lj = W / L if W is not None else max(10 / 3 * gap_lj, gap_lj + 4 * H_lj)
-    cal.rows = round(H_lj / (a_lj * SQ3 / 2))
-    cal.particles = round(W_lj / a_lj) * (cal.rows + 2)      # soil and the obstacle's 2 rows
+    row = lab.row_height() * a_lj
+    cal.rows = round(H_lj / row)
+    per_row = round(W_lj / a_lj) if dim == 2 else round(W_lj / a_lj) ** 2 * 2 / SQ3
+    cal.particles = round(per_row * cal.rows + 2 * round(W_lj / a_lj) ** (dim - 1))   # and the obstacle's 2 rows
     if cal.rows < MIN_ROWS:
         raise LJBreakInputError(f"H = {H:g} m is {cal.rows} rows of a = {a:g} m: a layer needs at least "
-                                f"{MIN_ROWS}; give a smaller a (at most {H / (MIN_ROWS * SQ3 / 2):.3g} m)")
+                                f"{MIN_ROWS}; give a smaller a (at most {H / (MIN_ROWS * row / a_lj):.3g} m)")
     if cal.particles > max_particles:
         raise LJBreakInputError(f"the scene (W = {W_lj * L:g} m, H = {H:g} m) at a = {a:g} m is {cal.particles:,} "
                                 f"particles, more than max_particles {max_particles:,}: give a larger a "
@@ -229,31 +266,48 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
     if gap_lj >= W_lj - 2 * a_lj:
         raise LJBreakInputError(f"gap = {gap:g} m: must be narrower than the window W = {W_lj * L:g} m "
                                 f"less 2 a, so that supports remain")
-    fall = duration / time if duration is not None else math.sqrt(5 * H_lj / g)
+    fall = math.sqrt(5 * H_lj / g)
     load = m * g * a_lj / D
     stack_factor = max(1.0, LAB_STACK_LOAD / load)
-    cal.deck = dict(D=D, D_stack=D, a=a_lj, m=m, g=g, stack_factor=stack_factor, W=W_lj, H=H_lj,
-                    gap=gap_lj, dt=DT * a_lj * math.sqrt(m / D), t_remove=T_REMOVE * a_lj * math.sqrt(m / D),
-                    t_end=T_REMOVE * a_lj * math.sqrt(m / D) + fall, ke_rest=1e-12 * D,
-                    extra_vars=EXTRA_VARS, **{f"unit_{k}": v for k, v in units.items()})
+    tau = a_lj * math.sqrt(m / D)
+    t_remove = T_REMOVE * tau
+    # the deck's H counts rows of the perfect lattice (round(H/h)): the rows that stack to H
+    h = a_lj * (SQ3 / 2 if dim == 2 else math.sqrt(2 / 3))
+    cal.deck = dict(dimension=dim) if dim == 3 else {}
+    cal.deck.update(D=D, D_stack=D, a=a_lj, m=m, g=g, stack_factor=stack_factor, W=W_lj, H=cal.rows * h,
+                    gap=gap_lj, dt=DT * tau, t_remove=t_remove, ke_rest=1e-12 * D)
+    if duration is not None:
+        cal.deck.update(t_end=t_remove + duration / time)
+    else:
+        thermo = THERMO_DT * tau
+        cal.deck.update(t_end="auto", t_max=t_remove + 10 * fall, thermo_dt=thermo,
+                        dump_dt=thermo * max(1, round((t_remove + fall) / 40 / thermo)))
+    cal.deck.update(extra_vars=EXTRA_VARS, **{f"unit_{k}": v for k, v in units.items()})
     for other in targets:
         if other != matched:
-            model = lab.values[TARGETS[other][0]][0] * D / a_lj ** 2 * stress
+            model = lab.values[TARGETS[other][0]][0] * D / a_lj ** dim * stress
             cal.mismatches.append((other, goal[other], model,
                                    f"{TARGETS[other][1]}: asked {fmt_si(goal[other], 'Pa')}"
-                                   + (" (plane strain)" if other == "E" else "")
+                                   + (" (plane strain)" if other == "E" and dim == 2 else "")
                                    + f", the model gives {fmt_si(model, 'Pa')} at the matched "
                                    f"{matched}: x{model / goal[other]:.3g}"))
     nu_lo, nu_hi = lab.values["nu"][1:]
-    if poisson is not None:
+    if poisson is not None and dim == 2:
         asked2d = poisson / (1 - poisson)
-        cal.mismatches.append(("nu", asked2d, nu2d, f"Poisson's ratio: asked {poisson:g} (2D plane strain "
-                               f"{asked2d:.3g}), the model's is fixed by the packing at {nu2d:.3g} "
-                               f"[{nu_lo:.3g}, {nu_hi:.3g}] (plane strain {nu2d / (1 + nu2d):.3g})"))
-    if load > CHECKED_LOAD or abs(cal.rows - 12) > 2:
+        cal.mismatches.append(("nu", asked2d, nu_model, f"Poisson's ratio: asked {poisson:g} (2D plane strain "
+                               f"{asked2d:.3g}), the model's is fixed by the packing at {nu_model:.3g} "
+                               f"[{nu_lo:.3g}, {nu_hi:.3g}] (plane strain {nu_model / (1 + nu_model):.3g})"))
+    elif poisson is not None:
+        nu_z = lab.values["nu_z"]
+        cal.mismatches.append(("nu", poisson, nu_model, f"Poisson's ratio: asked {poisson:g}, the model's is "
+                               f"fixed by the packing at {nu_model:.3g} [{nu_lo:.3g}, {nu_hi:.3g}] across the "
+                               f"layer and {nu_z[0]:.3g} [{nu_z[1]:.3g}, {nu_z[2]:.3g}] within it"))
+    rows = LAB_ROWS[dim]
+    if load > CHECKED_LOAD[dim] or abs(cal.rows - rows) > 2:
         cal.notes.append(f"the layer's weight per bond, m g a/D = {load:.3g} over {cal.rows} rows, lies outside "
-                         f"the lab's measured range ({LAB_LOAD:g}-{CHECKED_LOAD:g} over 12 rows): E and sigma_t "
-                         f"of its packing are not measured; run studies/lab.py --load {load:.3g} "
+                         f"the lab's measured range ({LAB_LOAD:g}-{CHECKED_LOAD[dim]:g} over {rows} rows): E and "
+                         f"sigma_t of its packing are not measured; run studies/lab.py"
+                         f"{' --dimension 3' if dim == 3 else ''} --load {load:.3g} "
                          f"--stack-factor {stack_factor:.3g} to measure them")
     return cal
 
@@ -268,9 +322,10 @@ def fmt_si(value, unit):
 
 def sweep_text(cal, command):
     """The sweep file (TOML, :mod:`ljbreak.plan`'s format) of a calibration, units as comments too."""
+    labels = UNIT_LABELS[cal.deck.get("dimension", 2)]
     lines = [f"# {command}", "# ljbreak calibrate: the deck's values for a soil and scene given in SI",
              "# (docs/calibration.md). One LJ unit is:"]
-    lines += [f"#   {k:7s} {v:.6g} {UNIT_VARS['unit_' + k]}" for k, v in cal.units.items()]
+    lines += [f"#   {k:7s} {v:.6g} {labels[k]}" for k, v in cal.units.items()]
     lines += [f"# matched: {cal.matched}; {cal.rows} rows, about {cal.particles:,} particles"]
     lines += [f"# cannot match: {text}" for *_, text in cal.mismatches]
     lines += [f"# note: {n}" for n in cal.notes]
@@ -283,13 +338,17 @@ def sweep_text(cal, command):
 def report_lines(cal):
     """What ``ljbreak calibrate`` prints: the -var set, the units, what it cannot match."""
     out = ["deck variables (-var NAME VALUE):"]
+    dim = cal.deck.get("dimension", 2)
+    labels = UNIT_LABELS[dim]
     out += [f"  {k} = {v}" if isinstance(v, str) else f"  {k} = {v:.6g}" for k, v in cal.deck.items()
             if not k.startswith("unit_") and k != "extra_vars"]
-    out += ["units (one LJ unit in SI; 2D: mass and energy per metre of depth):"]
-    out += [f"  {k:7s} {v:.6g} {UNIT_VARS['unit_' + k]}" for k, v in cal.units.items()]
-    dt_s, t_s = cal.deck["dt"] * cal.units["time"], cal.deck["t_end"] * cal.units["time"]
-    out += [f"  dt = {dt_s:.4g} s, t_end = {t_s:.4g} s, D = {cal.deck['D'] * cal.units['energy']:.4g} J/m, "
-            f"m = {cal.deck['m'] * cal.units['mass']:.4g} kg/m per particle",
+    out += [f"units (one LJ unit in SI{'; 2D: mass and energy per metre of depth' if dim == 2 else ''}):"]
+    out += [f"  {k:7s} {v:.6g} {labels[k]}" for k, v in cal.units.items()]
+    s = cal.units["time"]
+    end = (f"t_end = {cal.deck['t_end'] * s:.4g} s" if cal.deck["t_end"] != "auto" else
+           f"t_end auto (when the outcome is settled; t_max = {cal.deck['t_max'] * s:.4g} s)")
+    out += [f"  dt = {cal.deck['dt'] * s:.4g} s, {end}, D = {cal.deck['D'] * cal.units['energy']:.4g} "
+            f"{labels['energy']}, m = {cal.deck['m'] * cal.units['mass']:.4g} {labels['mass']} per particle",
             f"matched: {cal.matched}; {cal.rows} rows, about {cal.particles:,} particles"]
     out += [f"cannot match: {text}" for *_, text in cal.mismatches]
     out += [f"note: {n}" for n in cal.notes]

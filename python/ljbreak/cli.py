@@ -12,7 +12,7 @@ Commands:
                                             soil_layer.in -var outdir OUT), or of a folder
                                             of such outdirs
     ljbreak analyse RUN_DIR                 summary.json and series.npz of one run
-    ljbreak calibrate FILE --density RHO --a A --sigma-t S [--E E] [--ucs U] --H H --gap G
+    ljbreak calibrate FILE --density RHO --a A --sigma-t S [--E E] [--ucs U] --H H --gap G [--dimension 3]
                                             a soil and scene in SI -> the deck's -var set and
                                             its units, as a sweep file (docs/calibration.md)
     ljbreak check FILE...                   check LAMMPS dumps and logs
@@ -281,7 +281,10 @@ def cmd_calibrate(args):
     q = cal.quantity
     targets = {k: q(v, "stress", f"--{k.replace('_', '-')}") for k, v in
                (("E", args.E), ("sigma_t", args.sigma_t), ("ucs", args.ucs)) if v is not None}
-    lab = cal.Lab.read(args.lab or (CHECKOUT or Path.cwd()) / "docs" / "data" / "lab_summary.csv")
+    lab = cal.Lab.read(args.lab or (CHECKOUT or Path.cwd()) / "docs" / "data" / cal.LAB_TABLES[args.dimension])
+    if lab.dimension != args.dimension:
+        raise LJBreakInputError(f"--lab {args.lab}: a {lab.dimension}D table (stresses in D/a^{lab.dimension}), "
+                                f"but --dimension is {args.dimension}")
     result = cal.calibrate(
         q(args.density, "density", "--density"), q(args.a, "length", "--a"), targets,
         q(args.gravity, "acceleration", "--gravity"), q(args.H, "length", "--H"),
@@ -476,8 +479,11 @@ def parser():
     s.add_argument("--H", required=True, help="the layer's thickness, e.g. '5 m'")
     s.add_argument("--gap", required=True, help="the cavity's width, e.g. '8 m'")
     s.add_argument("--W", help="the periodic window (default 10/3 gap, at least gap + 4 H)")
-    s.add_argument("--duration", help="time after the removal (default a free fall of 2.5 H)")
-    s.add_argument("--lab", help="the lab table (default docs/data/lab_summary.csv)")
+    s.add_argument("--dimension", type=int, choices=[2, 3], default=2,
+                   help="2 (default; a slab of unit depth) or 3 (a W x W layer over a disc of diameter gap)")
+    s.add_argument("--duration", help="a fixed time after the removal (default t_end auto: when the outcome "
+                                      "is settled)")
+    s.add_argument("--lab", help="the lab table (default docs/data/lab_summary.csv, 3D lab3d_summary.csv)")
     for name in ("D", "a", "m"):
         s.add_argument(f"--lj-{name}", dest=f"lj_{name}", type=float, default=1.0,
                        help=f"the deck's {name} (the LJ unit system is free; default 1)")

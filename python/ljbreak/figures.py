@@ -12,6 +12,7 @@ figure draws a run's analysis results (:class:`ljbreak.series.RunResults`,
 its ``series.npz``), never its dumps.
 """
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -340,6 +341,51 @@ def damage_views_plot(run_dir, path):
     side.set_title(f"section through the axis (|z - {s.center[1]:g}| <= a)", fontsize=9)
     fig.colorbar(im, ax=[top, side], label="mean damage", shrink=0.8)
     fig.suptitle(f"{run.label}: damage at t = {s.time[-1]:.1f}", fontsize=9)
+    return _save(fig, path)
+
+
+def _short(label, width=60):
+    """A run's label cut to fit a figure's title (a sweep's label lists every variable)."""
+    return textwrap.shorten(label, width, placeholder=" …")
+
+
+def axis_settlement_plot(run_dir, path):
+    """The subsidence bowl's depth (the largest surface settlement) of a 3D run against time,
+    the removal marked: the settlement-time curve of a field record."""
+    run = _run(run_dir)
+    s = SinkholeResults.load(run.run_dir / SERIES_3D)
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.plot(s.time, s.depth, marker=".")
+    ax.axvline(s.t_remove, color="k", ls=":", lw=0.8, label=f"removal, t = {s.t_remove:g}")
+    ax.invert_yaxis()
+    ax.set_xlabel("time")
+    ax.set_ylabel("bowl depth, the largest settlement (down)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{_short(run.label)}: settlement against time", fontsize=9)
+    return _save(fig, path)
+
+
+def snapshot_3d(run_dir, path):
+    """The soil of a 3D run's last frame in perspective, the half in front of the cavity's
+    axis cut away so that the section through the axis shows, coloured by damage (the
+    analysis keeps that half, thinned: :attr:`ljbreak.sinkhole.SinkholeResults.snapshot`)."""
+    from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3d projection)
+
+    run = _run(run_dir)
+    s = SinkholeResults.load(run.run_dir / SERIES_3D)
+    x, y, z, d = s.snapshot.T
+    fig = plt.figure(figsize=(7, 5.2))
+    ax = fig.add_subplot(projection="3d")
+    points = ax.scatter(x, z, y, c=d, cmap="inferno_r", vmin=0, vmax=1, s=2 if len(x) > 5000 else 8,
+                        depthshade=False)
+    ax.set_box_aspect([max(np.ptp(v), 1e-9) for v in (x, z, y)])     # lengths to scale
+    ax.set_xlabel("x")
+    ax.set_ylabel("z")
+    ax.set_zlabel("y (up)")
+    ax.view_init(elev=18, azim=-60)
+    fig.colorbar(points, ax=ax, shrink=0.6, label="damage")
+    ax.set_title(f"{_short(run.label)}: t = {s.time[-1]:.1f}, cut through the cavity's axis", fontsize=9)
     return _save(fig, path)
 
 

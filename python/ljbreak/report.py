@@ -24,7 +24,7 @@ from .record import read_record
 from .sweep import Sweep
 from .table import GLOSSARY, METRICS, METRICS_3D, read_table, write_table
 from .text import plural
-from .units import SI_COLUMNS, UNIT_VARS, describe, run_units
+from .units import SI_COLUMNS, SI_COLUMNS_3D, UNIT_VARS, describe, run_dimension, run_units
 
 #: Columns of the report's table (a subset of results.csv, in this order).
 COLUMNS = ("name", "status", "final_sag", "peak_sag", "broken_fraction", "broken_bonds",
@@ -207,6 +207,8 @@ def _run_figures(run, base, times, add):
             figures.settlement_profile(run, base / "settlement.png"))
         add("Damage from above and in the section through the axis",
             figures.damage_views_plot(run, base / "damage-views.png"))
+        add("Settlement against time", figures.axis_settlement_plot(run, base / "settlement-time.png"))
+        add("The last frame in 3D, cut through the axis", figures.snapshot_3d(run, base / "snapshot-3d.png"))
 
 
 def sections(folder, figs, title, runs=None):
@@ -222,12 +224,13 @@ def sections(folder, figs, title, runs=None):
     rows = runs.rows
     # a calibration's own variables are not parameters of the physics: its units are a line
     # below, and the SI values of the shown results stand beside them
-    hidden = ("run_id", "reason", *COLUMNS, *METRICS, *METRICS_3D, *SI_COLUMNS, *UNIT_VARS, "extra_vars")
+    every_si = {**SI_COLUMNS, **SI_COLUMNS_3D}
+    hidden = ("run_id", "reason", *COLUMNS, *METRICS, *METRICS_3D, *every_si, *UNIT_VARS, "extra_vars")
     params = [c for c in rows[0] if c not in hidden] if rows else []
-    si = [c for c in SI_COLUMNS if rows and c in rows[0] and SI_COLUMNS[c][0] in COLUMNS]
+    si = [c for c in every_si if rows and c in rows[0] and every_si[c][0] in (*COLUMNS, *METRICS_3D)]
     cols = ["name", *params, *COLUMNS[1:], *si,
             *[c for c in METRICS_3D[1:] if any(c in r for r in rows)]]
-    calibrations = sorted({describe(u) for u in map(run_units, rows) if u})
+    calibrations = sorted({describe(u, run_dimension(r)) for r in rows if (u := run_units(r))})
     versions = sorted({(r.get("lammps_version"), r.get("plugin_version")) for r in rows
                        if r.get("status") == "ok"})
     rel = lambda p: str(Path(p).relative_to(folder))  # noqa: E731

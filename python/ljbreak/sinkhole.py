@@ -30,6 +30,8 @@ from .errors import LJBreakInputError
 
 #: The 3D results of a run, beside :data:`ljbreak.layout.SERIES`.
 SERIES_3D = "sinkhole.npz"
+#: The most soil particles the 3D snapshot keeps (a default 3D layer's half is 7e4).
+SNAPSHOT_POINTS = 60000
 #: The bowl's width is read at this fraction of its depth, the crater's diameter at this one.
 HALF, RIM = 0.5, 0.1
 
@@ -210,6 +212,10 @@ class SinkholeResults:
         :class:`SubsidenceBowl`'s results.
     plan, plan_edges, section, section_yedges : numpy.ndarray
         :func:`damage_views` at the last frame.
+    snapshot : numpy.ndarray
+        ``(n, 4)`` x, y, z and damage of the soil at the last frame, the half behind the
+        cavity's axis (z at most its z), evenly thinned to at most :data:`SNAPSHOT_POINTS`
+        (float32): what the 3D snapshot figure draws.
     center : numpy.ndarray
         The axis, ``(x, z)``.
     width, t_remove : float
@@ -225,6 +231,7 @@ class SinkholeResults:
     plan_edges: np.ndarray
     section: np.ndarray
     section_yedges: np.ndarray
+    snapshot: np.ndarray
     center: np.ndarray
     width: float
     t_remove: float
@@ -278,12 +285,16 @@ def analyse_3d(soil, p, columns):
     soil.universe.trajectory[-1]
     damage = np.asarray(soil.universe.trajectory.ts.data[columns["damage"]])[soil.indices]
     views = damage_views(ref, damage, center, p.box_width, cell=p.a, section=p.a)
+    last = soil.positions.astype(float)
+    behind = np.nonzero(last[:, 2] <= center[1])[0]
+    behind = behind[::max(1, -(-len(behind) // SNAPSHOT_POINTS))]
+    snapshot = np.column_stack([last[behind], damage[behind]]).astype(np.float32)
     depth, diameter = float(r.depth[-1]), float(r.crater_diameter[-1])
     numbers = {"dimension": 3, "bowl_depth": depth, "bowl_width": float(r.bowl_width[-1]),
                "crater_diameter": diameter,
                "crater_aspect": depth / diameter if diameter > 0 else float("nan")}
     results = SinkholeResults(time=r.time, r=r.r, settlement=r.settlement, depth=r.depth,
                               bowl_width=r.bowl_width, crater_diameter=r.crater_diameter,
-                              center=np.array(center), width=p.box_width, t_remove=p.t_remove,
-                              **views)
+                              snapshot=snapshot, center=np.array(center), width=p.box_width,
+                              t_remove=p.t_remove, **views)
     return numbers, results

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .errors import LJBreakInputError
 from .fileio import write_atomic
-from .units import SI_COLUMNS, run_units
+from .units import SI_COLUMNS, SI_COLUMNS_3D, run_dimension, run_units, si_columns
 
 #: Columns of results.csv after the parameters.
 METRICS = ("final_sag", "peak_sag", "broken_fraction", "broken_bonds", "fragments",
@@ -94,9 +94,9 @@ GLOSSARY = {
     "crater_aspect": "3D: bowl_depth / crater_diameter",
 }
 
-# a calibrated sweep's SI columns (ljbreak.units): the LJ column's value in m, s or J/m
+# a calibrated sweep's SI columns (ljbreak.units): the LJ column's value in m, s, J/m (3D: J)
 GLOSSARY.update({column: f"{name} in SI ({unit}), from the run's calibration (ljbreak calibrate)"
-                 for column, (name, unit) in SI_COLUMNS.items()})
+                 for column, (name, unit) in {**SI_COLUMNS, **SI_COLUMNS_3D}.items()})
 
 #: Old column name -> (today's name, the old value -> today's).
 RENAMED = {"outcome": ("any_bond_broken", lambda v: "" if v == "" else
@@ -186,7 +186,7 @@ def rows(runs, summaries):
     for r in runs:
         params += [k for k in r.vars if k not in params]
     si = any(run_units(r.vars) for r in runs)   # the SI columns, when a run carries units
-    return [row(r.run_id, r.name, {k: r.vars.get(k, "") for k in params}, s, si)
+    return [row(r.run_id, r.name, {k: r.vars.get(k, "") for k in params}, s, si and run_dimension(r.vars))
             for r, s in zip(runs, summaries)]
 
 
@@ -200,9 +200,9 @@ def row(run_id, name, params, summary, si=False):
         The parameter columns, in their order.
     summary : dict or None
         The run's summary (None: not finished).
-    si : bool
-        Add the SI columns (:data:`ljbreak.units.SI_COLUMNS`, empty where the summary has
-        no ``si``).
+    si : int
+        The run's dimension, to add its SI columns (:func:`ljbreak.units.si_columns`, empty
+        where the summary has no ``si``); 0 (or False): none.
     """
     summary = summary or {"status": "pending"}
     out = {"run_id": run_id, "name": name, "status": summary.get("status"), **params}
@@ -210,7 +210,7 @@ def row(run_id, name, params, summary, si=False):
     if summary.get("dimension") == 3:
         out.update({k: _cell(summary.get(k)) for k in METRICS_3D})
     if si:
-        out.update({k: _cell((summary.get("si") or {}).get(k)) for k in SI_COLUMNS})
+        out.update({k: _cell((summary.get("si") or {}).get(k)) for k in si_columns(si)})
     out["reason"] = summary.get("reason", "") if summary.get("status") != "ok" else ""
     return out
 

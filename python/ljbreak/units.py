@@ -9,16 +9,19 @@ through ``extra_vars`` (the deck lets them pass and never reads them). A sweep c
 ones (columns :data:`SI_COLUMNS`). A run without them has no SI values, and nothing changes.
 
 2D: the model is a slab of unit depth, so masses and energies are per metre of depth (kg/m,
-J/m) and a stress, energy per area, is N/m² = Pa.
+J/m) and a stress, energy per area, is N/m² = Pa. 3D (a run with ``dimension`` 3): kg, J and
+Pa, and the subsidence bowl's lengths in m too (:data:`SI_COLUMNS_3D`).
 """
 
 import math
 
 from .errors import LJBreakInputError
 
-#: The deck variables of a calibration: one LJ unit, in SI.
-UNIT_VARS = {"unit_length": "m", "unit_time": "s", "unit_mass": "kg/m", "unit_energy": "J/m",
-             "unit_stress": "Pa"}
+#: One LJ unit's SI unit, by the run's dimension (2D: per metre of depth).
+UNIT_LABELS = {2: {"length": "m", "time": "s", "mass": "kg/m", "energy": "J/m", "stress": "Pa"},
+               3: {"length": "m", "time": "s", "mass": "kg", "energy": "J", "stress": "Pa"}}
+#: The deck variables of a calibration: one LJ unit, in SI (the 2D units; 3D: UNIT_LABELS).
+UNIT_VARS = {f"unit_{k}": v for k, v in UNIT_LABELS[2].items()}
 #: The value of the deck's ``extra_vars`` that lets them pass.
 EXTRA_VARS = " ".join(UNIT_VARS)
 
@@ -30,10 +33,31 @@ DIMENSIONS = {
     "energy": ("work_gravity", "elastic_change", "kinetic_end", "kinetic_peak",
                "released_after_removal", "fracture_work"),
 }
-_SUFFIX = {"length": ("m", "m"), "time": ("s", "s"), "energy": ("J_per_m", "J per metre of depth")}
-#: The SI columns, ``NAME_m``, ``NAME_s``, ``NAME_J_per_m`` -> (the LJ column, its SI unit).
-SI_COLUMNS = {f"{name}_{_SUFFIX[dim][0]}": (name, _SUFFIX[dim][1])
-              for dim, names in DIMENSIONS.items() for name in names}
+#: The 3D results beyond them: the subsidence bowl (ljbreak.sinkhole), lengths.
+DIMENSIONS_3D = dict(DIMENSIONS, length=DIMENSIONS["length"] + ("bowl_depth", "bowl_width", "crater_diameter"))
+_SUFFIX = {2: {"length": ("m", "m"), "time": ("s", "s"), "energy": ("J_per_m", "J per metre of depth")},
+           3: {"length": ("m", "m"), "time": ("s", "s"), "energy": ("J", "J")}}
+
+
+def _si_columns(dimension):
+    names = DIMENSIONS_3D if dimension == 3 else DIMENSIONS
+    return {f"{name}_{_SUFFIX[dimension][dim][0]}": (name, _SUFFIX[dimension][dim][1])
+            for dim, of in names.items() for name in of}
+
+
+#: The SI columns of a 2D run, ``NAME_m``, ``NAME_s``, ``NAME_J_per_m`` -> (the LJ column, its
+#: SI unit), and of a 3D one (``NAME_J``; the bowl's lengths).
+SI_COLUMNS, SI_COLUMNS_3D = _si_columns(2), _si_columns(3)
+
+
+def run_dimension(variables):
+    """3 for a run whose ``-var`` values (or results.csv row) say ``dimension`` 3, else 2."""
+    return 3 if str(variables.get("dimension", "")).strip() in ("3", "3.0") else 2
+
+
+def si_columns(dimension):
+    """:data:`SI_COLUMNS` or :data:`SI_COLUMNS_3D`."""
+    return SI_COLUMNS_3D if dimension == 3 else SI_COLUMNS
 
 
 def run_units(variables):
@@ -75,8 +99,9 @@ def run_units(variables):
     return units
 
 
-def si_values(values, units):
-    """The SI value of each result of :data:`DIMENSIONS` in ``values`` (None stays None).
+def si_values(values, units, dimension=2):
+    """The SI value of each result of :data:`DIMENSIONS` (3D: :data:`DIMENSIONS_3D`) in
+    ``values`` (None stays None).
 
     Parameters
     ----------
@@ -84,18 +109,21 @@ def si_values(values, units):
         LJ results by name (a summary).
     units : dict
         :func:`run_units`.
+    dimension : int
+        The run's (:func:`run_dimension`).
 
     Returns
     -------
     dict
-        Column of :data:`SI_COLUMNS` -> value (None where the LJ value is missing).
+        Column of :func:`si_columns` -> value (None where the LJ value is missing).
     """
-    dimension = {name: dim for dim, names in DIMENSIONS.items() for name in names}
-    return {column: None if values.get(name) in (None, "") else float(values[name]) * units[dimension[name]]
-            for column, (name, _) in SI_COLUMNS.items()}
+    kind = {name: dim for dim, names in (DIMENSIONS_3D if dimension == 3 else DIMENSIONS).items()
+            for name in names}
+    return {column: None if values.get(name) in (None, "") else float(values[name]) * units[kind[name]]
+            for column, (name, _) in si_columns(dimension).items()}
 
 
-def describe(units):
+def describe(units, dimension=2):
     """One line: what one LJ unit of the calibration is in SI."""
-    return ", ".join(f"{dim} {units[dim]:.4g} {UNIT_VARS['unit_' + dim]}" for dim in
+    return ", ".join(f"{dim} {units[dim]:.4g} {UNIT_LABELS[dimension][dim]}" for dim in
                      ("length", "time", "mass", "energy", "stress"))
