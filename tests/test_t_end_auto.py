@@ -84,6 +84,22 @@ def test_weak_layer_falls_through_is_frozen_below_the_floor_and_ends(tmp_path):
     assert s["final_sag"] > float(rec.given["gap"])
 
 
+@pytest.mark.parametrize("a", ["0.5", "0.41"])
+def test_the_floor_goes_live_where_b_printed_rounds_above_the_pair_cutoff(tmp_path, a):
+    """At a = 0.5 and 0.41, b = a (13/7)^(1/6) printed to 15 digits is one unit of the last
+    place above lj/break's own cutoff, and compute coord/atom refused a cutoff of ${b} when the
+    floor went live ("cutoff is longer than pairwise cutoff"): every run that fell died there
+    (the size study at a = 0.5 with t_end auto). A tiny weak layer at that a, the same material
+    (D_stack = m = a², dt ∝ a), falls through and ends by fallen."""
+    assert float(f"{float(a) * (13 / 7) ** (1 / 6):.15g}") > float(a) * (13 / 7) ** (1 / 6)
+    s = float(a)
+    out = run(tmp_path, "fall", size="small", W="20", H="3", gap="12", a=a, m=f"{s * s:g}",
+              D_stack=f"{s * s:g}", D=f"{0.08 * s * s:g}", dt=f"{0.005 * s:g}", ke_rest=f"{1e-12 * s * s:g}",
+              t_remove="2", t_end="auto")
+    ended = read_record(out).ended
+    assert ended["reason"] == "fallen" and ended["frozen"] > 0, ended
+
+
 def test_t_max_caps_a_run_that_cannot_settle(tmp_path):
     out = run(tmp_path, "cap", **SMALL, t_end="auto", t_max="40")
     ended = read_record(out).ended
