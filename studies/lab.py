@@ -170,11 +170,8 @@ def checks(rows, cases, confining, dimension=2):
         tag = f"D {D:g} a {a:g}"
         values[f"{tag}: mean E ({stress}), below the lattice's"] = (mean_of("E", "tension")(case), 1.0,
                                                                      LATTICE_E[dimension])
-        if dimension == 2:
-            values[f"{tag}: mean sigma_t ({stress}), below the lattice's"] = (
-                mean_of("sigma_t", "tension")(case), 0.01, strength)
-        else:
-            values[f"{tag}: mean sigma_t ({stress})"] = (mean_of("sigma_t", "tension")(case), 0.01, math.inf)
+        below = ", below the lattice's" if dimension == 2 else ""      # no 3D ideal strength here
+        values[f"{tag}: mean sigma_t ({stress}){below}"] = (mean_of("sigma_t", "tension")(case), 0.01, strength)
         values[f"{tag}: mean nu"] = (mean_of("nu", "tension")(case), 0.0, 1.0 if dimension == 2 else 0.5)
         if dimension == 3:
             values[f"{tag}: mean nu_z"] = (mean_of("nu_z", "tension")(case), 0.0, 0.5)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import LJBreakInputError
-from .lab.specimen import SPECIMEN_3D
+from .lab.specimen import SPECIMEN, SPECIMEN_3D
 from .units import EXTRA_VARS, UNIT_LABELS
 
 #: Accepted units by quantity: unit -> factor to SI.
@@ -54,9 +54,13 @@ LAB_LOAD, LAB_STACK_LOAD = 0.02, 0.2
 CHECKED_LOAD = {2: 0.208, 3: 0.208}
 #: The lab's tables by dimension (docs/data/, studies/lab.py --docs).
 LAB_TABLES = {2: "lab_summary.csv", 3: "lab3d_summary.csv"}
-#: The rows of the lab's specimens: 12 of h = a sqrt(3)/2 in 2D, 12 close-packed layers of
-#: h = a sqrt(2/3) in 3D (the deck's round(H/h)).
-LAB_ROWS = {2: 12, 3: round(SPECIMEN_3D["H"] / math.sqrt(2 / 3))}
+#: The deck's rows by dimension: their spacing h in a in the perfect lattice whose count it
+#: stacks (the triangular a sqrt(3)/2; close-packed layers, a sqrt(2/3)), and the particles of
+#: a row per a^(d-1) (1 per a; 2/sqrt(3) per a^2).
+ROW_SPACING = {2: math.sqrt(3) / 2, 3: math.sqrt(2 / 3)}
+ROW_COUNT = {2: 1.0, 3: 2 / math.sqrt(3)}
+#: The rows of the lab's specimens, the deck's round(H/h): 12 in 2D and 12 in 3D.
+LAB_ROWS = {d: round(spec["H"] / ROW_SPACING[d]) for d, spec in ((2, SPECIMEN), (3, SPECIMEN_3D))}
 #: The deck's thermo interval at D = a = m = 1 (params.in), in units of a sqrt(m/D).
 THERMO_DT = 0.5
 #: The deck's default time step and removal time, in units of a sqrt(m/D).
@@ -65,7 +69,6 @@ DT, T_REMOVE = 0.005, 20.0
 MIN_ROWS = 4
 #: The deck's max_particles default.
 MAX_PARTICLES = 1_000_000
-SQ3 = math.sqrt(3.0)
 
 
 def quantity(text, kind, name):
@@ -132,9 +135,9 @@ class Lab:
         return self.values["height"][0] / LAB_ROWS[self.dimension]
 
     def number_density(self):
-        """Particles per a^d of the stacked packing: a row's count (1 per a in 2D, 2/sqrt(3)
-        per a² in 3D, the deck's) over the measured row height."""
-        return (1.0 if self.dimension == 2 else 2 / SQ3) / self.row_height()
+        """Particles per a^d of the stacked packing: a row's count (:data:`ROW_COUNT`) over the
+        measured row height."""
+        return ROW_COUNT[self.dimension] / self.row_height()
 
 
 @dataclass
@@ -254,8 +257,8 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
     W_lj = W / L if W is not None else max(10 / 3 * gap_lj, gap_lj + 4 * H_lj)
     row = lab.row_height() * a_lj
     cal.rows = round(H_lj / row)
-    per_row = round(W_lj / a_lj) if dim == 2 else round(W_lj / a_lj) ** 2 * 2 / SQ3
-    cal.particles = round(per_row * cal.rows + 2 * round(W_lj / a_lj) ** (dim - 1))   # and the obstacle's 2 rows
+    base = round(W_lj / a_lj) ** (dim - 1)                   # the window in a, per row
+    cal.particles = round(base * ROW_COUNT[dim] * cal.rows + 2 * base)   # and the obstacle's 2 rows
     if cal.rows < MIN_ROWS:
         raise LJBreakInputError(f"H = {H:g} m is {cal.rows} rows of a = {a:g} m: a layer needs at least "
                                 f"{MIN_ROWS}; give a smaller a (at most {H / (MIN_ROWS * row / a_lj):.3g} m)")
@@ -272,9 +275,9 @@ def calibrate(density, a, targets, gravity, H, gap, W=None, duration=None, match
     tau = a_lj * math.sqrt(m / D)
     t_remove = T_REMOVE * tau
     # the deck's H counts rows of the perfect lattice (round(H/h)): the rows that stack to H
-    h = a_lj * (SQ3 / 2 if dim == 2 else math.sqrt(2 / 3))
     cal.deck = dict(dimension=dim) if dim == 3 else {}
-    cal.deck.update(D=D, D_stack=D, a=a_lj, m=m, g=g, stack_factor=stack_factor, W=W_lj, H=cal.rows * h,
+    cal.deck.update(D=D, D_stack=D, a=a_lj, m=m, g=g, stack_factor=stack_factor, W=W_lj,
+                    H=cal.rows * ROW_SPACING[dim] * a_lj,
                     gap=gap_lj, dt=DT * tau, t_remove=t_remove, ke_rest=1e-12 * D)
     if duration is not None:
         cal.deck.update(t_end=t_remove + duration / time)

@@ -41,7 +41,7 @@ from .record import read_record
 from .runparams import RunParams
 from .series import RunResults
 from .sinkhole import SERIES_3D, analyse_3d
-from .units import run_dimension, run_units, si_values
+from .units import run_units, si_values
 
 #: Clusters smaller than this count as debris, not as fragments.
 MIN_FRAGMENT = 3
@@ -426,7 +426,7 @@ def summarize_run(run_dir, write=True):
     units = run_units(summary["params"])      # a calibrated run (ljbreak calibrate) only
     if units:
         summary["units"] = units
-        summary["si"] = si_values(summary, units, run_dimension(summary["params"]))
+        summary["si"] = si_values(summary, units, p.dimension)
     if write:
         results.save(run_dir / layout.SERIES)
         if extra is not None:

@@ -39,10 +39,12 @@ _SUFFIX = {2: {"length": ("m", "m"), "time": ("s", "s"), "energy": ("J_per_m", "
            3: {"length": ("m", "m"), "time": ("s", "s"), "energy": ("J", "J")}}
 
 
+_BY_DIMENSION = {2: DIMENSIONS, 3: DIMENSIONS_3D}
+
+
 def _si_columns(dimension):
-    names = DIMENSIONS_3D if dimension == 3 else DIMENSIONS
     return {f"{name}_{_SUFFIX[dimension][dim][0]}": (name, _SUFFIX[dimension][dim][1])
-            for dim, of in names.items() for name in of}
+            for dim, of in _BY_DIMENSION[dimension].items() for name in of}
 
 
 #: The SI columns of a 2D run, ``NAME_m``, ``NAME_s``, ``NAME_J_per_m`` -> (the LJ column, its
@@ -117,8 +119,7 @@ def si_values(values, units, dimension=2):
     dict
         Column of :func:`si_columns` -> value (None where the LJ value is missing).
     """
-    kind = {name: dim for dim, names in (DIMENSIONS_3D if dimension == 3 else DIMENSIONS).items()
-            for name in names}
+    kind = {name: dim for dim, names in _BY_DIMENSION[dimension].items() for name in names}
     return {column: None if values.get(name) in (None, "") else float(values[name]) * units[kind[name]]
             for column, (name, _) in si_columns(dimension).items()}
 
